@@ -1,0 +1,1 @@
+//! Structured singular value (μ) analysis: block structures, bounds, frequency sweeps.

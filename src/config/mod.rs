@@ -1,0 +1,1 @@
+//! TOML configuration: raw schema, validation into a typed specification, overrides.

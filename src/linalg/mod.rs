@@ -1,0 +1,1 @@
+//! Dense linear-algebra kernels: ordered Schur forms, Riccati, Lyapunov and Sylvester equations.

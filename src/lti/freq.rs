@@ -1,0 +1,183 @@
+//! Frequency responses on a grid in `O(n²)` per frequency (Laub 1981).
+//!
+//! With the orthogonal Hessenberg reduction `A = Q H Qᵀ`, done once,
+//!
+//! ```text
+//!   G(jω) = (C Q) (jωI − H)⁻¹ (Qᵀ B) + D,
+//! ```
+//!
+//! and `(jωI − H) X = Qᵀ B` is solved by Gaussian elimination on the upper Hessenberg
+//! matrix, pivoting only between neighbouring rows: `O(n²)` flops per right-hand side
+//! instead of the `O(n³)` of a dense LU.
+//!
+//! Reference: A. J. Laub, "Efficient multivariable frequency response computations",
+//! IEEE Trans. Automat. Control 26(2), 1981.
+
+use super::{CMatrix, LtiError, StateSpace};
+use nalgebra::DMatrix;
+use num_complex::Complex64;
+
+/// Precomputed Hessenberg form of a system for repeated frequency evaluations.
+#[derive(Debug, Clone)]
+pub struct FrequencyEvaluator {
+    h: DMatrix<f64>,
+    qb: CMatrix,
+    cq: CMatrix,
+    d: CMatrix,
+}
+
+impl FrequencyEvaluator {
+    /// Reduces `A` to Hessenberg form once.
+    pub fn new(sys: &StateSpace) -> Self {
+        let n = sys.nstates();
+        let to_c = |m: &DMatrix<f64>| m.map(|x| Complex64::new(x, 0.0));
+        if n == 0 {
+            return Self {
+                h: DMatrix::zeros(0, 0),
+                qb: CMatrix::zeros(0, sys.ninputs()),
+                cq: CMatrix::zeros(sys.noutputs(), 0),
+                d: to_c(&sys.d),
+            };
+        }
+        let (q, h) = nalgebra::linalg::Hessenberg::new(sys.a.clone()).unpack();
+        Self {
+            qb: to_c(&(q.transpose() * &sys.b)),
+            cq: to_c(&(&sys.c * &q)),
+            d: to_c(&sys.d),
+            h,
+        }
+    }
+
+    /// `G(s)` at a complex point `s` (use `s = jω` for the frequency response).
+    ///
+    /// # Errors
+    /// [`LtiError::SingularFrequency`] (with `ω = Im s`) if `sI − A` is singular.
+    pub fn eval_at(&self, s: Complex64) -> Result<CMatrix, LtiError> {
+        let n = self.h.nrows();
+        if n == 0 {
+            return Ok(self.d.clone());
+        }
+        let m = self.qb.ncols();
+        // Working copies: T = sI − H (upper Hessenberg), X = Qᵀ B.
+        let mut t = CMatrix::from_fn(n, n, |i, j| {
+            if i > j + 1 {
+                Complex64::new(0.0, 0.0)
+            } else {
+                let v = Complex64::new(-self.h[(i, j)], 0.0);
+                if i == j {
+                    v + s
+                } else {
+                    v
+                }
+            }
+        });
+        let mut x = self.qb.clone();
+        let scale = self.h.amax().max(s.norm()).max(1.0);
+        for k in 0..n {
+            if k + 1 < n && t[(k + 1, k)].norm() > t[(k, k)].norm() {
+                t.swap_rows(k, k + 1);
+                x.swap_rows(k, k + 1);
+            }
+            let piv = t[(k, k)];
+            if piv.norm() <= f64::EPSILON * scale {
+                return Err(LtiError::SingularFrequency(s.im));
+            }
+            if k + 1 < n {
+                let l = t[(k + 1, k)] / piv;
+                if l.norm() != 0.0 {
+                    for j in k..n {
+                        let v = t[(k, j)];
+                        t[(k + 1, j)] -= l * v;
+                    }
+                    for j in 0..m {
+                        let v = x[(k, j)];
+                        x[(k + 1, j)] -= l * v;
+                    }
+                }
+            }
+        }
+        // Back substitution with the upper triangular factor.
+        for j in 0..m {
+            for i in (0..n).rev() {
+                let mut acc = x[(i, j)];
+                for l in i + 1..n {
+                    acc -= t[(i, l)] * x[(l, j)];
+                }
+                x[(i, j)] = acc / t[(i, i)];
+            }
+        }
+        Ok(&self.cq * x + &self.d)
+    }
+
+    /// Frequency response `G(jω)`.
+    ///
+    /// # Errors
+    /// [`LtiError::SingularFrequency`] at a pole on the imaginary axis.
+    pub fn eval(&self, omega: f64) -> Result<CMatrix, LtiError> {
+        self.eval_at(Complex64::new(0.0, omega))
+    }
+
+    /// Frequency responses at every point of `omegas`.
+    ///
+    /// # Errors
+    /// The first [`LtiError::SingularFrequency`] met.
+    pub fn eval_grid(&self, omegas: &[f64]) -> Result<Vec<CMatrix>, LtiError> {
+        omegas.iter().map(|&w| self.eval(w)).collect()
+    }
+}
+
+/// `count` logarithmically spaced frequencies from `lo` to `hi` (both included).
+pub fn logspace(lo: f64, hi: f64, count: usize) -> Vec<f64> {
+    match count {
+        0 => Vec::new(),
+        1 => vec![lo],
+        _ => {
+            let (a, b) = (lo.log10(), hi.log10());
+            (0..count)
+                .map(|i| 10f64.powf(a + (b - a) * i as f64 / (count - 1) as f64))
+                .collect()
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::tests::random_system;
+    use super::*;
+
+    #[test]
+    fn hessenberg_response_equals_dense_formula() {
+        for (seed, n) in [(5u64, 1usize), (6, 7), (7, 20), (8, 45)] {
+            let g = random_system(seed, n, 3, 2);
+            let ev = FrequencyEvaluator::new(&g);
+            for &w in &[0.0, 0.01, 0.9, 3.3, 140.0] {
+                let dense = g.freq_response(w).unwrap();
+                let fast = ev.eval(w).unwrap();
+                let err = (&fast - &dense).norm() / (1.0 + dense.norm());
+                assert!(err < 1e-10, "n={n} w={w} err={err}");
+            }
+        }
+    }
+
+    #[test]
+    fn pole_on_axis_is_reported() {
+        let g = StateSpace::new(
+            DMatrix::from_row_slice(2, 2, &[0.0, 1.0, -4.0, 0.0]),
+            DMatrix::from_row_slice(2, 1, &[0.0, 1.0]),
+            DMatrix::from_row_slice(1, 2, &[1.0, 0.0]),
+            DMatrix::zeros(1, 1),
+        )
+        .unwrap();
+        let ev = FrequencyEvaluator::new(&g);
+        assert!(matches!(ev.eval(2.0), Err(LtiError::SingularFrequency(_))));
+        assert!(ev.eval(1.0).is_ok());
+    }
+
+    #[test]
+    fn logspace_ends() {
+        let w = logspace(0.1, 1000.0, 5);
+        assert_eq!(w.len(), 5);
+        assert!((w[0] - 0.1).abs() < 1e-15 && (w[4] - 1000.0).abs() < 1e-9);
+        assert!((w[2] - 10.0).abs() < 1e-12);
+    }
+}

@@ -1,0 +1,1 @@
+//! Model reduction: Hankel singular values, balanced truncation, optimal Hankel-norm approximation.

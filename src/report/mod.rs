@@ -1,0 +1,1 @@
+//! Output writers: CSV, JSON, tables and progress.

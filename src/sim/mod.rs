@@ -1,0 +1,1 @@
+//! Time simulation: exact zero-order-hold discretization, road profiles, response metrics.
