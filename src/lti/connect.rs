@@ -40,10 +40,7 @@ pub fn connect<S: AsRef<str>>(
         });
     let mut sources: HashMap<&str, Source> = HashMap::new();
     for (k, name) in inputs.iter().enumerate() {
-        if sources
-            .insert(name.as_ref(), Source::External(k))
-            .is_some()
-        {
+        if sources.insert(name.as_ref(), Source::External(k)).is_some() {
             return Err(LtiError::DuplicateSignal(name.as_ref().to_string()));
         }
     }

@@ -452,10 +452,7 @@ impl StateSpace {
             return Err(LtiError::Dimension("lft_upper: Δ larger than M".into()));
         }
         let rot = |k: usize, total: usize| -> Vec<usize> { (k..total).chain(0..k).collect() };
-        let rotated = self.select(
-            &rot(nu, self.ninputs()),
-            &rot(ny, self.noutputs()),
-        )?;
+        let rotated = self.select(&rot(nu, self.ninputs()), &rot(ny, self.noutputs()))?;
         rotated.lft_lower(delta)
     }
 
