@@ -1,1 +1,786 @@
-//! TOML configuration: raw schema, validation into a typed specification, overrides.
+//! TOML configuration: raw schema, `--set` overrides and validation into a typed [`Spec`].
+//!
+//! Two stages (STYLE.md habit 3): the file is parsed into the raw serde structs of
+//! [`schema`] (`deny_unknown_fields`, every key optional with the paper's value as default),
+//! then [`Spec::from_raw`] checks every value and turns weights into transfer functions.
+//! Each error names the TOML path, what was expected and what was found; parse errors
+//! carry line and column from the TOML parser.
+
+pub mod schema;
+
+use crate::lti::{LtiError, TransferFunction};
+pub use schema::{RawConfig, WeightSpec};
+use std::path::Path;
+
+/// The paper's example, embedded in the binary (also shipped as `configs/gaspar2003.toml`).
+pub const DEFAULT_CONFIG: &str = include_str!("../../configs/gaspar2003.toml");
+
+/// Name of the embedded default configuration (used for the output folder).
+pub const DEFAULT_CONFIG_NAME: &str = "gaspar2003";
+
+/// Schema version this build reads.
+pub const SCHEMA_VERSION: i64 = 1;
+
+/// Standard gravity used to express accelerations in g [m/s²].
+pub const STANDARD_GRAVITY: f64 = 9.80665;
+
+/// A configuration error: the TOML path (or `<file>`), and the message.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ConfigError {
+    /// The file cannot be read.
+    #[error("cannot read config '{path}': {reason}")]
+    Read {
+        /// File path.
+        path: String,
+        /// OS reason.
+        reason: String,
+    },
+    /// TOML syntax or schema error (unknown key, wrong type), with location.
+    #[error("{source_name}: {message}")]
+    Parse {
+        /// File name or `<default>`.
+        source_name: String,
+        /// The parser's message, including line and column.
+        message: String,
+    },
+    /// A value is out of range or inconsistent.
+    #[error("{path}: {message}")]
+    Invalid {
+        /// TOML path of the offending value, e.g. `vehicle.m_s`.
+        path: String,
+        /// What was expected and what was found.
+        message: String,
+    },
+    /// A `--set key=value` override is malformed.
+    #[error("--set {arg}: {message}")]
+    Override {
+        /// The argument as given.
+        arg: String,
+        /// What is wrong with it.
+        message: String,
+    },
+}
+
+fn invalid(path: &str, message: impl Into<String>) -> ConfigError {
+    ConfigError::Invalid {
+        path: path.to_string(),
+        message: message.into(),
+    }
+}
+
+/// Reads a configuration file (or the embedded default when `path` is `None`) into a TOML
+/// table, so that overrides can be applied before the schema is checked.
+///
+/// # Errors
+/// [`ConfigError::Read`] or [`ConfigError::Parse`].
+pub fn load_table(path: Option<&Path>) -> Result<(String, String, toml::Table), ConfigError> {
+    let (name, text) = match path {
+        None => (
+            format!("<default {DEFAULT_CONFIG_NAME}>"),
+            DEFAULT_CONFIG.to_string(),
+        ),
+        Some(p) => {
+            if p.is_dir() {
+                return Err(ConfigError::Read {
+                    path: p.display().to_string(),
+                    reason: "is a directory, expected a TOML file".into(),
+                });
+            }
+            let bytes = std::fs::read(p).map_err(|e| ConfigError::Read {
+                path: p.display().to_string(),
+                reason: e.to_string(),
+            })?;
+            let text = String::from_utf8(bytes).map_err(|e| ConfigError::Parse {
+                source_name: p.display().to_string(),
+                message: format!(
+                    "not UTF-8 text (invalid byte at offset {}); expected a TOML file",
+                    e.utf8_error().valid_up_to()
+                ),
+            })?;
+            (p.display().to_string(), text)
+        }
+    };
+    if text.trim().is_empty() {
+        return Err(ConfigError::Parse {
+            source_name: name,
+            message: "the file is empty; expected at least `version = 1`".into(),
+        });
+    }
+    let table: toml::Table = toml::from_str(&text).map_err(|e| ConfigError::Parse {
+        source_name: name.clone(),
+        message: e.to_string().trim_end().to_string(),
+    })?;
+    Ok((name, text, table))
+}
+
+/// Applies one `key.path=value` override (value in TOML syntax; a bare word that is not
+/// valid TOML is taken as a string).
+///
+/// # Errors
+/// [`ConfigError::Override`] if the argument has no `=`, an empty key, or the path runs
+/// through a non-table value.
+pub fn apply_override(table: &mut toml::Table, arg: &str) -> Result<(), ConfigError> {
+    let err = |message: &str| ConfigError::Override {
+        arg: arg.to_string(),
+        message: message.to_string(),
+    };
+    let (key, value) = arg
+        .split_once('=')
+        .ok_or_else(|| err("expected key.path=value"))?;
+    let key = key.trim();
+    if key.is_empty() || key.split('.').any(str::is_empty) {
+        return Err(err("empty key"));
+    }
+    let value_text = value.trim();
+    let parsed: toml::Value = match toml::from_str::<toml::Table>(&format!("v = {value_text}")) {
+        Ok(mut t) => t.remove("v").ok_or_else(|| err("no value"))?,
+        Err(_) => toml::Value::String(value_text.to_string()),
+    };
+    let parts: Vec<&str> = key.split('.').collect();
+    let mut cur = table;
+    for part in &parts[..parts.len() - 1] {
+        let entry = cur
+            .entry(part.to_string())
+            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        cur = entry
+            .as_table_mut()
+            .ok_or_else(|| err(&format!("'{part}' is not a table")))?;
+    }
+    cur.insert(parts[parts.len() - 1].to_string(), parsed);
+    Ok(())
+}
+
+/// Loads, overrides and validates a configuration.
+///
+/// # Errors
+/// Any [`ConfigError`].
+pub fn load(path: Option<&Path>, overrides: &[String]) -> Result<(RawConfig, Spec), ConfigError> {
+    let (name, text, mut table) = load_table(path)?;
+    let raw = if overrides.is_empty() {
+        // Parse the text itself so that schema errors carry the user's line and column.
+        RawConfig::from_text(&text, &name)?
+    } else {
+        for o in overrides {
+            apply_override(&mut table, o)?;
+        }
+        RawConfig::from_table(table, &name)?
+    };
+    let spec = Spec::from_raw(&raw)?;
+    Ok((raw, spec))
+}
+
+/// Which design methods to run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum DesignMethod {
+    /// Complex μ synthesis by D–K iteration (Δ = diag(Δ_m, Δ_p), weight W_R¹).
+    Complex,
+    /// Mixed μ synthesis by D,G–K iteration (five real δ's, Δ_m, Δ_p, weight W_R²).
+    Mixed,
+}
+
+impl DesignMethod {
+    /// Name used in file names and `summary.json`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Complex => "complex",
+            Self::Mixed => "mixed",
+        }
+    }
+}
+
+/// Model-reduction methods.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ReductionMethod {
+    /// Square-root balanced truncation.
+    Balanced,
+    /// Optimal Hankel-norm approximation.
+    Hankel,
+}
+
+/// A frequency grid `count` log-spaced points in `[lo, hi]` rad/s.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Grid {
+    /// Lowest frequency [rad/s].
+    pub lo: f64,
+    /// Highest frequency [rad/s].
+    pub hi: f64,
+    /// Number of points.
+    pub count: usize,
+}
+
+impl Grid {
+    /// The grid's frequencies.
+    pub fn omegas(&self) -> Vec<f64> {
+        crate::lti::logspace(self.lo, self.hi, self.count)
+    }
+}
+
+/// Vehicle data [SI] (paper §2, §4).
+#[derive(Debug, Clone, PartialEq)]
+pub struct VehicleSpec {
+    /// Sprung mass [kg].
+    pub m_s: f64,
+    /// Pitch inertia [kg m²].
+    pub i_theta: f64,
+    /// Front unsprung mass [kg].
+    pub m_uf: f64,
+    /// Rear unsprung mass [kg].
+    pub m_ur: f64,
+    /// Front suspension stiffness [N/m].
+    pub k_sf: f64,
+    /// Rear suspension stiffness [N/m].
+    pub k_sr: f64,
+    /// Front tyre stiffness [N/m].
+    pub k_tf: f64,
+    /// Rear tyre stiffness [N/m].
+    pub k_tr: f64,
+    /// Front suspension damping [N s/m].
+    pub b_sf: f64,
+    /// Rear suspension damping [N s/m].
+    pub b_sr: f64,
+    /// CG to front axle [m].
+    pub l_f: f64,
+    /// CG to rear axle [m].
+    pub l_r: f64,
+}
+
+/// Relative parameter ranges `p = p̄ (1 + d δ)`, `|δ| ≤ 1`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct UncertaintySpec {
+    /// Sprung mass range.
+    pub d_ms: f64,
+    /// Front suspension stiffness range.
+    pub d_ksf: f64,
+    /// Rear suspension stiffness range.
+    pub d_ksr: f64,
+    /// Front tyre stiffness range.
+    pub d_ktf: f64,
+    /// Rear tyre stiffness range.
+    pub d_ktr: f64,
+}
+
+/// Weighting functions of Fig. 3 (paper §4) as transfer functions, per channel.
+#[derive(Debug, Clone, PartialEq)]
+pub struct WeightsSpec {
+    /// Factor applied to the performance heave and pitch accelerations (1/g or 1).
+    pub accel_scale: f64,
+    /// W_R¹, unmodelled-dynamics weight of the complex design.
+    pub w_r_complex: TransferFunction,
+    /// W_R², unmodelled-dynamics weight of the mixed design.
+    pub w_r_mixed: TransferFunction,
+    /// Performance weights in output order: z_a, z_θ, z_sd f, z_sd r, z_td f, z_td r,
+    /// z_u f, z_u r.
+    pub w_p: [TransferFunction; 8],
+    /// Road input weights, front and rear.
+    pub w_w: [TransferFunction; 2],
+    /// Sensor noise weights, front and rear.
+    pub w_n: [TransferFunction; 2],
+}
+
+/// Flexible body data (our choices; the paper gives none).
+#[derive(Debug, Clone, PartialEq)]
+pub struct FlexibleSpec {
+    /// Number of beam nodes.
+    pub n_nodes: usize,
+    /// Body length ahead of the front axle [m].
+    pub front_overhang: f64,
+    /// Body length behind the rear axle [m].
+    pub rear_overhang: f64,
+    /// Bending stiffness EI [N m²].
+    pub ei: f64,
+    /// Damping ratio of the elastic modes.
+    pub modal_damping: f64,
+}
+
+/// D–K / D,G–K settings.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SynthesisSpec {
+    /// Designs to run, in order.
+    pub designs: Vec<DesignMethod>,
+    /// Robust-performance target for peak μ.
+    pub mu_target: f64,
+    /// Iteration limit.
+    pub max_iterations: usize,
+    /// Relative improvement of peak μ below which the iteration stops.
+    pub stall_tolerance: f64,
+    /// μ sweep grid.
+    pub grid: Grid,
+    /// Highest order of a fitted scaling.
+    pub max_fit_order: usize,
+    /// Relative tolerance of the γ bisection.
+    pub gamma_tolerance: f64,
+}
+
+/// LQG (H2) comparison design weights.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LqgSpec {
+    /// Multiplies the non-control performance outputs.
+    pub state_weight: f64,
+    /// Multiplies the control-force outputs.
+    pub control_weight: f64,
+}
+
+/// Reduction settings.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ReductionSpec {
+    /// Methods tried, in order.
+    pub methods: Vec<ReductionMethod>,
+    /// Highest order searched.
+    pub max_order: usize,
+    /// Fixed order (`None`: smallest order that keeps robust performance).
+    pub order: Option<usize>,
+}
+
+/// Bump simulation and sampled-vehicle settings.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SimulationSpec {
+    /// Bump height [m].
+    pub bump_height: f64,
+    /// Bump length [m].
+    pub bump_length: f64,
+    /// Vehicle speed [m/s].
+    pub speed: f64,
+    /// Time step [s].
+    pub dt: f64,
+    /// Simulated time [s].
+    pub duration: f64,
+    /// Number of sampled vehicles.
+    pub samples: usize,
+    /// Seed of the sampled vehicles.
+    pub seed: u64,
+}
+
+/// The validated specification of a run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Spec {
+    /// Vehicle data.
+    pub vehicle: VehicleSpec,
+    /// Parameter ranges.
+    pub uncertainty: UncertaintySpec,
+    /// Actuator transfer function (per channel).
+    pub actuator: TransferFunction,
+    /// Weights.
+    pub weights: WeightsSpec,
+    /// Flexible body.
+    pub flexible: FlexibleSpec,
+    /// Synthesis settings.
+    pub synthesis: SynthesisSpec,
+    /// LQG settings.
+    pub lqg: LqgSpec,
+    /// Reduction settings.
+    pub reduction: ReductionSpec,
+    /// Simulation settings.
+    pub simulation: SimulationSpec,
+    /// Frequency grid of the CSV outputs.
+    pub output_grid: Grid,
+}
+
+fn positive(path: &str, x: f64) -> Result<f64, ConfigError> {
+    if !x.is_finite() {
+        return Err(invalid(path, format!("must be a finite number, found {x}")));
+    }
+    if x <= 0.0 {
+        return Err(invalid(path, format!("must be > 0, found {x}")));
+    }
+    Ok(x)
+}
+
+fn nonnegative(path: &str, x: f64) -> Result<f64, ConfigError> {
+    if !x.is_finite() {
+        return Err(invalid(path, format!("must be a finite number, found {x}")));
+    }
+    if x < 0.0 {
+        return Err(invalid(path, format!("must be >= 0, found {x}")));
+    }
+    Ok(x)
+}
+
+fn range_fraction(path: &str, x: f64) -> Result<f64, ConfigError> {
+    nonnegative(path, x)?;
+    if x >= 1.0 {
+        return Err(invalid(
+            path,
+            format!("a relative range must be < 1 (100 %: the parameter could vanish), found {x}"),
+        ));
+    }
+    Ok(x)
+}
+
+fn grid(path: &str, lo: f64, hi: f64, count: usize) -> Result<Grid, ConfigError> {
+    positive(&format!("{path}.omega_min"), lo)?;
+    positive(&format!("{path}.omega_max"), hi)?;
+    if hi <= lo {
+        return Err(invalid(
+            &format!("{path}.omega_max"),
+            format!("must be > omega_min ({lo}), found {hi}"),
+        ));
+    }
+    if !(2..=100_000).contains(&count) {
+        return Err(invalid(
+            &format!("{path}.omega_points"),
+            format!("must be in 2..=100000, found {count}"),
+        ));
+    }
+    Ok(Grid { lo, hi, count })
+}
+
+/// Turns a weight into a stable, proper transfer function.
+///
+/// # Errors
+/// [`ConfigError::Invalid`] naming `path` for an improper, unstable, zero or non-finite
+/// weight.
+pub fn weight_tf(path: &str, w: &WeightSpec) -> Result<TransferFunction, ConfigError> {
+    let tf = match w {
+        WeightSpec::Gain(k) => {
+            if !k.is_finite() {
+                return Err(invalid(path, format!("must be a finite number, found {k}")));
+            }
+            TransferFunction::constant(*k)
+        }
+        WeightSpec::NumDen { num, den } => TransferFunction::new(num, den)
+            .map_err(|e| invalid(path, lti_message(&e, "num/den")))?,
+        WeightSpec::Zpk { gain, zeros, poles } => {
+            TransferFunction::from_zpk(zeros, poles, *gain)
+                .map_err(|e| invalid(path, lti_message(&e, "gain/zeros/poles")))?
+        }
+    };
+    if tf.num.iter().all(|&c| c == 0.0) {
+        return Err(invalid(path, "a weight must not be identically zero"));
+    }
+    if !tf.is_stable() {
+        let poles: Vec<String> = tf
+            .poles()
+            .iter()
+            .filter(|p| p.re >= 0.0)
+            .map(|p| format!("{:.4}{:+.4}i", p.re, p.im))
+            .collect();
+        return Err(invalid(
+            path,
+            format!(
+                "a weight must be stable; found pole(s) {} in the closed right half-plane",
+                poles.join(", ")
+            ),
+        ));
+    }
+    Ok(tf)
+}
+
+fn lti_message(e: &LtiError, form: &str) -> String {
+    match e {
+        LtiError::Improper { num, den } => format!(
+            "a weight must be proper; found numerator degree {num} > denominator degree {den} ({form})"
+        ),
+        LtiError::ZeroDenominator => format!("denominator is zero ({form})"),
+        LtiError::NonFinite(_) => format!("coefficients must be finite numbers ({form})"),
+        other => other.to_string(),
+    }
+}
+
+fn pair(path: &str, w: &schema::PairSpec) -> Result<[TransferFunction; 2], ConfigError> {
+    match w {
+        schema::PairSpec::One(w) => {
+            let tf = weight_tf(path, w)?;
+            Ok([tf.clone(), tf])
+        }
+        schema::PairSpec::Two(v) => {
+            if v.len() != 2 {
+                return Err(invalid(
+                    path,
+                    format!(
+                        "expected one weight or a list of two (front, rear), found {} items",
+                        v.len()
+                    ),
+                ));
+            }
+            Ok([
+                weight_tf(&format!("{path}[0]"), &v[0])?,
+                weight_tf(&format!("{path}[1]"), &v[1])?,
+            ])
+        }
+    }
+}
+
+impl Spec {
+    /// Validates a raw configuration.
+    ///
+    /// # Errors
+    /// [`ConfigError::Invalid`] with the TOML path of the first offending value.
+    pub fn from_raw(raw: &RawConfig) -> Result<Self, ConfigError> {
+        if raw.version != SCHEMA_VERSION {
+            return Err(invalid(
+                "version",
+                format!(
+                    "this suspmu reads schema version {SCHEMA_VERSION}, found {}",
+                    raw.version
+                ),
+            ));
+        }
+        let v = &raw.vehicle;
+        let vehicle = VehicleSpec {
+            m_s: positive("vehicle.m_s", v.m_s)?,
+            i_theta: positive("vehicle.i_theta", v.i_theta)?,
+            m_uf: positive("vehicle.m_uf", v.m_uf)?,
+            m_ur: positive("vehicle.m_ur", v.m_ur)?,
+            k_sf: positive("vehicle.k_sf", v.k_sf)?,
+            k_sr: positive("vehicle.k_sr", v.k_sr)?,
+            k_tf: positive("vehicle.k_tf", v.k_tf)?,
+            k_tr: positive("vehicle.k_tr", v.k_tr)?,
+            b_sf: nonnegative("vehicle.b_sf", v.b_sf)?,
+            b_sr: nonnegative("vehicle.b_sr", v.b_sr)?,
+            l_f: positive("vehicle.l_f", v.l_f)?,
+            l_r: positive("vehicle.l_r", v.l_r)?,
+        };
+        let u = &raw.uncertainty;
+        let uncertainty = UncertaintySpec {
+            d_ms: range_fraction("uncertainty.d_ms", u.d_ms)?,
+            d_ksf: range_fraction("uncertainty.d_ksf", u.d_ksf)?,
+            d_ksr: range_fraction("uncertainty.d_ksr", u.d_ksr)?,
+            d_ktf: range_fraction("uncertainty.d_ktf", u.d_ktf)?,
+            d_ktr: range_fraction("uncertainty.d_ktr", u.d_ktr)?,
+        };
+        let actuator = weight_tf(
+            "actuator",
+            &WeightSpec::NumDen {
+                num: raw.actuator.num.clone(),
+                den: raw.actuator.den.clone(),
+            },
+        )?;
+        if actuator.order() == 0 {
+            return Err(invalid(
+                "actuator",
+                "the actuator must be dynamic (denominator degree >= 1)",
+            ));
+        }
+        let w = &raw.weights;
+        let accel_scale = match w.accel_unit.as_str() {
+            "g" => 1.0 / STANDARD_GRAVITY,
+            "si" => 1.0,
+            other => {
+                return Err(invalid(
+                    "weights.accel_unit",
+                    format!("expected \"g\" or \"si\", found \"{other}\""),
+                ))
+            }
+        };
+        let [p3f, p3r] = pair("weights.w_p3", &w.w_p3)?;
+        let [p4f, p4r] = pair("weights.w_p4", &w.w_p4)?;
+        let [p5f, p5r] = pair("weights.w_p5", &w.w_p5)?;
+        let weights = WeightsSpec {
+            accel_scale,
+            w_r_complex: weight_tf("weights.w_r_complex", &w.w_r_complex)?,
+            w_r_mixed: weight_tf("weights.w_r_mixed", &w.w_r_mixed)?,
+            w_p: [
+                weight_tf("weights.w_p1", &w.w_p1)?,
+                weight_tf("weights.w_p2", &w.w_p2)?,
+                p3f,
+                p3r,
+                p4f,
+                p4r,
+                p5f,
+                p5r,
+            ],
+            w_w: pair("weights.w_w", &w.w_w)?,
+            w_n: pair("weights.w_n", &w.w_n)?,
+        };
+        let f = &raw.flexible;
+        if !(3..=64).contains(&f.n_nodes) {
+            return Err(invalid(
+                "flexible.n_nodes",
+                format!("must be in 3..=64, found {}", f.n_nodes),
+            ));
+        }
+        let flexible = FlexibleSpec {
+            n_nodes: f.n_nodes,
+            front_overhang: positive("flexible.front_overhang", f.front_overhang)?,
+            rear_overhang: positive("flexible.rear_overhang", f.rear_overhang)?,
+            ei: positive("flexible.ei", f.ei)?,
+            modal_damping: nonnegative("flexible.modal_damping", f.modal_damping)?,
+        };
+        if flexible.modal_damping >= 1.0 {
+            return Err(invalid(
+                "flexible.modal_damping",
+                format!(
+                    "a damping ratio must be < 1, found {}",
+                    flexible.modal_damping
+                ),
+            ));
+        }
+        let s = &raw.synthesis;
+        if s.designs.is_empty() {
+            return Err(invalid(
+                "synthesis.designs",
+                "name at least one of \"complex\", \"mixed\"",
+            ));
+        }
+        let mut designs = Vec::new();
+        for d in &s.designs {
+            if designs.contains(d) {
+                return Err(invalid(
+                    "synthesis.designs",
+                    format!("\"{}\" is listed twice", d.name()),
+                ));
+            }
+            designs.push(*d);
+        }
+        if !(1..=50).contains(&s.max_iterations) {
+            return Err(invalid(
+                "synthesis.max_iterations",
+                format!("must be in 1..=50, found {}", s.max_iterations),
+            ));
+        }
+        if s.max_fit_order > 8 {
+            return Err(invalid(
+                "synthesis.max_fit_order",
+                format!("must be in 0..=8, found {}", s.max_fit_order),
+            ));
+        }
+        let gamma_tolerance = positive("synthesis.gamma_tolerance", s.gamma_tolerance)?;
+        if gamma_tolerance >= 0.5 {
+            return Err(invalid(
+                "synthesis.gamma_tolerance",
+                format!("must be < 0.5, found {gamma_tolerance}"),
+            ));
+        }
+        let synthesis = SynthesisSpec {
+            designs,
+            mu_target: positive("synthesis.mu_target", s.mu_target)?,
+            max_iterations: s.max_iterations,
+            stall_tolerance: nonnegative("synthesis.stall_tolerance", s.stall_tolerance)?,
+            grid: grid("synthesis", s.omega_min, s.omega_max, s.omega_points)?,
+            max_fit_order: s.max_fit_order,
+            gamma_tolerance,
+        };
+        let lqg = LqgSpec {
+            state_weight: positive("lqg.state_weight", raw.lqg.state_weight)?,
+            control_weight: positive("lqg.control_weight", raw.lqg.control_weight)?,
+        };
+        let r = &raw.reduction;
+        if r.methods.is_empty() {
+            return Err(invalid(
+                "reduction.methods",
+                "name at least one of \"balanced\", \"hankel\"",
+            ));
+        }
+        if r.max_order == 0 {
+            return Err(invalid("reduction.max_order", "must be >= 1, found 0"));
+        }
+        let reduction = ReductionSpec {
+            methods: r.methods.clone(),
+            max_order: r.max_order,
+            order: (r.order > 0).then_some(r.order),
+        };
+        let m = &raw.simulation;
+        let simulation = SimulationSpec {
+            bump_height: positive("simulation.bump_height", m.bump_height)?,
+            bump_length: positive("simulation.bump_length", m.bump_length)?,
+            speed: positive("simulation.speed", m.speed)?,
+            dt: positive("simulation.dt", m.dt)?,
+            duration: positive("simulation.duration", m.duration)?,
+            samples: m.samples,
+            seed: m.seed,
+        };
+        if simulation.duration / simulation.dt > 1e7 {
+            return Err(invalid(
+                "simulation.dt",
+                format!(
+                    "duration/dt = {:.3e} steps is more than 1e7; use a larger step",
+                    simulation.duration / simulation.dt
+                ),
+            ));
+        }
+        let o = &raw.output;
+        let output_grid = grid("output", o.omega_min, o.omega_max, o.omega_points)?;
+        Ok(Spec {
+            vehicle,
+            uncertainty,
+            actuator,
+            weights,
+            flexible,
+            synthesis,
+            lqg,
+            reduction,
+            simulation,
+            output_grid,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn default_config_validates_with_paper_values() {
+        let (raw, spec) = load(None, &[]).unwrap();
+        assert_eq!(raw.version, 1);
+        assert_eq!(spec.vehicle.m_s, 580.0);
+        assert_eq!(spec.vehicle.k_tf, 190000.0);
+        assert_eq!(spec.uncertainty.d_ktr, 0.25);
+        assert_eq!(spec.weights.w_r_complex.num, vec![1.875, 3.75]);
+        assert_eq!(spec.weights.w_r_complex.den, vec![1.0, 25.0]);
+        assert_eq!(spec.weights.w_p[2].num, vec![0.029, 0.029 * 350.0]);
+        assert_eq!(spec.weights.w_p[6].num, vec![4e-3]);
+        assert_eq!(spec.weights.w_w[1].num, vec![0.03]);
+        assert!((spec.weights.accel_scale - 1.0 / 9.80665).abs() < 1e-15);
+        assert_eq!(
+            spec.synthesis.designs,
+            vec![DesignMethod::Complex, DesignMethod::Mixed]
+        );
+    }
+
+    #[test]
+    fn raw_defaults_equal_shipped_file() {
+        // An empty-but-versioned config resolves to the same values as the shipped file.
+        let mut t = toml::Table::new();
+        t.insert("version".into(), toml::Value::Integer(1));
+        let from_defaults = Spec::from_raw(&RawConfig::from_table(t, "x").unwrap()).unwrap();
+        let (_, shipped) = load(None, &[]).unwrap();
+        assert_eq!(from_defaults, shipped);
+    }
+
+    #[test]
+    fn overrides_set_nested_values_with_toml_syntax() {
+        let (_, spec) = load(
+            None,
+            &[
+                "vehicle.m_s=600".into(),
+                "weights.w_w=0.02".into(),
+                "synthesis.designs=[\"mixed\"]".into(),
+                "weights.accel_unit=si".into(),
+            ],
+        )
+        .unwrap();
+        assert_eq!(spec.vehicle.m_s, 600.0);
+        assert_eq!(spec.weights.w_w[0].num, vec![0.02]);
+        assert_eq!(spec.synthesis.designs, vec![DesignMethod::Mixed]);
+        assert_eq!(spec.weights.accel_scale, 1.0);
+    }
+
+    #[test]
+    fn bad_values_name_their_path() {
+        let e = load(None, &["vehicle.m_s=-580".into()]).unwrap_err();
+        assert_eq!(e.to_string(), "vehicle.m_s: must be > 0, found -580");
+        let e = load(None, &["uncertainty.d_ms=1.0".into()]).unwrap_err();
+        assert!(e
+            .to_string()
+            .starts_with("uncertainty.d_ms: a relative range must be < 1"));
+        let e = load(None, &["weights.w_p1={num=[1,2],den=[1]}".into()]).unwrap_err();
+        assert!(
+            e.to_string()
+                .contains("weights.w_p1: a weight must be proper"),
+            "{e}"
+        );
+        let e = load(None, &["weights.w_p1={num=[1],den=[1,-2]}".into()]).unwrap_err();
+        assert!(
+            e.to_string()
+                .contains("weights.w_p1: a weight must be stable"),
+            "{e}"
+        );
+        let e = load(None, &["vehicle.mass=1".into()]).unwrap_err();
+        assert!(e.to_string().contains("unknown field `mass`"), "{e}");
+        let e = load(None, &["nokey".into()]).unwrap_err();
+        assert!(matches!(e, ConfigError::Override { .. }));
+    }
+}

@@ -1,0 +1,493 @@
+//! The raw TOML schema (version 1): serde structs with `deny_unknown_fields` and the
+//! paper's values as defaults. Serializing a [`RawConfig`] gives the resolved config
+//! written as `manifest.toml`.
+
+use super::{ConfigError, DesignMethod, ReductionMethod};
+use serde::de::{self, MapAccess, SeqAccess, Visitor};
+use serde::{Deserialize, Deserializer, Serialize, Serializer};
+use std::fmt;
+
+/// A weighting function: a constant, `{num, den}` (descending powers of s), or
+/// `{gain, zeros, poles}` meaning `gain · Π(s − z) / Π(s − p)`.
+#[derive(Debug, Clone, PartialEq)]
+pub enum WeightSpec {
+    /// Static gain.
+    Gain(f64),
+    /// Numerator and denominator coefficients.
+    NumDen {
+        /// Numerator, highest power first.
+        num: Vec<f64>,
+        /// Denominator, highest power first.
+        den: Vec<f64>,
+    },
+    /// Gain, real zeros and real poles.
+    Zpk {
+        /// Gain `k`.
+        gain: f64,
+        /// Zeros.
+        zeros: Vec<f64>,
+        /// Poles.
+        poles: Vec<f64>,
+    },
+}
+
+impl WeightSpec {
+    fn zpk(gain: f64, zeros: &[f64], poles: &[f64]) -> Self {
+        Self::Zpk {
+            gain,
+            zeros: zeros.to_vec(),
+            poles: poles.to_vec(),
+        }
+    }
+}
+
+impl Serialize for WeightSpec {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeMap;
+        match self {
+            Self::Gain(k) => s.serialize_f64(*k),
+            Self::NumDen { num, den } => {
+                let mut m = s.serialize_map(Some(2))?;
+                m.serialize_entry("num", num)?;
+                m.serialize_entry("den", den)?;
+                m.end()
+            }
+            Self::Zpk { gain, zeros, poles } => {
+                let mut m = s.serialize_map(Some(3))?;
+                m.serialize_entry("gain", gain)?;
+                m.serialize_entry("zeros", zeros)?;
+                m.serialize_entry("poles", poles)?;
+                m.end()
+            }
+        }
+    }
+}
+
+struct WeightVisitor;
+
+impl<'de> Visitor<'de> for WeightVisitor {
+    type Value = WeightSpec;
+    fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+        f.write_str("a weight: a number, { num = [...], den = [...] } or { gain = k, zeros = [...], poles = [...] }")
+    }
+    fn visit_f64<E: de::Error>(self, v: f64) -> Result<WeightSpec, E> {
+        Ok(WeightSpec::Gain(v))
+    }
+    fn visit_i64<E: de::Error>(self, v: i64) -> Result<WeightSpec, E> {
+        Ok(WeightSpec::Gain(v as f64))
+    }
+    fn visit_u64<E: de::Error>(self, v: u64) -> Result<WeightSpec, E> {
+        Ok(WeightSpec::Gain(v as f64))
+    }
+    fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<WeightSpec, A::Error> {
+        let (mut num, mut den, mut gain, mut zeros, mut poles) = (None, None, None, None, None);
+        while let Some(key) = map.next_key::<String>()? {
+            match key.as_str() {
+                "num" => num = Some(map.next_value::<Vec<f64>>()?),
+                "den" => den = Some(map.next_value::<Vec<f64>>()?),
+                "gain" => gain = Some(map.next_value::<f64>()?),
+                "zeros" => zeros = Some(map.next_value::<Vec<f64>>()?),
+                "poles" => poles = Some(map.next_value::<Vec<f64>>()?),
+                other => {
+                    return Err(de::Error::unknown_field(
+                        other,
+                        &["num", "den", "gain", "zeros", "poles"],
+                    ))
+                }
+            }
+        }
+        match (num, den, gain, zeros, poles) {
+            (Some(num), Some(den), None, None, None) => Ok(WeightSpec::NumDen { num, den }),
+            (None, None, Some(gain), zeros, poles) => Ok(WeightSpec::Zpk {
+                gain,
+                zeros: zeros.unwrap_or_default(),
+                poles: poles.unwrap_or_default(),
+            }),
+            _ => Err(de::Error::custom(
+                "a weight table needs either `num` and `den`, or `gain` with optional `zeros` and `poles`, not a mixture",
+            )),
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for WeightSpec {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        d.deserialize_any(WeightVisitor)
+    }
+}
+
+/// One weight for both (front, rear) channels, or a list of two.
+#[derive(Debug, Clone, PartialEq)]
+pub enum PairSpec {
+    /// The same weight on both channels.
+    One(WeightSpec),
+    /// Front and rear weights.
+    Two(Vec<WeightSpec>),
+}
+
+impl Serialize for PairSpec {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        match self {
+            Self::One(w) => w.serialize(s),
+            Self::Two(v) => v.serialize(s),
+        }
+    }
+}
+
+struct PairVisitor;
+
+impl<'de> Visitor<'de> for PairVisitor {
+    type Value = PairSpec;
+    fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+        f.write_str("a weight, or a list of two weights (front, rear)")
+    }
+    fn visit_f64<E: de::Error>(self, v: f64) -> Result<PairSpec, E> {
+        WeightVisitor.visit_f64(v).map(PairSpec::One)
+    }
+    fn visit_i64<E: de::Error>(self, v: i64) -> Result<PairSpec, E> {
+        WeightVisitor.visit_i64(v).map(PairSpec::One)
+    }
+    fn visit_u64<E: de::Error>(self, v: u64) -> Result<PairSpec, E> {
+        WeightVisitor.visit_u64(v).map(PairSpec::One)
+    }
+    fn visit_map<A: MapAccess<'de>>(self, map: A) -> Result<PairSpec, A::Error> {
+        WeightVisitor.visit_map(map).map(PairSpec::One)
+    }
+    fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<PairSpec, A::Error> {
+        let mut v = Vec::new();
+        while let Some(w) = seq.next_element::<WeightSpec>()? {
+            v.push(w);
+        }
+        Ok(PairSpec::Two(v))
+    }
+}
+
+impl<'de> Deserialize<'de> for PairSpec {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        d.deserialize_any(PairVisitor)
+    }
+}
+
+/// `[vehicle]`: paper §4 values; `l_f`, `l_r` our choice.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+#[allow(missing_docs)]
+pub struct RawVehicle {
+    pub m_s: f64,
+    pub i_theta: f64,
+    pub m_uf: f64,
+    pub m_ur: f64,
+    pub k_sf: f64,
+    pub k_sr: f64,
+    pub k_tf: f64,
+    pub k_tr: f64,
+    pub b_sf: f64,
+    pub b_sr: f64,
+    pub l_f: f64,
+    pub l_r: f64,
+}
+
+impl Default for RawVehicle {
+    fn default() -> Self {
+        Self {
+            m_s: 580.0,
+            i_theta: 1100.0,
+            m_uf: 40.0,
+            m_ur: 40.0,
+            k_sf: 23500.0,
+            k_sr: 25500.0,
+            k_tf: 190000.0,
+            k_tr: 190000.0,
+            b_sf: 1000.0,
+            b_sr: 1100.0,
+            l_f: 1.2,
+            l_r: 1.58,
+        }
+    }
+}
+
+/// `[uncertainty]`: relative ranges of the paper §4.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+#[allow(missing_docs)]
+pub struct RawUncertainty {
+    pub d_ms: f64,
+    pub d_ksf: f64,
+    pub d_ksr: f64,
+    pub d_ktf: f64,
+    pub d_ktr: f64,
+}
+
+impl Default for RawUncertainty {
+    fn default() -> Self {
+        Self {
+            d_ms: 0.2,
+            d_ksf: 0.15,
+            d_ksr: 0.15,
+            d_ktf: 0.25,
+            d_ktr: 0.25,
+        }
+    }
+}
+
+/// `[actuator]`: per-channel actuator transfer function.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+#[allow(missing_docs)]
+pub struct RawActuator {
+    pub num: Vec<f64>,
+    pub den: Vec<f64>,
+}
+
+impl Default for RawActuator {
+    fn default() -> Self {
+        Self {
+            num: vec![75.0],
+            den: vec![1.0, 75.0],
+        }
+    }
+}
+
+/// `[weights]`: the weighting functions of paper §4.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+#[allow(missing_docs)]
+pub struct RawWeights {
+    pub accel_unit: String,
+    pub w_r_complex: WeightSpec,
+    pub w_r_mixed: WeightSpec,
+    pub w_p1: WeightSpec,
+    pub w_p2: WeightSpec,
+    pub w_p3: PairSpec,
+    pub w_p4: PairSpec,
+    pub w_p5: PairSpec,
+    pub w_w: PairSpec,
+    pub w_n: PairSpec,
+}
+
+impl Default for RawWeights {
+    fn default() -> Self {
+        Self {
+            accel_unit: "g".into(),
+            w_r_complex: WeightSpec::zpk(1.875, &[-2.0], &[-25.0]),
+            w_r_mixed: WeightSpec::zpk(0.2, &[-50.0], &[-200.0]),
+            w_p1: WeightSpec::zpk(0.2, &[-200.0], &[-50.0]),
+            w_p2: WeightSpec::zpk(0.2, &[-200.0], &[-50.0]),
+            w_p3: PairSpec::One(WeightSpec::zpk(0.029, &[-350.0], &[-10.0])),
+            w_p4: PairSpec::One(WeightSpec::Gain(1.0)),
+            w_p5: PairSpec::One(WeightSpec::Gain(4e-3)),
+            w_w: PairSpec::One(WeightSpec::Gain(0.03)),
+            w_n: PairSpec::One(WeightSpec::Gain(0.001)),
+        }
+    }
+}
+
+/// `[flexible]`: beam body (our choices).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+#[allow(missing_docs)]
+pub struct RawFlexible {
+    pub n_nodes: usize,
+    pub front_overhang: f64,
+    pub rear_overhang: f64,
+    pub ei: f64,
+    pub modal_damping: f64,
+}
+
+impl Default for RawFlexible {
+    fn default() -> Self {
+        Self {
+            n_nodes: 8,
+            front_overhang: 0.8,
+            rear_overhang: 1.0,
+            ei: 2.0e6,
+            modal_damping: 0.0,
+        }
+    }
+}
+
+/// `[synthesis]`: D–K / D,G–K settings.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+#[allow(missing_docs)]
+pub struct RawSynthesis {
+    pub designs: Vec<DesignMethod>,
+    pub mu_target: f64,
+    pub max_iterations: usize,
+    pub stall_tolerance: f64,
+    pub omega_min: f64,
+    pub omega_max: f64,
+    pub omega_points: usize,
+    pub max_fit_order: usize,
+    pub gamma_tolerance: f64,
+}
+
+impl Default for RawSynthesis {
+    fn default() -> Self {
+        Self {
+            designs: vec![DesignMethod::Complex, DesignMethod::Mixed],
+            mu_target: 1.0,
+            max_iterations: 8,
+            stall_tolerance: 0.005,
+            omega_min: 0.1,
+            omega_max: 10000.0,
+            omega_points: 120,
+            max_fit_order: 4,
+            gamma_tolerance: 1e-4,
+        }
+    }
+}
+
+/// `[lqg]`: H2 comparison design.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+#[allow(missing_docs)]
+pub struct RawLqg {
+    pub state_weight: f64,
+    pub control_weight: f64,
+}
+
+impl Default for RawLqg {
+    fn default() -> Self {
+        Self {
+            state_weight: 1.0,
+            control_weight: 1.0,
+        }
+    }
+}
+
+/// `[reduction]`: controller reduction.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+#[allow(missing_docs)]
+pub struct RawReduction {
+    pub methods: Vec<ReductionMethod>,
+    pub max_order: usize,
+    pub order: usize,
+}
+
+impl Default for RawReduction {
+    fn default() -> Self {
+        Self {
+            methods: vec![ReductionMethod::Balanced, ReductionMethod::Hankel],
+            max_order: 20,
+            order: 0,
+        }
+    }
+}
+
+/// `[simulation]`: bump and sampled vehicles.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+#[allow(missing_docs)]
+pub struct RawSimulation {
+    pub bump_height: f64,
+    pub bump_length: f64,
+    pub speed: f64,
+    pub dt: f64,
+    pub duration: f64,
+    pub samples: usize,
+    pub seed: u64,
+}
+
+impl Default for RawSimulation {
+    fn default() -> Self {
+        Self {
+            bump_height: 0.03,
+            bump_length: 2.0,
+            speed: 10.0,
+            dt: 0.001,
+            duration: 3.0,
+            samples: 1000,
+            seed: 2003,
+        }
+    }
+}
+
+/// `[output]`: frequency grid of the CSV responses.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+#[allow(missing_docs)]
+pub struct RawOutput {
+    pub omega_min: f64,
+    pub omega_max: f64,
+    pub omega_points: usize,
+}
+
+impl Default for RawOutput {
+    fn default() -> Self {
+        Self {
+            omega_min: 0.1,
+            omega_max: 1000.0,
+            omega_points: 400,
+        }
+    }
+}
+
+/// The whole file. `version` is required; every section is optional.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+#[allow(missing_docs)]
+pub struct RawConfig {
+    pub version: i64,
+    #[serde(default)]
+    pub vehicle: RawVehicle,
+    #[serde(default)]
+    pub uncertainty: RawUncertainty,
+    #[serde(default)]
+    pub actuator: RawActuator,
+    #[serde(default)]
+    pub weights: RawWeights,
+    #[serde(default)]
+    pub flexible: RawFlexible,
+    #[serde(default)]
+    pub synthesis: RawSynthesis,
+    #[serde(default)]
+    pub lqg: RawLqg,
+    #[serde(default)]
+    pub reduction: RawReduction,
+    #[serde(default)]
+    pub simulation: RawSimulation,
+    #[serde(default)]
+    pub output: RawOutput,
+}
+
+impl RawConfig {
+    /// Deserializes the schema from TOML text (errors carry line and column).
+    ///
+    /// # Errors
+    /// [`ConfigError::Parse`].
+    pub fn from_text(text: &str, source_name: &str) -> Result<Self, ConfigError> {
+        toml::from_str(text).map_err(|e| ConfigError::Parse {
+            source_name: source_name.to_string(),
+            message: e.to_string().trim_end().to_string(),
+        })
+    }
+
+    /// Deserializes the schema from a TOML table (after overrides).
+    ///
+    /// # Errors
+    /// [`ConfigError::Parse`].
+    pub fn from_table(table: toml::Table, source_name: &str) -> Result<Self, ConfigError> {
+        if !table.contains_key("version") {
+            return Err(ConfigError::Parse {
+                source_name: source_name.to_string(),
+                message: "missing key `version` (this suspmu reads `version = 1`)".into(),
+            });
+        }
+        toml::Value::Table(table)
+            .try_into()
+            .map_err(|e: toml::de::Error| ConfigError::Parse {
+                source_name: source_name.to_string(),
+                message: e.to_string().trim_end().to_string(),
+            })
+    }
+
+    /// The resolved configuration as TOML text (every default filled): `manifest.toml`.
+    ///
+    /// # Errors
+    /// The serializer's error (not expected for a validated configuration).
+    pub fn to_toml(&self) -> Result<String, toml::ser::Error> {
+        toml::to_string(self)
+    }
+}
