@@ -18,3 +18,5 @@ pub mod rng;
 pub mod sim;
 pub mod synth;
 pub mod vehicle;
+pub mod cli;
+pub mod design;
