@@ -8,7 +8,9 @@
 //! Data flow (DESIGN.md §1): `config` → `vehicle` → `plant` → `synth` (using `analysis`
 //! for μ) → `reduce` → `sim` → `report`; the orchestration lives in `design` only.
 pub mod analysis;
+pub mod cli;
 pub mod config;
+pub mod design;
 pub mod linalg;
 pub mod lti;
 pub mod plant;
@@ -18,5 +20,3 @@ pub mod rng;
 pub mod sim;
 pub mod synth;
 pub mod vehicle;
-pub mod cli;
-pub mod design;
