@@ -21,8 +21,7 @@ pub const DEFAULT_CONFIG_NAME: &str = "gaspar2003";
 /// Schema version this build reads.
 pub const SCHEMA_VERSION: i64 = 1;
 
-/// Standard gravity used to express accelerations in g [m/s²].
-pub const STANDARD_GRAVITY: f64 = 9.80665;
+pub use crate::plant::STANDARD_GRAVITY;
 
 /// A configuration error: the TOML path (or `<file>`), and the message.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -593,8 +592,8 @@ impl Spec {
         }
         let flexible = FlexibleSpec {
             n_nodes: f.n_nodes,
-            front_overhang: positive("flexible.front_overhang", f.front_overhang)?,
-            rear_overhang: positive("flexible.rear_overhang", f.rear_overhang)?,
+            front_overhang: nonnegative("flexible.front_overhang", f.front_overhang)?,
+            rear_overhang: nonnegative("flexible.rear_overhang", f.rear_overhang)?,
             ei: positive("flexible.ei", f.ei)?,
             modal_damping: nonnegative("flexible.modal_damping", f.modal_damping)?,
         };
@@ -723,7 +722,7 @@ mod tests {
         assert_eq!(spec.weights.w_p[2].num, vec![0.029, 0.029 * 350.0]);
         assert_eq!(spec.weights.w_p[6].num, vec![4e-3]);
         assert_eq!(spec.weights.w_w[1].num, vec![0.03]);
-        assert!((spec.weights.accel_scale - 1.0 / 9.80665).abs() < 1e-15);
+        assert!((spec.weights.accel_scale - 1.0 / 9.81).abs() < 1e-15);
         assert_eq!(
             spec.synthesis.designs,
             vec![DesignMethod::Complex, DesignMethod::Mixed]

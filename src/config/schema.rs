@@ -299,8 +299,8 @@ impl Default for RawFlexible {
         Self {
             n_nodes: 8,
             front_overhang: 0.8,
-            rear_overhang: 1.0,
-            ei: 2.0e6,
+            rear_overhang: 0.9,
+            ei: 7.5e5,
             modal_damping: 0.0,
         }
     }

@@ -248,3 +248,83 @@ mod tests {
         assert!(!dir.path().join("bad.json").exists());
     }
 }
+
+/// Magnitude in dB, `20 log10 |x|`, floored at −400 dB so that an exact zero stays finite.
+pub fn db(mag: f64) -> f64 {
+    20.0 * mag.max(1e-20).log10()
+}
+
+/// Frequency-response table: for each `(prefix, system)`, each named input and each named
+/// output, a column `<prefix>_<input>_to_<output>_db`.
+///
+/// # Errors
+/// [`ResponseError::UnknownSignal`] if a name is not a signal of a system;
+/// [`ResponseError::Lti`] if a response is singular (a pole on the axis).
+pub fn response_table(
+    systems: &[(&str, &crate::lti::StateSpace)],
+    inputs: &[&str],
+    outputs: &[&str],
+    omegas: &[f64],
+) -> Result<Table, ResponseError> {
+    let mut header = vec!["omega_rad_s".to_string()];
+    let mut evaluators = Vec::new();
+    for (prefix, sys) in systems {
+        let find = |names: &[String], n: &str| {
+            names
+                .iter()
+                .position(|x| x == n)
+                .ok_or_else(|| ResponseError::UnknownSignal {
+                    system: prefix.to_string(),
+                    signal: n.to_string(),
+                })
+        };
+        let ins: Vec<usize> = inputs
+            .iter()
+            .map(|n| find(&sys.input_names, n))
+            .collect::<Result<_, _>>()?;
+        let outs: Vec<usize> = outputs
+            .iter()
+            .map(|n| find(&sys.output_names, n))
+            .collect::<Result<_, _>>()?;
+        for i in inputs {
+            for o in outputs {
+                header.push(format!("{prefix}_{i}_to_{o}_db"));
+            }
+        }
+        let sub = sys.select(&ins, &outs)?;
+        evaluators.push(crate::lti::FrequencyEvaluator::new(&sub));
+    }
+    let mut table = Table {
+        header,
+        rows: Vec::with_capacity(omegas.len()),
+    };
+    for &w in omegas {
+        let mut row = vec![w];
+        for ev in &evaluators {
+            let g = ev.eval(w)?;
+            for j in 0..g.ncols() {
+                for i in 0..g.nrows() {
+                    row.push(db(g[(i, j)].norm()));
+                }
+            }
+        }
+        table.rows.push(row);
+    }
+    Ok(table)
+}
+
+/// Failure to tabulate a frequency response.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ResponseError {
+    /// A signal name is not an input or output of the system.
+    #[error("system '{system}' has no signal '{signal}'")]
+    UnknownSignal {
+        /// Column prefix of the system.
+        system: String,
+        /// Missing name.
+        signal: String,
+    },
+    /// Frequency response failure.
+    #[error(transparent)]
+    Lti(#[from] crate::lti::LtiError),
+}
