@@ -1,1 +1,121 @@
 //! Dense linear-algebra kernels: ordered Schur forms, Riccati, Lyapunov and Sylvester equations.
+//!
+//! - [`schur`]: real Schur form with block bookkeeping and reordering by block swaps;
+//! - [`lyap`]: Sylvester `A X + X B = C` and Lyapunov `A X + X Aᵀ + Q = 0` by
+//!   Bartels–Stewart, Gramians and their square-root factors, Hankel singular values;
+//! - [`care`]: the stabilizing solution of the continuous algebraic Riccati equation.
+
+pub mod lyap;
+pub mod schur;
+
+pub use lyap::{
+    controllability_gramian, gramian_factor, hankel_singular_values, lyapunov,
+    observability_gramian, sylvester, GramianFactor,
+};
+pub use schur::{ordered_schur_stable, RealSchur};
+
+/// Errors of the dense kernels.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum LinalgError {
+    /// A matrix that must be square is not.
+    #[error("matrix is {rows}x{cols}, must be square")]
+    NotSquare {
+        /// Rows.
+        rows: usize,
+        /// Columns.
+        cols: usize,
+    },
+    /// Operand dimensions do not agree.
+    #[error("dimension mismatch: {0}")]
+    Dimension(String),
+    /// A matrix entry is NaN or infinite.
+    #[error("non-finite entry in input matrix")]
+    NonFinite,
+    /// The Francis QR iteration of the Schur form did not converge.
+    #[error("real Schur form of a {n}x{n} matrix did not converge")]
+    SchurNoConvergence {
+        /// Dimension.
+        n: usize,
+    },
+    /// Two adjacent Schur blocks could not be swapped stably (nearly equal eigenvalues).
+    #[error("Schur reordering failed at block {index}: eigenvalues too close to separate")]
+    SwapFailed {
+        /// Row index of the block.
+        index: usize,
+    },
+    /// `A X + X B = C` is singular: `A` and `−B` share (nearly) an eigenvalue.
+    #[error("Sylvester/Lyapunov equation is singular: A and -B have a common eigenvalue")]
+    SingularSylvester,
+    /// The residual of a computed solution is far above rounding level.
+    #[error("solution residual {residual:.3e} exceeds tolerance {tol:.3e} (ill-conditioned)")]
+    Residual {
+        /// Relative residual achieved.
+        residual: f64,
+        /// Tolerance.
+        tol: f64,
+    },
+    /// A Gramian was requested for an unstable system.
+    #[error("system is not stable (spectral abscissa {abscissa:.3e}); Gramians do not exist")]
+    Unstable {
+        /// Largest real part of the eigenvalues of A.
+        abscissa: f64,
+    },
+    /// The Hamiltonian has eigenvalues on (or within tolerance of) the imaginary axis.
+    #[error("Hamiltonian has {count} eigenvalue(s) on the imaginary axis (min |Re| {min_re:.3e}): no stabilizing Riccati solution")]
+    ImaginaryAxisEigenvalues {
+        /// Number of eigenvalues within tolerance of the axis.
+        count: usize,
+        /// Smallest `|Re λ|` found.
+        min_re: f64,
+    },
+    /// The stable invariant subspace does not have the dimension `n`.
+    #[error("Hamiltonian stable subspace has dimension {found}, expected {expected}")]
+    StableSubspaceDimension {
+        /// Found dimension.
+        found: usize,
+        /// Expected dimension.
+        expected: usize,
+    },
+    /// `X1` of the stable subspace basis `[X1; X2]` is singular: no stabilizing solution.
+    #[error(
+        "stable subspace basis X1 is singular (rcond {rcond:.3e}): no stabilizing Riccati solution"
+    )]
+    SingularX1 {
+        /// Reciprocal condition number estimate of `X1`.
+        rcond: f64,
+    },
+    /// The computed Riccati solution does not stabilize `A − R X`.
+    #[error("Riccati solution is not stabilizing (closed-loop spectral abscissa {abscissa:.3e})")]
+    NotStabilizing {
+        /// Largest real part of the eigenvalues of `A − R X`.
+        abscissa: f64,
+    },
+}
+
+/// Reciprocal 1-norm condition estimate `1 / (‖M‖₁ ‖M⁻¹‖₁)` together with the inverse, or
+/// `None` if `M` is singular to working precision.
+pub(crate) fn inverse_with_rcond(
+    m: &nalgebra::DMatrix<f64>,
+) -> Option<(nalgebra::DMatrix<f64>, f64)> {
+    let n = m.nrows();
+    if n == 0 {
+        return Some((nalgebra::DMatrix::zeros(0, 0), 1.0));
+    }
+    let inv = m.clone().lu().try_inverse()?;
+    let norm1 = |x: &nalgebra::DMatrix<f64>| {
+        x.column_iter()
+            .map(|c| c.iter().map(|v| v.abs()).sum::<f64>())
+            .fold(0.0, f64::max)
+    };
+    let rcond = 1.0 / (norm1(m) * norm1(&inv));
+    if rcond.is_finite() {
+        Some((inv, rcond))
+    } else {
+        None
+    }
+}
+
+/// `(M + Mᵀ) / 2`.
+pub(crate) fn symmetrize(m: &nalgebra::DMatrix<f64>) -> nalgebra::DMatrix<f64> {
+    (m + m.transpose()) * 0.5
+}

@@ -1,0 +1,434 @@
+//! Sylvester and Lyapunov equations (Bartels–Stewart), Gramians and their factors.
+//!
+//! - Sylvester: `A X + X B = C` (unique solution iff `λ_i(A) + λ_j(B) ≠ 0` for all i, j);
+//! - Lyapunov: `A X + X Aᵀ + Q = 0` (the case `B = Aᵀ`, `C = −Q`, solution symmetric);
+//! - Gramians of a stable `ẋ = A x + B u, y = C x`: controllability `Wc`,
+//!   `A Wc + Wc Aᵀ + B Bᵀ = 0`, and observability `Wo`, `Aᵀ Wo + Wo A + Cᵀ C = 0`;
+//!   the Hankel singular values are `σ_i = sqrt(λ_i(Wc Wo))`.
+//!
+//! Method (Bartels & Stewart 1972): with the real Schur forms `A = U S Uᵀ`, `B = V T Vᵀ`
+//! the equation becomes `S Y + Y T = Uᵀ C V`, `X = U Y Vᵀ`; `Y` is found one 1×1 or 2×2
+//! column block of `T` at a time, each by back substitution over the 1×1/2×2 row blocks
+//! of `S`, where every step is a Sylvester equation of size at most 2×2 solved through its
+//! Kronecker form. For Lyapunov equations one Schur form serves both sides (`T = Sᵀ`,
+//! lower quasi-triangular, processed from the last block). Every solution is checked by
+//! its relative residual `‖A X + X B − C‖_F / ((‖A‖_F + ‖B‖_F) ‖X‖_F + ‖C‖_F)`.
+//!
+//! Gramian factors are symmetric square roots from the eigen-decomposition
+//! `W = V Λ Vᵀ`: eigenvalues below `n·eps·λ_max` (rounding can make them slightly negative)
+//! are dropped, and `L = V_r Λ_r^{1/2}` (n × r) satisfies `W ≈ L Lᵀ`. This is simpler than
+//! Hammarling's direct Cholesky-factor method and as accurate for the large Hankel singular
+//! values; the smallest (below `sqrt(eps)·σ_1`) are not resolved to full relative accuracy.
+//!
+//! References: R. H. Bartels & G. W. Stewart, "Solution of the matrix equation
+//! AX + XB = C", Comm. ACM 15(9), 1972; S. J. Hammarling, "Numerical solution of the stable,
+//! non-negative definite Lyapunov equation", IMA J. Numer. Anal. 2, 1982; K. Zhou,
+//! J. C. Doyle & K. Glover, *Robust and Optimal Control*, 1996, §3.8 and ch. 7.
+
+use super::schur::RealSchur;
+use super::LinalgError;
+use crate::lti::StateSpace;
+use nalgebra::DMatrix;
+
+/// Largest accepted relative residual of a Sylvester/Lyapunov solution (a sanity bound:
+/// Bartels–Stewart is backward stable, so healthy solves sit near `n·eps`).
+pub const SYLVESTER_RESIDUAL_TOL: f64 = 1e-8;
+
+/// Solves the small Sylvester equation `S Z + Z T = R` with `S` p×p, `T` q×q (p, q ≤ 2).
+fn small_sylvester(
+    s: &DMatrix<f64>,
+    t: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+    scale: f64,
+) -> Result<DMatrix<f64>, LinalgError> {
+    let (p, q) = (s.nrows(), t.nrows());
+    if p == 1 && q == 1 {
+        let den = s[(0, 0)] + t[(0, 0)];
+        if den.abs() <= f64::EPSILON * scale {
+            return Err(LinalgError::SingularSylvester);
+        }
+        return Ok(DMatrix::from_element(1, 1, r[(0, 0)] / den));
+    }
+    let mut k = DMatrix::<f64>::zeros(p * q, p * q);
+    for j in 0..q {
+        for i in 0..p {
+            let row = i + j * p;
+            for l in 0..p {
+                k[(row, l + j * p)] += s[(i, l)];
+            }
+            for l in 0..q {
+                k[(row, i + l * p)] += t[(l, j)];
+            }
+        }
+    }
+    let (kinv, rcond) = super::inverse_with_rcond(&k).ok_or(LinalgError::SingularSylvester)?;
+    if rcond <= f64::EPSILON {
+        return Err(LinalgError::SingularSylvester);
+    }
+    let v = DMatrix::from_fn(p * q, 1, |idx, _| r[(idx % p, idx / p)]);
+    let z = kinv * v;
+    Ok(DMatrix::from_fn(p, q, |i, j| z[(i + j * p, 0)]))
+}
+
+fn block_starts(blocks: &[usize]) -> Vec<usize> {
+    let mut out = Vec::with_capacity(blocks.len());
+    let mut k = 0;
+    for &b in blocks {
+        out.push(k);
+        k += b;
+    }
+    out
+}
+
+/// Solves `S Y + Y T = F` with `S` upper quasi-triangular and `T` upper (or, with
+/// `t_upper = false`, lower) quasi-triangular, given their block partitions.
+fn quasi_triangular_sylvester(
+    s: &DMatrix<f64>,
+    s_blocks: &[usize],
+    t: &DMatrix<f64>,
+    t_blocks: &[usize],
+    t_upper: bool,
+    f: &DMatrix<f64>,
+) -> Result<DMatrix<f64>, LinalgError> {
+    let (n, m) = (s.nrows(), t.nrows());
+    let scale = s.norm() + t.norm();
+    let mut y = DMatrix::<f64>::zeros(n, m);
+    let s_starts = block_starts(s_blocks);
+    let t_starts = block_starts(t_blocks);
+    let order: Vec<usize> = if t_upper {
+        (0..t_blocks.len()).collect()
+    } else {
+        (0..t_blocks.len()).rev().collect()
+    };
+    for jb in order {
+        let (j, q) = (t_starts[jb], t_blocks[jb]);
+        // Columns not yet solved are zero in y, so y * T[:, j..j+q] only sums solved ones.
+        let rhs = f.columns(j, q) - &y * t.columns(j, q);
+        let tjj = t.view((j, j), (q, q)).into_owned();
+        let mut yj = DMatrix::<f64>::zeros(n, q);
+        for ib in (0..s_blocks.len()).rev() {
+            let (i, p) = (s_starts[ib], s_blocks[ib]);
+            let r = rhs.rows(i, p) - s.rows(i, p) * &yj;
+            let sii = s.view((i, i), (p, p)).into_owned();
+            let z = small_sylvester(&sii, &tjj, &r, scale)?;
+            yj.rows_mut(i, p).copy_from(&z);
+        }
+        y.columns_mut(j, q).copy_from(&yj);
+    }
+    Ok(y)
+}
+
+fn relative_residual(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    c: &DMatrix<f64>,
+    x: &DMatrix<f64>,
+) -> f64 {
+    let r = a * x + x * b - c;
+    let den = (a.norm() + b.norm()) * x.norm() + c.norm();
+    if den == 0.0 {
+        0.0
+    } else {
+        r.norm() / den
+    }
+}
+
+fn check_residual(residual: f64) -> Result<(), LinalgError> {
+    if residual.is_finite() && residual <= SYLVESTER_RESIDUAL_TOL {
+        Ok(())
+    } else {
+        Err(LinalgError::Residual {
+            residual,
+            tol: SYLVESTER_RESIDUAL_TOL,
+        })
+    }
+}
+
+/// Solves the Sylvester equation `A X + X B = C` (`A` n×n, `B` m×m, `C` n×m).
+///
+/// # Errors
+/// [`LinalgError::Dimension`] / [`LinalgError::NotSquare`] / [`LinalgError::NonFinite`] on
+/// bad input; [`LinalgError::SingularSylvester`] if `A` and `−B` share an eigenvalue;
+/// [`LinalgError::Residual`] if the residual check fails; Schur failures as in
+/// [`RealSchur::new`].
+pub fn sylvester(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    c: &DMatrix<f64>,
+) -> Result<DMatrix<f64>, LinalgError> {
+    if c.nrows() != a.nrows() || c.ncols() != b.nrows() {
+        return Err(LinalgError::Dimension(format!(
+            "sylvester: A {}x{}, B {}x{}, C {}x{}",
+            a.nrows(),
+            a.ncols(),
+            b.nrows(),
+            b.ncols(),
+            c.nrows(),
+            c.ncols()
+        )));
+    }
+    if !c.iter().all(|x| x.is_finite()) {
+        return Err(LinalgError::NonFinite);
+    }
+    let sa = RealSchur::new(a)?;
+    let sb = RealSchur::new(b)?;
+    let f = sa.q.transpose() * c * &sb.q;
+    let y = quasi_triangular_sylvester(&sa.t, &sa.blocks, &sb.t, &sb.blocks, true, &f)?;
+    let x = &sa.q * y * sb.q.transpose();
+    check_residual(relative_residual(a, b, c, &x))?;
+    Ok(x)
+}
+
+/// Solves the Lyapunov equation `A X + X Aᵀ + Q = 0` for symmetric `Q`; the returned `X`
+/// is symmetric. If `A` is stable and `Q ≥ 0` then `X ≥ 0`.
+///
+/// # Errors
+/// As [`sylvester`]; [`LinalgError::SingularSylvester`] if `λ_i(A) + λ_j(A) = 0` for some
+/// pair (for example an eigenvalue on the imaginary axis).
+pub fn lyapunov(a: &DMatrix<f64>, q: &DMatrix<f64>) -> Result<DMatrix<f64>, LinalgError> {
+    let n = a.nrows();
+    if q.nrows() != n || q.ncols() != n {
+        return Err(LinalgError::Dimension(format!(
+            "lyapunov: A {}x{}, Q {}x{}",
+            a.nrows(),
+            a.ncols(),
+            q.nrows(),
+            q.ncols()
+        )));
+    }
+    if !q.iter().all(|x| x.is_finite()) {
+        return Err(LinalgError::NonFinite);
+    }
+    let sa = RealSchur::new(a)?;
+    lyapunov_with_schur(a, &sa, q)
+}
+
+/// Lyapunov solve reusing a real Schur form of `A`.
+pub(crate) fn lyapunov_with_schur(
+    a: &DMatrix<f64>,
+    sa: &RealSchur,
+    q: &DMatrix<f64>,
+) -> Result<DMatrix<f64>, LinalgError> {
+    let f = -(sa.q.transpose() * q * &sa.q);
+    let st = sa.t.transpose();
+    let y = quasi_triangular_sylvester(&sa.t, &sa.blocks, &st, &sa.blocks, false, &f)?;
+    let x = super::symmetrize(&(&sa.q * y * sa.q.transpose()));
+    check_residual(relative_residual(a, &a.transpose(), &(-q), &x))?;
+    Ok(x)
+}
+
+fn stable_schur(a: &DMatrix<f64>) -> Result<RealSchur, LinalgError> {
+    let s = RealSchur::new(a)?;
+    let abscissa = s
+        .eigenvalues()
+        .iter()
+        .map(|l| l.re)
+        .fold(f64::NEG_INFINITY, f64::max);
+    if abscissa >= 0.0 {
+        return Err(LinalgError::Unstable { abscissa });
+    }
+    Ok(s)
+}
+
+/// Controllability Gramian `Wc = ∫ e^{At} B Bᵀ e^{Aᵀt} dt`, the solution of
+/// `A Wc + Wc Aᵀ + B Bᵀ = 0`.
+///
+/// # Errors
+/// [`LinalgError::Unstable`] if `A` has an eigenvalue with `Re λ ≥ 0`; otherwise as
+/// [`lyapunov`].
+pub fn controllability_gramian(sys: &StateSpace) -> Result<DMatrix<f64>, LinalgError> {
+    let s = stable_schur(&sys.a)?;
+    lyapunov_with_schur(&sys.a, &s, &(&sys.b * sys.b.transpose()))
+}
+
+/// Observability Gramian `Wo = ∫ e^{Aᵀt} Cᵀ C e^{At} dt`, the solution of
+/// `Aᵀ Wo + Wo A + Cᵀ C = 0`.
+///
+/// # Errors
+/// As [`controllability_gramian`].
+pub fn observability_gramian(sys: &StateSpace) -> Result<DMatrix<f64>, LinalgError> {
+    let at = sys.a.transpose();
+    let s = stable_schur(&at)?;
+    lyapunov_with_schur(&at, &s, &(sys.c.transpose() * &sys.c))
+}
+
+/// A symmetric square-root factor `W ≈ L Lᵀ` of a positive semidefinite matrix.
+#[derive(Debug, Clone)]
+pub struct GramianFactor {
+    /// Factor, `n × r` with `r` the numerical rank.
+    pub l: DMatrix<f64>,
+    /// Eigenvalues of `W` kept (descending).
+    pub eigenvalues: Vec<f64>,
+    /// Number of eigenvalues dropped as numerically zero (or negative by rounding).
+    pub dropped: usize,
+}
+
+/// Symmetric square-root factor of a positive semidefinite `W`: eigenvalues below
+/// `n·eps·λ_max` are treated as zero and dropped, so `L` has full column rank.
+///
+/// # Errors
+/// [`LinalgError::NotSquare`], [`LinalgError::NonFinite`].
+pub fn gramian_factor(w: &DMatrix<f64>) -> Result<GramianFactor, LinalgError> {
+    let n = w.nrows();
+    if w.ncols() != n {
+        return Err(LinalgError::NotSquare {
+            rows: n,
+            cols: w.ncols(),
+        });
+    }
+    if !w.iter().all(|x| x.is_finite()) {
+        return Err(LinalgError::NonFinite);
+    }
+    if n == 0 {
+        return Ok(GramianFactor {
+            l: DMatrix::zeros(0, 0),
+            eigenvalues: Vec::new(),
+            dropped: 0,
+        });
+    }
+    let eig = nalgebra::linalg::SymmetricEigen::new(super::symmetrize(w));
+    let mut idx: Vec<usize> = (0..n).collect();
+    idx.sort_by(|&i, &j| eig.eigenvalues[j].total_cmp(&eig.eigenvalues[i]));
+    let lmax = eig.eigenvalues[idx[0]].max(0.0);
+    let cut = n as f64 * f64::EPSILON * lmax;
+    let keep: Vec<usize> = idx
+        .iter()
+        .copied()
+        .filter(|&i| eig.eigenvalues[i] > cut)
+        .collect();
+    let mut l = DMatrix::<f64>::zeros(n, keep.len());
+    for (c, &i) in keep.iter().enumerate() {
+        let s = eig.eigenvalues[i].sqrt();
+        l.column_mut(c).copy_from(&(eig.eigenvectors.column(i) * s));
+    }
+    Ok(GramianFactor {
+        l,
+        eigenvalues: keep.iter().map(|&i| eig.eigenvalues[i]).collect(),
+        dropped: n - keep.len(),
+    })
+}
+
+/// Hankel singular values of a stable system, descending: the singular values of
+/// `Loᵀ Lc` with `Wc = Lc Lcᵀ`, `Wo = Lo Loᵀ` (so `σ_i² = λ_i(Wc Wo)`). Values lost in the
+/// rank clip of the factors are returned as zeros, so the length is always `n`.
+///
+/// # Errors
+/// As [`controllability_gramian`].
+pub fn hankel_singular_values(sys: &StateSpace) -> Result<Vec<f64>, LinalgError> {
+    let n = sys.nstates();
+    let lc = gramian_factor(&controllability_gramian(sys)?)?;
+    let lo = gramian_factor(&observability_gramian(sys)?)?;
+    let m = lo.l.transpose() * &lc.l;
+    let mut sv: Vec<f64> = if m.nrows() == 0 || m.ncols() == 0 {
+        Vec::new()
+    } else {
+        m.singular_values().iter().copied().collect()
+    };
+    sv.sort_by(|a, b| b.total_cmp(a));
+    sv.resize(n, 0.0);
+    Ok(sv)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rng::SplitMix64;
+
+    fn random(r: &mut SplitMix64, n: usize, m: usize) -> DMatrix<f64> {
+        DMatrix::from_fn(n, m, |_, _| r.normal())
+    }
+
+    fn stable(r: &mut SplitMix64, n: usize) -> DMatrix<f64> {
+        let a = random(r, n, n);
+        let shift = RealSchur::new(&a)
+            .unwrap()
+            .eigenvalues()
+            .iter()
+            .map(|l| l.re)
+            .fold(f64::NEG_INFINITY, f64::max);
+        a - DMatrix::identity(n, n) * (shift + 0.5)
+    }
+
+    #[test]
+    fn sylvester_residual_random() {
+        let mut r = SplitMix64::new(11);
+        for &(n, m) in &[(1, 1), (3, 5), (12, 7), (40, 30)] {
+            let a = random(&mut r, n, n);
+            let b = random(&mut r, m, m) + DMatrix::identity(m, m) * 10.0;
+            let c = random(&mut r, n, m);
+            let x = sylvester(&a, &b, &c).unwrap();
+            let res = relative_residual(&a, &b, &c, &x);
+            assert!(
+                res <= 10.0 * f64::EPSILON * (n + m) as f64,
+                "residual {res:e}"
+            );
+        }
+    }
+
+    #[test]
+    fn lyapunov_residual_and_psd() {
+        let mut r = SplitMix64::new(5);
+        for &n in &[1usize, 2, 9, 35, 80] {
+            let a = stable(&mut r, n);
+            let b = random(&mut r, n, 2);
+            let q = &b * b.transpose();
+            let x = lyapunov(&a, &q).unwrap();
+            let res = relative_residual(&a, &a.transpose(), &(-&q), &x);
+            assert!(res <= 10.0 * f64::EPSILON * n as f64, "residual {res:e}");
+            let min_eig = x.clone().symmetric_eigenvalues().min();
+            assert!(min_eig >= -1e-12 * x.norm());
+        }
+    }
+
+    #[test]
+    fn singular_sylvester_is_an_error() {
+        let a = DMatrix::from_row_slice(2, 2, &[1.0, 0.0, 0.0, 2.0]);
+        let b = DMatrix::from_row_slice(1, 1, &[-2.0]);
+        let c = DMatrix::from_element(2, 1, 1.0);
+        assert_eq!(sylvester(&a, &b, &c), Err(LinalgError::SingularSylvester));
+    }
+
+    #[test]
+    fn gramians_and_hankel_values() {
+        let mut r = SplitMix64::new(99);
+        let n = 10;
+        let a = stable(&mut r, n);
+        let sys = StateSpace::new(
+            a.clone(),
+            random(&mut r, n, 2),
+            random(&mut r, 3, n),
+            DMatrix::zeros(3, 2),
+        )
+        .unwrap();
+        let wc = controllability_gramian(&sys).unwrap();
+        let wo = observability_gramian(&sys).unwrap();
+        let rc = &a * &wc + &wc * a.transpose() + &sys.b * sys.b.transpose();
+        let ro = a.transpose() * &wo + &wo * &a + sys.c.transpose() * &sys.c;
+        assert!(rc.norm() <= 1e-12 * (a.norm() * wc.norm() + 1.0));
+        assert!(ro.norm() <= 1e-12 * (a.norm() * wo.norm() + 1.0));
+        let f = gramian_factor(&wc).unwrap();
+        assert!((&f.l * f.l.transpose() - &wc).norm() <= 1e-12 * wc.norm());
+        // σ_i² are the eigenvalues of Wc Wo; check them against the characteristic
+        // identity trace(Wc Wo) = Σ σ_i² and against invariance under a similarity.
+        let hsv = hankel_singular_values(&sys).unwrap();
+        let tr = (&wc * &wo).trace();
+        let s2: f64 = hsv.iter().map(|s| s * s).sum();
+        assert!((tr - s2).abs() <= 1e-10 * tr);
+        let t = random(&mut r, n, n) + DMatrix::identity(n, n) * 4.0;
+        let hsv2 = hankel_singular_values(&sys.similarity(&t).unwrap()).unwrap();
+        for (x, y) in hsv.iter().zip(&hsv2) {
+            assert!((x - y).abs() <= 1e-8 * hsv[0], "{x} vs {y}");
+        }
+        let unstable = StateSpace::new(
+            DMatrix::identity(2, 2),
+            DMatrix::zeros(2, 1),
+            DMatrix::zeros(1, 2),
+            DMatrix::zeros(1, 1),
+        )
+        .unwrap();
+        assert!(matches!(
+            controllability_gramian(&unstable),
+            Err(LinalgError::Unstable { .. })
+        ));
+    }
+}

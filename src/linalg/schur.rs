@@ -1,0 +1,362 @@
+//! Real Schur form with 1×1/2×2 block bookkeeping, and its reordering.
+//!
+//! For a real square `M` the real Schur form is `M = Q T Qᵀ` with `Q` orthogonal and `T`
+//! upper quasi-triangular: 1×1 diagonal blocks carry real eigenvalues, 2×2 blocks carry
+//! complex-conjugate pairs. [`RealSchur::new`] takes nalgebra's Francis QR result, splits
+//! any 2×2 block whose eigenvalues are real (so that every 2×2 block holds a complex pair)
+//! and records the block partition. [`RealSchur::reorder`] then moves the blocks whose
+//! eigenvalues satisfy a predicate to the top-left by swapping adjacent blocks, which
+//! yields an orthonormal basis `Q[:, ..k]` of the invariant subspace of those eigenvalues.
+//!
+//! Swapping adjacent blocks `[T11 T12; 0 T22]` (sizes `p`, `q`) solves the small Sylvester
+//! equation `T11 X − X T22 = −T12`, so that the columns of `[X; I]` span the invariant
+//! subspace of `T22`; an orthogonal `G` from the QR factorization of `[X; I]` gives
+//! `Gᵀ [T11 T12; 0 T22] G = [T22' *; E T11']`, and the swap is accepted only if
+//! `‖E‖` is at the level of rounding (`≤ 100·eps·‖T‖`), exactly as the direct swapping
+//! of Bai & Demmel.
+//!
+//! References: Z. Bai & J. W. Demmel, "On swapping diagonal blocks in real Schur form",
+//! Linear Algebra Appl. 186 (1993) 73–95; G. H. Golub & C. F. Van Loan, *Matrix
+//! Computations*, 4th ed., §7.6.2 (ordering the Schur form), §7.4.1.
+
+use super::LinalgError;
+use nalgebra::DMatrix;
+use num_complex::Complex64;
+
+/// Maximum Francis QR sweeps per eigenvalue passed to nalgebra.
+const SCHUR_MAX_ITER_PER_DIM: usize = 60;
+
+/// A real Schur decomposition `M = Q T Qᵀ` with its diagonal-block partition.
+#[derive(Debug, Clone)]
+pub struct RealSchur {
+    /// Orthogonal factor.
+    pub q: DMatrix<f64>,
+    /// Upper quasi-triangular factor; every 2×2 diagonal block holds a complex pair.
+    pub t: DMatrix<f64>,
+    /// Block sizes (1 or 2) from the top-left corner down.
+    pub blocks: Vec<usize>,
+}
+
+/// Eigenvalue(s) of a 1×1 or 2×2 diagonal block starting at `k`.
+fn block_eigs(t: &DMatrix<f64>, k: usize, size: usize) -> (Complex64, Complex64) {
+    if size == 1 {
+        let l = Complex64::new(t[(k, k)], 0.0);
+        return (l, l);
+    }
+    let (a, b, c, d) = (t[(k, k)], t[(k, k + 1)], t[(k + 1, k)], t[(k + 1, k + 1)]);
+    let half_tr = 0.5 * (a + d);
+    let disc = 0.25 * (a - d) * (a - d) + b * c;
+    if disc >= 0.0 {
+        let s = disc.sqrt();
+        (
+            Complex64::new(half_tr + s, 0.0),
+            Complex64::new(half_tr - s, 0.0),
+        )
+    } else {
+        let s = (-disc).sqrt();
+        (Complex64::new(half_tr, s), Complex64::new(half_tr, -s))
+    }
+}
+
+/// Applies the plane rotation `[c s; -s c]` acting on coordinates `i`, `i+1` as a
+/// similarity `T ← Gᵀ T G`, `Q ← Q G`.
+fn rotate(t: &mut DMatrix<f64>, q: &mut DMatrix<f64>, i: usize, c: f64, s: f64) {
+    let n = t.nrows();
+    for j in 0..n {
+        let (x, y) = (t[(i, j)], t[(i + 1, j)]);
+        t[(i, j)] = c * x - s * y;
+        t[(i + 1, j)] = s * x + c * y;
+    }
+    for r in 0..n {
+        let (x, y) = (t[(r, i)], t[(r, i + 1)]);
+        t[(r, i)] = c * x - s * y;
+        t[(r, i + 1)] = s * x + c * y;
+        let (x, y) = (q[(r, i)], q[(r, i + 1)]);
+        q[(r, i)] = c * x - s * y;
+        q[(r, i + 1)] = s * x + c * y;
+    }
+}
+
+impl RealSchur {
+    /// Real Schur decomposition of `m`.
+    ///
+    /// # Errors
+    /// [`LinalgError::NotSquare`], [`LinalgError::NonFinite`], or
+    /// [`LinalgError::SchurNoConvergence`] if the QR iteration does not converge.
+    pub fn new(m: &DMatrix<f64>) -> Result<Self, LinalgError> {
+        let n = m.nrows();
+        if m.ncols() != n {
+            return Err(LinalgError::NotSquare {
+                rows: n,
+                cols: m.ncols(),
+            });
+        }
+        if !m.iter().all(|x| x.is_finite()) {
+            return Err(LinalgError::NonFinite);
+        }
+        if n == 0 {
+            return Ok(Self {
+                q: DMatrix::zeros(0, 0),
+                t: DMatrix::zeros(0, 0),
+                blocks: Vec::new(),
+            });
+        }
+        let schur = nalgebra::linalg::Schur::try_new(
+            m.clone(),
+            f64::EPSILON,
+            SCHUR_MAX_ITER_PER_DIM * n.max(10),
+        )
+        .ok_or(LinalgError::SchurNoConvergence { n })?;
+        let (mut q, mut t) = schur.unpack();
+        let scale = t.norm().max(f64::MIN_POSITIVE);
+        let mut blocks = Vec::with_capacity(n);
+        let mut k = 0;
+        while k < n {
+            if k + 1 == n || t[(k + 1, k)].abs() <= f64::EPSILON * scale {
+                if k + 1 < n {
+                    t[(k + 1, k)] = 0.0;
+                }
+                blocks.push(1);
+                k += 1;
+                continue;
+            }
+            let (l1, _) = block_eigs(&t, k, 2);
+            if l1.im != 0.0 {
+                blocks.push(2);
+                k += 2;
+                continue;
+            }
+            // Real pair in a 2×2 block: rotate an eigenvector of l1 onto e1.
+            let (a, b, c) = (t[(k, k)], t[(k, k + 1)], t[(k + 1, k)]);
+            let (mut v1, mut v2) = if b.abs() >= c.abs() {
+                (b, l1.re - a)
+            } else {
+                (l1.re - t[(k + 1, k + 1)], c)
+            };
+            let nv = v1.hypot(v2);
+            if nv == 0.0 {
+                v1 = 1.0;
+                v2 = 0.0;
+            } else {
+                v1 /= nv;
+                v2 /= nv;
+            }
+            // G = [v1 -v2; v2 v1] has first column v.
+            rotate(&mut t, &mut q, k, v1, -v2);
+            t[(k + 1, k)] = 0.0;
+            blocks.push(1);
+            blocks.push(1);
+            k += 2;
+        }
+        for j in 0..n {
+            for i in (j + 2)..n {
+                t[(i, j)] = 0.0;
+            }
+        }
+        Ok(Self { q, t, blocks })
+    }
+
+    /// Eigenvalues in the order of the diagonal blocks (pairs as `λ`, `λ̄`).
+    pub fn eigenvalues(&self) -> Vec<Complex64> {
+        let mut out = Vec::with_capacity(self.t.nrows());
+        let mut k = 0;
+        for &s in &self.blocks {
+            let (l1, l2) = block_eigs(&self.t, k, s);
+            out.push(l1);
+            if s == 2 {
+                out.push(l2);
+            }
+            k += s;
+        }
+        out
+    }
+
+    /// Moves every block whose eigenvalue satisfies `select` to the top-left, keeping the
+    /// relative order within each group. Returns the number of leading eigenvalues
+    /// (counting a complex pair as two) that satisfy `select`.
+    ///
+    /// # Errors
+    /// [`LinalgError::SwapFailed`] if a swap would perturb `T` by more than rounding
+    /// (eigenvalues of two adjacent blocks too close to be separated).
+    pub fn reorder<F: Fn(Complex64) -> bool>(&mut self, select: F) -> Result<usize, LinalgError> {
+        let nb = self.blocks.len();
+        let mut starts = Vec::with_capacity(nb);
+        let mut k = 0;
+        for &s in &self.blocks {
+            starts.push(k);
+            k += s;
+        }
+        let sel: Vec<bool> = self
+            .blocks
+            .iter()
+            .zip(&starts)
+            .map(|(&s, &st)| select(block_eigs(&self.t, st, s).0))
+            .collect();
+        // Work on a list of (size, selected) and bubble selected blocks upwards.
+        let mut list: Vec<(usize, bool)> = self.blocks.iter().copied().zip(sel).collect();
+        let mut target = 0usize; // first block index not yet occupied by a selected block
+        for idx in 0..nb {
+            if !list[idx].1 {
+                continue;
+            }
+            let mut cur = idx;
+            while cur > target {
+                let pos: usize = list[..cur - 1].iter().map(|b| b.0).sum();
+                let (p, qs) = (list[cur - 1].0, list[cur].0);
+                self.swap(pos, p, qs)?;
+                list.swap(cur - 1, cur);
+                cur -= 1;
+            }
+            target += 1;
+        }
+        self.blocks = list.iter().map(|b| b.0).collect();
+        Ok(list.iter().filter(|b| b.1).map(|b| b.0).sum())
+    }
+
+    /// Swaps the adjacent diagonal blocks of sizes `p` (at `k`) and `q` (at `k + p`).
+    fn swap(&mut self, k: usize, p: usize, q: usize) -> Result<(), LinalgError> {
+        let n = self.t.nrows();
+        let m = p + q;
+        let tnorm = self.t.norm();
+        let t11 = self.t.view((k, k), (p, p)).into_owned();
+        let t12 = self.t.view((k, k + p), (p, q)).into_owned();
+        let t22 = self.t.view((k + p, k + p), (q, q)).into_owned();
+        // Solve T11 X − X T22 = −T12 via the Kronecker form (at most 4×4).
+        let mut kron = DMatrix::<f64>::zeros(p * q, p * q);
+        for j in 0..q {
+            for i in 0..p {
+                let row = i + j * p;
+                for l in 0..p {
+                    kron[(row, l + j * p)] += t11[(i, l)];
+                }
+                for l in 0..q {
+                    kron[(row, i + l * p)] -= t22[(l, j)];
+                }
+            }
+        }
+        let rhs = DMatrix::from_fn(p * q, 1, |r, _| -t12[(r % p, r / p)]);
+        let x = kron
+            .lu()
+            .solve(&rhs)
+            .ok_or(LinalgError::SwapFailed { index: k })?;
+        // Basis [X; I] completed to a square nonsingular matrix, then orthogonalized.
+        let mut basis = DMatrix::<f64>::zeros(m, m);
+        for j in 0..q {
+            for i in 0..p {
+                basis[(i, j)] = x[(i + j * p, 0)];
+            }
+            basis[(p + j, j)] = 1.0;
+        }
+        for i in 0..p {
+            basis[(i, q + i)] = 1.0;
+        }
+        let g = basis.qr().q();
+        let rows = self.t.rows(k, m).into_owned();
+        self.t.rows_mut(k, m).copy_from(&(g.transpose() * rows));
+        let cols = self.t.columns(k, m).into_owned();
+        self.t.columns_mut(k, m).copy_from(&(cols * &g));
+        let qc = self.q.columns(k, m).into_owned();
+        self.q.columns_mut(k, m).copy_from(&(qc * &g));
+        let e = self.t.view((k + q, k), (p, q)).norm();
+        if e > 100.0 * f64::EPSILON * tnorm.max(f64::MIN_POSITIVE) {
+            return Err(LinalgError::SwapFailed { index: k });
+        }
+        self.t.view_mut((k + q, k), (p, q)).fill(0.0);
+        for j in k..(k + m).min(n) {
+            for i in (j + 2)..(k + m) {
+                self.t[(i, j)] = 0.0;
+            }
+        }
+        if q == 1 {
+            self.t[(k + 1, k)] = 0.0;
+        }
+        if p == 1 && k + q < n && k + q > 0 {
+            self.t[(k + q, k + q - 1)] = 0.0;
+        }
+        Ok(())
+    }
+}
+
+/// Ordered real Schur form `M = Q T Qᵀ` with the eigenvalues of negative real part
+/// (strictly below `-tol`) first. Returns the decomposition and the dimension of the
+/// stable invariant subspace, spanned by `Q[:, ..k]`.
+///
+/// # Errors
+/// As [`RealSchur::new`] and [`RealSchur::reorder`].
+pub fn ordered_schur_stable(m: &DMatrix<f64>, tol: f64) -> Result<(RealSchur, usize), LinalgError> {
+    let mut s = RealSchur::new(m)?;
+    let k = s.reorder(|l| l.re < -tol)?;
+    Ok((s, k))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rng::SplitMix64;
+
+    fn random(seed: u64, n: usize) -> DMatrix<f64> {
+        let mut r = SplitMix64::new(seed);
+        DMatrix::from_fn(n, n, |_, _| r.normal())
+    }
+
+    fn check(m: &DMatrix<f64>, s: &RealSchur) {
+        let n = m.nrows();
+        let tol = 50.0 * f64::EPSILON * n as f64 * m.norm();
+        let back = &s.q * &s.t * s.q.transpose();
+        assert!((back - m).norm() <= tol, "Q T Qᵀ ≠ M");
+        let orth = s.q.transpose() * &s.q - DMatrix::identity(n, n);
+        assert!(orth.norm() <= 50.0 * f64::EPSILON * n as f64);
+        let mut k = 0;
+        for &b in &s.blocks {
+            for j in 0..(k + b).min(n) {
+                for i in (k + b)..n {
+                    assert_eq!(s.t[(i, j)], 0.0);
+                }
+            }
+            k += b;
+        }
+    }
+
+    #[test]
+    fn reorder_stable_first_random() {
+        for seed in 0..10u64 {
+            let n = 5 + (seed as usize * 7) % 30;
+            let m = random(seed, n);
+            let ev0 = nalgebra::linalg::Schur::new(m.clone()).complex_eigenvalues();
+            let (s, k) = ordered_schur_stable(&m, 0.0).unwrap();
+            check(&m, &s);
+            let ev = s.eigenvalues();
+            let nstable = ev0.iter().filter(|l| l.re < 0.0).count();
+            assert_eq!(k, nstable);
+            assert!(ev[..k].iter().all(|l| l.re < 0.0));
+            assert!(ev[k..].iter().all(|l| l.re >= 0.0));
+            // Same spectrum after reordering.
+            for l in ev0.iter() {
+                let d = ev
+                    .iter()
+                    .map(|e| (e - l).norm())
+                    .fold(f64::INFINITY, f64::min);
+                assert!(d <= 1e-10 * m.norm(), "eigenvalue {l} lost ({d:e})");
+            }
+            // Q[:, ..k] spans an invariant subspace: M Q1 = Q1 T11.
+            let q1 = s.q.columns(0, k).into_owned();
+            let t11 = s.t.view((0, 0), (k, k)).into_owned();
+            let r = &m * &q1 - &q1 * t11;
+            assert!(r.norm() <= 1e-12 * n as f64 * m.norm());
+        }
+    }
+
+    #[test]
+    fn splits_real_pairs_and_handles_small() {
+        let m = DMatrix::from_row_slice(2, 2, &[1.0, 2.0, 3.0, -4.0]);
+        let s = RealSchur::new(&m).unwrap();
+        assert_eq!(s.blocks, vec![1, 1]);
+        check(&m, &s);
+        let e = DMatrix::<f64>::zeros(0, 0);
+        assert_eq!(ordered_schur_stable(&e, 0.0).unwrap().1, 0);
+        assert!(matches!(
+            RealSchur::new(&DMatrix::zeros(2, 3)),
+            Err(LinalgError::NotSquare { .. })
+        ));
+    }
+}
