@@ -5,9 +5,11 @@
 //!   Bartels–Stewart, Gramians and their square-root factors, Hankel singular values;
 //! - [`care`]: the stabilizing solution of the continuous algebraic Riccati equation.
 
+pub mod care;
 pub mod lyap;
 pub mod schur;
 
+pub use care::{care, care_with, CareOptions, CareSolution};
 pub use lyap::{
     controllability_gramian, gramian_factor, hankel_singular_values, lyapunov,
     observability_gramian, sylvester, GramianFactor,

@@ -1,0 +1,385 @@
+//! Stabilizing solution of the continuous algebraic Riccati equation.
+//!
+//! Solves
+//!
+//! ```text
+//!   Aᵀ X + X A − X R X + Q = 0,     R = Rᵀ, Q = Qᵀ (either may be indefinite),
+//! ```
+//!
+//! for the unique symmetric `X` with `A − R X` stable, when it exists. With the
+//! Hamiltonian `H = [A −R; −Q −Aᵀ]`, `H [I; X] = [I; X] (A − R X)`, so `X = X2 X1⁻¹` where
+//! the columns of `[X1; X2]` span the stable invariant subspace of `H`. A stabilizing
+//! solution exists iff `H` has no eigenvalue on the imaginary axis and `X1` is
+//! nonsingular (Zhou, Doyle & Glover 1996, §13.2, "X ∈ dom(Ric)").
+//!
+//! Method (Laub 1979): symplectic diagonal scaling `D` (powers of 2, so exact) of the
+//! Hamiltonian and a scalar scaling balancing `‖Q‖` against `‖R‖`; real Schur form of `H`,
+//! reordered by block swaps so the stable eigenvalues come first ([`super::schur`]);
+//! `X = X2 X1⁻¹` from the orthonormal basis — no Hamiltonian eigenvectors are used; then
+//! one Newton (Kleinman) step `(A − R X)ᵀ Δ + Δ (A − R X) = −Res(X)`, kept only if it
+//! lowers the residual. The result is checked for residual, symmetry and stability.
+//!
+//! Errors: eigenvalues within `axis_tol·‖H‖` of the imaginary axis, a stable subspace of
+//! the wrong dimension, a singular `X1` (rcond below `x1_rcond_min`), a solution that does
+//! not stabilize `A − R X`, or a residual above `residual_tol` — each its own
+//! [`LinalgError`] variant.
+//!
+//! References: A. J. Laub, "A Schur method for solving algebraic Riccati equations",
+//! IEEE Trans. Automat. Control 24(6), 1979; D. L. Kleinman, "On an iterative technique
+//! for Riccati equation computations", IEEE TAC 13(1), 1968; P. Benner, "Symplectic
+//! balancing of Hamiltonian matrices", SIAM J. Sci. Comput. 22(5), 2001.
+
+use super::lyap::lyapunov;
+use super::schur::ordered_schur_stable;
+use super::{inverse_with_rcond, symmetrize, LinalgError};
+use nalgebra::{DMatrix, DVector};
+
+/// Default relative distance of a Hamiltonian eigenvalue to the imaginary axis below which
+/// it counts as on the axis (relative to `‖H‖_F`).
+pub const CARE_AXIS_TOL: f64 = 1e-10;
+/// Default smallest accepted reciprocal condition number of `X1`.
+pub const CARE_X1_RCOND_MIN: f64 = 1e3 * f64::EPSILON;
+/// Default largest accepted relative residual.
+pub const CARE_RESIDUAL_TOL: f64 = 1e-8;
+/// Sweeps of the symplectic balancing.
+const BALANCE_SWEEPS: usize = 6;
+
+/// Settings of [`care_with`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CareOptions {
+    /// Relative distance to the imaginary axis treated as "on the axis".
+    pub axis_tol: f64,
+    /// Smallest accepted reciprocal condition number of `X1`.
+    pub x1_rcond_min: f64,
+    /// Largest accepted relative residual (see [`CareSolution::residual`]).
+    pub residual_tol: f64,
+    /// Apply symplectic diagonal balancing and scalar scaling before the Schur step.
+    pub balance: bool,
+    /// Apply one Newton (Kleinman) refinement step.
+    pub refine: bool,
+}
+
+impl Default for CareOptions {
+    fn default() -> Self {
+        Self {
+            axis_tol: CARE_AXIS_TOL,
+            x1_rcond_min: CARE_X1_RCOND_MIN,
+            residual_tol: CARE_RESIDUAL_TOL,
+            balance: true,
+            refine: true,
+        }
+    }
+}
+
+/// Stabilizing Riccati solution with its diagnostics.
+#[derive(Debug, Clone)]
+pub struct CareSolution {
+    /// The symmetric stabilizing solution `X`.
+    pub x: DMatrix<f64>,
+    /// Relative residual `‖Aᵀ X + X A − X R X + Q‖_F / (‖Q‖_F + 2‖A‖_F‖X‖_F + ‖R‖_F‖X‖_F²)`.
+    pub residual: f64,
+    /// Relative asymmetry `‖X2 X1⁻¹ − (X2 X1⁻¹)ᵀ‖_F / ‖X‖_F` before symmetrization.
+    pub asymmetry: f64,
+    /// Reciprocal condition number of `X1` (of the scaled problem).
+    pub rcond_x1: f64,
+    /// Spectral abscissa of `A − R X` (negative).
+    pub closed_loop_abscissa: f64,
+    /// Smallest `|Re λ(H)| / ‖H‖_F` (distance of the spectrum to the imaginary axis).
+    pub axis_distance: f64,
+    /// Whether the Newton refinement step was accepted.
+    pub refined: bool,
+}
+
+fn residual_of(
+    a: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    x: &DMatrix<f64>,
+) -> (DMatrix<f64>, f64) {
+    let xa = x * a;
+    let res = xa.transpose() + &xa - x * r * x + q;
+    let xn = x.norm();
+    let den = q.norm() + 2.0 * a.norm() * xn + r.norm() * xn * xn;
+    let rel = if den == 0.0 { 0.0 } else { res.norm() / den };
+    (res, rel)
+}
+
+/// Symplectic diagonal scaling `d` (powers of 2) equalizing, per index `i`, the norms of
+/// what `d_i` multiplies (column `i` of `A`, row `i` of `Q`) and divides (row `i` of `A`,
+/// row `i` of `R`).
+fn balance_vector(a: &DMatrix<f64>, r: &DMatrix<f64>, q: &DMatrix<f64>) -> DVector<f64> {
+    let n = a.nrows();
+    let mut d = DVector::from_element(n, 1.0);
+    let mut a = a.clone();
+    let mut r = r.clone();
+    let mut q = q.clone();
+    for _ in 0..BALANCE_SWEEPS {
+        let mut changed = false;
+        for i in 0..n {
+            let aii = a[(i, i)];
+            let c = a.column(i).norm_squared() - aii * aii + q.row(i).norm_squared();
+            let w = a.row(i).norm_squared() - aii * aii + r.row(i).norm_squared();
+            if c == 0.0 || w == 0.0 {
+                continue;
+            }
+            let e = ((w / c).log2() / 4.0).round();
+            if e == 0.0 || !e.is_finite() {
+                continue;
+            }
+            let f = 2f64.powi(e as i32);
+            changed = true;
+            d[i] *= f;
+            a.column_mut(i).scale_mut(f);
+            a.row_mut(i).scale_mut(1.0 / f);
+            r.column_mut(i).scale_mut(1.0 / f);
+            r.row_mut(i).scale_mut(1.0 / f);
+            q.column_mut(i).scale_mut(f);
+            q.row_mut(i).scale_mut(f);
+        }
+        if !changed {
+            break;
+        }
+    }
+    d
+}
+
+fn check_square(m: &DMatrix<f64>, n: usize, name: &str) -> Result<(), LinalgError> {
+    if m.nrows() != n || m.ncols() != n {
+        return Err(LinalgError::Dimension(format!(
+            "care: {name} is {}x{}, expected {n}x{n}",
+            m.nrows(),
+            m.ncols()
+        )));
+    }
+    if !m.iter().all(|x| x.is_finite()) {
+        return Err(LinalgError::NonFinite);
+    }
+    Ok(())
+}
+
+/// Stabilizing solution of `Aᵀ X + X A − X R X + Q = 0` with default [`CareOptions`].
+///
+/// # Errors
+/// See [`care_with`].
+pub fn care(
+    a: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+) -> Result<CareSolution, LinalgError> {
+    care_with(a, r, q, &CareOptions::default())
+}
+
+/// Stabilizing solution of `Aᵀ X + X A − X R X + Q = 0` (`R`, `Q` symmetric; only their
+/// symmetric parts are used).
+///
+/// # Errors
+/// [`LinalgError::Dimension`]/[`LinalgError::NonFinite`] on bad input;
+/// [`LinalgError::ImaginaryAxisEigenvalues`], [`LinalgError::StableSubspaceDimension`],
+/// [`LinalgError::SingularX1`], [`LinalgError::NotStabilizing`] when no stabilizing solution
+/// exists (numerically); [`LinalgError::Residual`] when the residual check fails; Schur
+/// failures from [`super::schur`].
+pub fn care_with(
+    a: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    opts: &CareOptions,
+) -> Result<CareSolution, LinalgError> {
+    let n = a.nrows();
+    check_square(a, n, "A")?;
+    check_square(r, n, "R")?;
+    check_square(q, n, "Q")?;
+    let r = symmetrize(r);
+    let q = symmetrize(q);
+    if n == 0 {
+        return Ok(CareSolution {
+            x: DMatrix::zeros(0, 0),
+            residual: 0.0,
+            asymmetry: 0.0,
+            rcond_x1: 1.0,
+            closed_loop_abscissa: f64::NEG_INFINITY,
+            axis_distance: f64::INFINITY,
+            refined: false,
+        });
+    }
+    // Scaled problem: X = s D⁻¹ Xs D⁻¹ with As = D⁻¹ A D, Rs = s D⁻¹ R D⁻¹, Qs = D Q D / s.
+    let d = if opts.balance {
+        balance_vector(a, &r, &q)
+    } else {
+        DVector::from_element(n, 1.0)
+    };
+    let as_ = DMatrix::from_fn(n, n, |i, j| a[(i, j)] * d[j] / d[i]);
+    let mut rs = DMatrix::from_fn(n, n, |i, j| r[(i, j)] / (d[i] * d[j]));
+    let mut qs = DMatrix::from_fn(n, n, |i, j| q[(i, j)] * d[i] * d[j]);
+    let (rn, qn) = (rs.norm(), qs.norm());
+    let s = if opts.balance && rn > 0.0 && qn > 0.0 {
+        (qn / rn).sqrt()
+    } else {
+        1.0
+    };
+    rs *= s;
+    qs /= s;
+    let mut h = DMatrix::<f64>::zeros(2 * n, 2 * n);
+    h.view_mut((0, 0), (n, n)).copy_from(&as_);
+    h.view_mut((0, n), (n, n)).copy_from(&(-&rs));
+    h.view_mut((n, 0), (n, n)).copy_from(&(-&qs));
+    h.view_mut((n, n), (n, n)).copy_from(&(-as_.transpose()));
+    let hn = h.norm();
+    let (schur, k) = ordered_schur_stable(&h, 0.0)?;
+    let eigs = schur.eigenvalues();
+    let min_re = eigs
+        .iter()
+        .map(|l| l.re.abs())
+        .fold(f64::INFINITY, f64::min);
+    let axis_distance = if hn > 0.0 { min_re / hn } else { 0.0 };
+    let on_axis = eigs
+        .iter()
+        .filter(|l| l.re.abs() <= opts.axis_tol * hn)
+        .count();
+    if on_axis > 0 {
+        return Err(LinalgError::ImaginaryAxisEigenvalues {
+            count: on_axis,
+            min_re,
+        });
+    }
+    if k != n {
+        return Err(LinalgError::StableSubspaceDimension {
+            found: k,
+            expected: n,
+        });
+    }
+    let x1 = schur.q.view((0, 0), (n, n)).into_owned();
+    let x2 = schur.q.view((n, 0), (n, n)).into_owned();
+    let (x1inv, rcond_x1) =
+        inverse_with_rcond(&x1).ok_or(LinalgError::SingularX1 { rcond: 0.0 })?;
+    if rcond_x1 < opts.x1_rcond_min {
+        return Err(LinalgError::SingularX1 { rcond: rcond_x1 });
+    }
+    let xs_raw = x2 * x1inv;
+    let xs_norm = xs_raw.norm();
+    let asymmetry = if xs_norm > 0.0 {
+        (&xs_raw - xs_raw.transpose()).norm() / xs_norm
+    } else {
+        0.0
+    };
+    let xs = symmetrize(&xs_raw);
+    let mut x = DMatrix::from_fn(n, n, |i, j| s * xs[(i, j)] / (d[i] * d[j]));
+    let (res0, mut residual) = residual_of(a, &r, &q, &x);
+    let mut refined = false;
+    if opts.refine && residual > 0.0 {
+        let ac = a - &r * &x;
+        if let Ok(delta) = lyapunov(&ac.transpose(), &res0) {
+            let xn = symmetrize(&(&x + delta));
+            let (_, rn) = residual_of(a, &r, &q, &xn);
+            if rn < residual {
+                x = xn;
+                residual = rn;
+                refined = true;
+            }
+        }
+    }
+    if !residual.is_finite() || residual > opts.residual_tol {
+        return Err(LinalgError::Residual {
+            residual,
+            tol: opts.residual_tol,
+        });
+    }
+    let ac = a - &r * &x;
+    let closed_loop_abscissa = super::schur::RealSchur::new(&ac)?
+        .eigenvalues()
+        .iter()
+        .map(|l| l.re)
+        .fold(f64::NEG_INFINITY, f64::max);
+    if closed_loop_abscissa >= 0.0 {
+        return Err(LinalgError::NotStabilizing {
+            abscissa: closed_loop_abscissa,
+        });
+    }
+    Ok(CareSolution {
+        x,
+        residual,
+        asymmetry,
+        rcond_x1,
+        closed_loop_abscissa,
+        axis_distance,
+        refined,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rng::SplitMix64;
+
+    fn random(r: &mut SplitMix64, n: usize, m: usize) -> DMatrix<f64> {
+        DMatrix::from_fn(n, m, |_, _| r.normal())
+    }
+
+    #[test]
+    fn lqr_riccati_random() {
+        let mut rng = SplitMix64::new(42);
+        for &n in &[1usize, 3, 10, 30, 60] {
+            let a = random(&mut rng, n, n);
+            let m = n / 2 + 1;
+            let b = random(&mut rng, n, m);
+            let c = random(&mut rng, m, n);
+            let r = &b * b.transpose();
+            let q = c.transpose() * &c;
+            let sol = care(&a, &r, &q).unwrap();
+            let (_, res) = residual_of(&a, &r, &q, &sol.x);
+            assert!(res <= 1e-12, "n={n} residual {res:e}");
+            assert!(sol.closed_loop_abscissa < 0.0);
+            assert_eq!(sol.x, sol.x.transpose());
+            // LQR solution is positive semidefinite.
+            let emin = sol.x.clone().symmetric_eigenvalues().min();
+            assert!(emin >= -1e-10 * sol.x.norm());
+        }
+    }
+
+    #[test]
+    fn scalar_case_closed_form() {
+        // a x + x a − r x² + q = 0 → x = (a + sqrt(a² + r q)) / r.
+        let (a, r, q) = (1.5, 2.0, 3.0);
+        let m = |v: f64| DMatrix::from_element(1, 1, v);
+        let sol = care(&m(a), &m(r), &m(q)).unwrap();
+        let x = (a + (a * a + r * q).sqrt()) / r;
+        assert!((sol.x[(0, 0)] - x).abs() <= 4.0 * f64::EPSILON * x);
+    }
+
+    #[test]
+    fn indefinite_hinf_type_riccati() {
+        // R = B2 B2ᵀ − γ⁻² B1 B1ᵀ for a large γ is indefinite but solvable.
+        let mut rng = SplitMix64::new(7);
+        let n = 12;
+        let a = random(&mut rng, n, n);
+        let b1 = random(&mut rng, n, 3);
+        let b2 = random(&mut rng, n, 2);
+        let c = random(&mut rng, 3, n);
+        let r = &b2 * b2.transpose() - &b1 * b1.transpose() / 400.0;
+        let q = c.transpose() * &c;
+        let sol = care(&a, &r, &q).unwrap();
+        let (_, res) = residual_of(&a, &r, &q, &sol.x);
+        assert!(res <= 1e-12, "residual {res:e}");
+        assert!(sol.closed_loop_abscissa < 0.0);
+    }
+
+    #[test]
+    fn no_stabilizing_solution_errors() {
+        // Uncontrollable unstable mode: A = diag(1, -1), B = e2.
+        let a = DMatrix::from_row_slice(2, 2, &[1.0, 0.0, 0.0, -1.0]);
+        let r = DMatrix::from_row_slice(2, 2, &[0.0, 0.0, 0.0, 1.0]);
+        let q = DMatrix::identity(2, 2);
+        assert!(matches!(
+            care(&a, &r, &q),
+            Err(LinalgError::ImaginaryAxisEigenvalues { .. })
+                | Err(LinalgError::SingularX1 { .. })
+                | Err(LinalgError::StableSubspaceDimension { .. })
+        ));
+        // Unobservable mode on the imaginary axis: A = [0 1; -1 0], Q = 0, R = I gives
+        // Hamiltonian eigenvalues ±j.
+        let a = DMatrix::from_row_slice(2, 2, &[0.0, 1.0, -1.0, 0.0]);
+        assert!(matches!(
+            care(&a, &DMatrix::identity(2, 2), &DMatrix::zeros(2, 2)),
+            Err(LinalgError::ImaginaryAxisEigenvalues { .. })
+        ));
+    }
+}
