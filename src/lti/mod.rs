@@ -18,6 +18,7 @@
 
 mod connect;
 mod freq;
+pub mod norm;
 mod tf;
 
 pub use connect::connect;
