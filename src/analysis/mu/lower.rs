@@ -1,0 +1,535 @@
+//! Lower bound of mixed μ from an explicit destabilising perturbation.
+//!
+//! # The bound
+//! Any `Δ` in the structure with `det(I − M Δ) = 0` gives `μ_Δ(M) ≥ 1/σ̄(Δ)`. So a lower
+//! bound is certified by exhibiting such a `Δ` (`q×p`, block diagonal, real `δ I` on the
+//! real blocks — for the real blocks these are worst-case parameter values) and checking
+//! `σ̄(Δ) = 1/value` and `σ_min(I − M Δ) ≈ 0`.
+//!
+//! # Method
+//! 1. Power iteration (Packard & Doyle 1993, §7; the real blocks as in Young & Doyle 1990
+//!    with the sign choice of their vertex case): with unit vectors `a ∈ C^p`, `w ∈ C^q`,
+//!    ```text
+//!      β a = M b,   z_i = (‖w_i‖/‖a_i‖) a_i (full),  z_i = δ̄_i w_i (scalars),
+//!      ν w = M* z,  b_i = (‖a_i‖/‖w_i‖) w_i (full),  b_i = δ_i a_i  (scalars),
+//!    ```
+//!    with `δ_i = (a_i* w_i)/|a_i* w_i|` for complex and `sign Re(a_i* w_i)` for real
+//!    scalars. At a fixed point `Δ a = b`, `Δ* w = z` for the unit-norm `Δ` built from the
+//!    vectors, so `M Δ a = β a`. Runs start from the upper bound's worst-case direction
+//!    (when given) and from [`MuOptions::lower_restarts`] SplitMix64-seeded random vectors.
+//! 2. From each run build the unit-norm structured `Δ` aligning `a_i` with `b_i` and take
+//!    an eigenvalue `λ` of `Δ M`: for purely complex structures the largest `|λ|`, and
+//!    `Δ/λ` is destabilising; with real blocks `λ` must be real, so the largest
+//!    nearly-real eigenvalues are polished by a minimum-norm Newton iteration on
+//!    `Im λ = 0` over the common phase of the complex blocks and the real `δ_i` (kept in
+//!    `[−1, 1]`), with finite-difference sensitivities. `value = |λ| / σ̄(Δ)`.
+//! 3. Optionally ([`MuOptions::lower_local_search`]) a coordinate search on the real `δ_i`
+//!    followed by the same polish.
+//! 4. Check the best: `σ̄(Δ_final) = 1/value` to `1e-10` and
+//!    `σ_min(I − M Δ_final) ≤ tol (1 + σ̄(M Δ_final))`.
+
+use super::linalg::{c, sigma_max, singular_values};
+use super::upper::MuUpper;
+use super::{check_input, MuError, MuOptions};
+use crate::analysis::blocks::{BlockKind, BlockStructure};
+use crate::lti::CMatrix;
+use crate::rng::SplitMix64;
+use nalgebra::DVector;
+use num_complex::Complex64;
+
+/// A lower bound of `μ_Δ(M)` with the perturbation that proves it.
+#[derive(Debug, Clone)]
+pub struct MuLower {
+    /// The lower bound (`0` if no destabilising perturbation was found or none passed the
+    /// check; then `delta` is the best unchecked candidate or zero).
+    pub value: f64,
+    /// `Δ` (`Σ inputs × Σ outputs`, in the structure) with `σ̄(Δ) = 1/value` and
+    /// `det(I − M Δ) ≈ 0`; zero when `value == 0`.
+    pub delta: CMatrix,
+    /// `true` if `delta` passed the checks of the module documentation.
+    pub checked: bool,
+    /// `σ_min(I − M Δ)`.
+    pub residual: f64,
+    /// Real parameters `δ_i · value` (in `[−1, 1]`) of the real blocks, in block order:
+    /// the normalised worst-case parameter values.
+    pub real_params: Vec<f64>,
+}
+
+/// Lower bound of `μ_Δ(M)` (see the module documentation).
+///
+/// # Errors
+/// [`MuError::Block`], [`MuError::NonFinite`], [`MuError::InvalidOptions`] for bad input,
+/// [`MuError::NoConvergence`] if an eigenvalue or singular value iteration fails.
+pub fn mu_lower(m: &CMatrix, s: &BlockStructure, opts: &MuOptions) -> Result<MuLower, MuError> {
+    mu_lower_with_hint(m, s, opts, None)
+}
+
+/// [`mu_lower`] whose first run starts from the worst-case direction of an upper bound.
+pub(crate) fn mu_lower_with_hint(
+    m: &CMatrix,
+    s: &BlockStructure,
+    opts: &MuOptions,
+    hint: Option<&MuUpper>,
+) -> Result<MuLower, MuError> {
+    check_input(m, s)?;
+    opts.validate()?;
+    let ctx = Ctx::new(m, s);
+    let mut starts: Vec<DVector<Complex64>> = Vec::new();
+    if let Some(u) = hint {
+        if let Some(b) = ctx.hint_start(u)? {
+            starts.push(b);
+        }
+    }
+    let mut rng = SplitMix64::new(opts.seed);
+    for _ in 0..opts.lower_restarts {
+        starts.push(DVector::from_fn(ctx.q, |_, _| {
+            Complex64::new(rng.normal(), rng.normal())
+        }));
+    }
+    if starts.is_empty() {
+        starts.push(DVector::from_element(ctx.q, c(1.0)));
+    }
+    let mut cands: Vec<Candidate> = Vec::new();
+    for b0 in starts {
+        let (a, b) = ctx.power(b0, opts.lower_iterations);
+        let delta = ctx.aligned_delta(&a, &b);
+        if let Some(cand) = ctx.evaluate(delta)? {
+            cands.push(cand);
+        }
+    }
+    cands.sort_by(|x, y| y.value.total_cmp(&x.value));
+    if opts.lower_local_search && ctx.nreal > 0 {
+        if let Some(bst) = cands.first().cloned() {
+            if let Some(better) = ctx.local_search(bst)? {
+                cands.insert(0, better);
+            }
+        }
+    }
+    let mut first_failed = None;
+    for cand in cands {
+        let res = ctx.finish(Some(cand), opts)?;
+        if res.checked {
+            return Ok(res);
+        }
+        first_failed.get_or_insert(res);
+    }
+    // No candidate passed the check: report the trivial bound 0, keeping the best
+    // unchecked perturbation for diagnosis.
+    match first_failed {
+        Some(mut r) => {
+            r.value = 0.0;
+            Ok(r)
+        }
+        None => ctx.finish(None, opts),
+    }
+}
+
+/// A candidate: unit-scale `Δ` and the eigenvalue `λ` of `Δ M` it gives.
+#[derive(Debug, Clone)]
+struct Candidate {
+    delta: CMatrix,
+    lambda: Complex64,
+    value: f64,
+}
+
+struct Ctx<'a> {
+    m: &'a CMatrix,
+    s: &'a BlockStructure,
+    p: usize,
+    q: usize,
+    row_off: Vec<usize>,
+    col_off: Vec<usize>,
+    nreal: usize,
+    has_complex: bool,
+}
+
+impl<'a> Ctx<'a> {
+    fn new(m: &'a CMatrix, s: &'a BlockStructure) -> Self {
+        Self {
+            m,
+            s,
+            p: m.nrows(),
+            q: m.ncols(),
+            row_off: s.row_offsets(),
+            col_off: s.col_offsets(),
+            nreal: s.blocks.iter().filter(|b| b.kind == BlockKind::Real).count(),
+            has_complex: s.blocks.iter().any(|b| b.kind != BlockKind::Real),
+        }
+    }
+
+    /// `D̂_c⁻¹ v` with `v` the top right singular vector of `N = D̂_r M D̂_c⁻¹`.
+    fn hint_start(&self, u: &MuUpper) -> Result<Option<DVector<Complex64>>, MuError> {
+        let (mut dr, mut dci) = (CMatrix::zeros(self.p, self.p), CMatrix::zeros(self.q, self.q));
+        for (i, b) in self.s.blocks.iter().enumerate() {
+            let d = &u.scaling.dhat[i];
+            if d.nrows() == 1 {
+                for a in 0..b.outputs {
+                    dr[(self.row_off[i] + a, self.row_off[i] + a)] = d[(0, 0)];
+                }
+                for a in 0..b.inputs {
+                    dci[(self.col_off[i] + a, self.col_off[i] + a)] = c(1.0) / d[(0, 0)];
+                }
+            } else {
+                let Some(inv) = d.clone().try_inverse() else {
+                    return Ok(None);
+                };
+                dr.view_mut((self.row_off[i], self.row_off[i]), d.shape())
+                    .copy_from(d);
+                dci.view_mut((self.col_off[i], self.col_off[i]), d.shape())
+                    .copy_from(&inv);
+            }
+        }
+        let n = &dr * self.m * &dci;
+        let (lam, v) = super::linalg::herm_eig(&(n.adjoint() * &n))?;
+        let imax = lam.imax();
+        Ok(Some(&dci * v.column(imax)))
+    }
+
+    /// Runs the power iteration from `b`; returns the final `(a, b)`.
+    fn power(&self, b0: DVector<Complex64>, iters: usize) -> (DVector<Complex64>, DVector<Complex64>) {
+        let mut b = b0;
+        let mut w = b.clone();
+        let mut a = self.m * &b;
+        let mut prev = f64::NAN;
+        for _ in 0..iters {
+            a = self.m * &b;
+            let beta = a.norm();
+            if !(beta > 0.0) {
+                break;
+            }
+            a /= c(beta);
+            let mut z = DVector::zeros(self.p);
+            for (i, blk) in self.s.blocks.iter().enumerate() {
+                let ai = a.rows(self.row_off[i], blk.outputs);
+                let wi = w.rows(self.col_off[i], blk.inputs);
+                let zi = match blk.kind {
+                    BlockKind::Full => {
+                        let (na, nw) = (ai.norm(), wi.norm());
+                        if na > 0.0 {
+                            ai.clone_owned() * c(nw / na)
+                        } else {
+                            ai.clone_owned()
+                        }
+                    }
+                    _ => wi.clone_owned() * self.scalar(blk.kind, ai.dotc(&wi)).conj(),
+                };
+                z.rows_mut(self.row_off[i], blk.outputs).copy_from(&zi);
+            }
+            w = self.m.adjoint() * &z;
+            let nu = w.norm();
+            if !(nu > 0.0) {
+                break;
+            }
+            w /= c(nu);
+            for (i, blk) in self.s.blocks.iter().enumerate() {
+                let ai = a.rows(self.row_off[i], blk.outputs);
+                let wi = w.rows(self.col_off[i], blk.inputs);
+                let bi = match blk.kind {
+                    BlockKind::Full => {
+                        let (na, nw) = (ai.norm(), wi.norm());
+                        if nw > 0.0 {
+                            wi.clone_owned() * c(na / nw)
+                        } else {
+                            wi.clone_owned()
+                        }
+                    }
+                    _ => ai.clone_owned() * self.scalar(blk.kind, ai.dotc(&wi)),
+                };
+                b.rows_mut(self.col_off[i], blk.inputs).copy_from(&bi);
+            }
+            if (beta - prev).abs() <= 1e-12 * beta && (beta - nu).abs() <= 1e-9 * beta {
+                break;
+            }
+            prev = beta;
+        }
+        (a, b)
+    }
+
+    /// Unit scalar of a scalar block from `a_i* w_i`: its phase (complex) or sign (real).
+    fn scalar(&self, kind: BlockKind, aw: Complex64) -> Complex64 {
+        match kind {
+            BlockKind::Real => c(if aw.re >= 0.0 { 1.0 } else { -1.0 }),
+            _ => {
+                if aw.norm() > 0.0 {
+                    aw / aw.norm()
+                } else {
+                    c(1.0)
+                }
+            }
+        }
+    }
+
+    /// Unit-norm structured `Δ` with `Δ_i a_i ∥ b_i`.
+    fn aligned_delta(&self, a: &DVector<Complex64>, b: &DVector<Complex64>) -> CMatrix {
+        let mut d = CMatrix::zeros(self.q, self.p);
+        for (i, blk) in self.s.blocks.iter().enumerate() {
+            let ai = a.rows(self.row_off[i], blk.outputs);
+            let bi = b.rows(self.col_off[i], blk.inputs);
+            let (r0, c0) = (self.col_off[i], self.row_off[i]);
+            match blk.kind {
+                BlockKind::Full => {
+                    let (na, nb) = (ai.norm(), bi.norm());
+                    if na > 0.0 && nb > 0.0 {
+                        let blkm = (bi / c(nb)) * (ai / c(na)).adjoint();
+                        d.view_mut((r0, c0), (blk.inputs, blk.outputs))
+                            .copy_from(&blkm);
+                    } else {
+                        d[(r0, c0)] = c(1.0);
+                    }
+                }
+                kind => {
+                    let delta = self.scalar(kind, ai.dotc(&bi));
+                    for k in 0..blk.inputs {
+                        d[(r0 + k, c0 + k)] = delta;
+                    }
+                }
+            }
+        }
+        d
+    }
+
+    /// Eigenvalues of `Δ M` (`q×q`).
+    fn eigs(&self, delta: &CMatrix) -> Result<Vec<Complex64>, MuError> {
+        let dm = delta * self.m;
+        let n = dm.nrows();
+        let schur = nalgebra::linalg::Schur::try_new(dm, f64::EPSILON, 1000 * n.max(1))
+            .ok_or(MuError::NoConvergence("complex Schur iteration"))?;
+        let ev = schur
+            .eigenvalues()
+            .ok_or(MuError::NoConvergence("complex Schur iteration"))?;
+        Ok(ev.iter().copied().collect())
+    }
+
+    /// Real parameters (in block order) of a structured `Δ`.
+    fn reals(&self, delta: &CMatrix) -> Vec<f64> {
+        self.s
+            .blocks
+            .iter()
+            .enumerate()
+            .filter(|(_, b)| b.kind == BlockKind::Real)
+            .map(|(i, _)| delta[(self.col_off[i], self.row_off[i])].re)
+            .collect()
+    }
+
+    /// `Δ` with the complex blocks rotated by `e^{jθ}` and the real parameters set.
+    fn with_params(&self, base: &CMatrix, theta: f64, reals: &[f64]) -> CMatrix {
+        let mut d = base.clone();
+        let rot = Complex64::from_polar(1.0, theta);
+        let mut r = reals.iter();
+        for (i, blk) in self.s.blocks.iter().enumerate() {
+            let (r0, c0) = (self.col_off[i], self.row_off[i]);
+            if blk.kind == BlockKind::Real {
+                let v = *r.next().expect("one parameter per real block");
+                for k in 0..blk.inputs {
+                    d[(r0 + k, c0 + k)] = c(v);
+                }
+            } else {
+                let mut v = d.view_mut((r0, c0), (blk.inputs, blk.outputs));
+                v *= rot;
+            }
+        }
+        d
+    }
+
+    /// `σ̄(Δ)` of a structured `Δ` built by this module (block norms are known).
+    fn delta_norm(&self, delta: &CMatrix) -> Result<f64, MuError> {
+        let mut nmax = 0.0f64;
+        for (i, blk) in self.s.blocks.iter().enumerate() {
+            let v = delta
+                .view((self.col_off[i], self.row_off[i]), (blk.inputs, blk.outputs))
+                .clone_owned();
+            nmax = nmax.max(match blk.kind {
+                BlockKind::Full => sigma_max(&v)?,
+                _ => v[(0, 0)].norm(),
+            });
+        }
+        Ok(nmax)
+    }
+
+    /// Best admissible eigenvalue of `Δ M` (polished to be real with real blocks).
+    fn evaluate(&self, delta: CMatrix) -> Result<Option<Candidate>, MuError> {
+        let mut ev = self.eigs(&delta)?;
+        ev.sort_by(|x, y| y.norm().total_cmp(&x.norm()));
+        if self.nreal == 0 {
+            let Some(&lambda) = ev.first() else {
+                return Ok(None);
+            };
+            let nd = self.delta_norm(&delta)?;
+            if !(lambda.norm() > 0.0 && nd > 0.0) {
+                return Ok(None);
+            }
+            return Ok(Some(Candidate {
+                value: lambda.norm() / nd,
+                delta,
+                lambda,
+            }));
+        }
+        let mut best: Option<Candidate> = None;
+        for &lam in ev.iter().take(4) {
+            if !(lam.norm() > 0.0) {
+                continue;
+            }
+            if let Some(cand) = self.polish(&delta, lam)? {
+                if best.as_ref().map_or(true, |b| cand.value > b.value) {
+                    best = Some(cand);
+                }
+            }
+        }
+        Ok(best)
+    }
+
+    /// Minimum-norm Newton iteration on `Im λ = 0` over the phase of the complex blocks and
+    /// the real parameters, tracking the eigenvalue nearest the previous one.
+    fn polish(&self, base: &CMatrix, lam0: Complex64) -> Result<Option<Candidate>, MuError> {
+        let nth = usize::from(self.has_complex);
+        let mut theta = 0.0;
+        let mut reals = self.reals(base);
+        let mut lam = lam0;
+        let track = |d: &CMatrix, near: Complex64| -> Result<Complex64, MuError> {
+            let ev = self.eigs(d)?;
+            Ok(ev
+                .into_iter()
+                .min_by(|x, y| (x - near).norm().total_cmp(&(y - near).norm()))
+                .unwrap_or(near))
+        };
+        for _ in 0..12 {
+            let f = lam.im / lam.norm();
+            if f.abs() <= 1e-13 {
+                break;
+            }
+            let h = 1e-7;
+            let np = nth + reals.len();
+            let mut grad = vec![0.0; np];
+            for (k, g) in grad.iter_mut().enumerate() {
+                let (mut th, mut rs) = (theta, reals.clone());
+                let step = if k < nth {
+                    th += h;
+                    h
+                } else {
+                    let j = k - nth;
+                    let st = if rs[j] + h > 1.0 { -h } else { h };
+                    rs[j] += st;
+                    st
+                };
+                let lk = track(&self.with_params(base, th, &rs), lam)?;
+                *g = (lk.im / lk.norm() - f) / step;
+            }
+            let gg: f64 = grad.iter().map(|g| g * g).sum();
+            if !(gg > 0.0) {
+                break;
+            }
+            let mut alpha = 1.0;
+            let mut improved = false;
+            for _ in 0..8 {
+                let th = if nth > 0 { theta - alpha * f * grad[0] / gg } else { theta };
+                let rs: Vec<f64> = reals
+                    .iter()
+                    .enumerate()
+                    .map(|(j, r)| (r - alpha * f * grad[nth + j] / gg).clamp(-1.0, 1.0))
+                    .collect();
+                let ln = track(&self.with_params(base, th, &rs), lam)?;
+                if (ln.im / ln.norm()).abs() < f.abs() {
+                    theta = th;
+                    reals = rs;
+                    lam = ln;
+                    improved = true;
+                    break;
+                }
+                alpha *= 0.5;
+            }
+            if !improved {
+                break;
+            }
+        }
+        let delta = self.with_params(base, theta, &reals);
+        let nd = self.delta_norm(&delta)?;
+        if (lam.im / lam.norm()).abs() > 1e-10 || !(nd > 0.0) {
+            return Ok(None);
+        }
+        Ok(Some(Candidate {
+            value: lam.norm() / nd,
+            delta,
+            lambda: lam,
+        }))
+    }
+
+    /// Coordinate search on the real parameters: each is moved to a few trial values and
+    /// the move kept if the polished value grows.
+    fn local_search(&self, start: Candidate) -> Result<Option<Candidate>, MuError> {
+        let mut best = start;
+        let mut improved_any = false;
+        for step in [0.5, 0.1] {
+            let reals = self.reals(&best.delta);
+            let nd = self.delta_norm(&best.delta)?;
+            for j in 0..reals.len() {
+                for dir in [-1.0, 1.0] {
+                    let mut rs = self.reals(&best.delta);
+                    rs[j] = (rs[j] + dir * step * nd).clamp(-nd, nd);
+                    let trial = self.with_params(&best.delta, 0.0, &rs);
+                    if let Some(cand) = self.evaluate_near(trial, best.lambda)? {
+                        if cand.value > best.value * (1.0 + 1e-12) {
+                            best = cand;
+                            improved_any = true;
+                        }
+                    }
+                }
+            }
+        }
+        Ok(improved_any.then_some(best))
+    }
+
+    /// Polish starting from the eigenvalue of `Δ M` nearest `near`.
+    fn evaluate_near(&self, delta: CMatrix, near: Complex64) -> Result<Option<Candidate>, MuError> {
+        let ev = self.eigs(&delta)?;
+        let Some(lam) = ev
+            .into_iter()
+            .min_by(|x, y| (x - near).norm().total_cmp(&(y - near).norm()))
+        else {
+            return Ok(None);
+        };
+        if !(lam.norm() > 0.0) {
+            return Ok(None);
+        }
+        self.polish(&delta, lam)
+    }
+
+    /// Scales the best candidate into the destabilising `Δ` and checks it.
+    fn finish(&self, best: Option<Candidate>, opts: &MuOptions) -> Result<MuLower, MuError> {
+        let nreal = self.nreal;
+        let Some(cand) = best else {
+            return Ok(MuLower {
+                value: 0.0,
+                delta: CMatrix::zeros(self.q, self.p),
+                checked: false,
+                residual: 1.0,
+                real_params: vec![0.0; nreal],
+            });
+        };
+        // Δ M x = λ x ⇒ det(I − M Δ/λ) = 0. With real blocks λ is real (to rounding), and
+        // the real scaling 1/Re λ keeps them real.
+        let scale = if nreal == 0 {
+            c(1.0) / cand.lambda
+        } else {
+            c(1.0 / cand.lambda.re)
+        };
+        let delta = &cand.delta * scale;
+        let value = cand.value;
+        let nd = self.delta_norm(&delta)?;
+        let md = self.m * &delta;
+        let i_md = CMatrix::identity(self.p, self.p) - &md;
+        let residual = singular_values(&i_md)?
+            .iter()
+            .copied()
+            .fold(f64::INFINITY, f64::min);
+        let norm_ok = (nd * value - 1.0).abs() <= 1e-10;
+        let checked = norm_ok && residual <= opts.lower_check_tol * (1.0 + sigma_max(&md)?);
+        let real_params = self.reals(&delta).iter().map(|r| r * value).collect();
+        Ok(MuLower {
+            value,
+            delta,
+            checked,
+            residual,
+            real_params,
+        })
+    }
+}

@@ -1,0 +1,979 @@
+//! Certified D,G-scaling upper bound of mixed μ.
+//!
+//! # The bound
+//! For `M ∈ C^{p×q}` and the structure of a [`BlockStructure`], `μ_Δ(M) ≤ β` if there are
+//! scalings `D_r = D_r* > 0` (`p×p`), `D_c = D_c* > 0` (`q×q`) and `G` (`q×p`) such that
+//!
+//! ```text
+//!   M* D_r M + j (G M − M* G*) − β² D_c ≤ 0                                   (LMI)
+//! ```
+//!
+//! where, block by block, a full block `i` has `D_r,i = d_i I_{outputs_i}`,
+//! `D_c,i = d_i I_{inputs_i}` (`d_i > 0`, distinct row and column sizes for non-square
+//! blocks), a repeated scalar block `δ I_k` has `D_r,i = D_c,i = D_i` (a full Hermitian
+//! positive definite `k×k` matrix), and `G` is zero except on the real blocks, where
+//! `G_i = G_i*` is `k×k` (Fan, Tits & Doyle 1991, Thm. 4.1, written with distinct row and
+//! column scalings for non-square full blocks). With `D = D̂* D̂` (`D̂_r`, `D̂_c` the
+//! factors), `N = D̂_r M D̂_c⁻¹` and `H = D̂_r⁻* G* D̂_c⁻¹` (Hermitian on the real blocks),
+//! the LMI is congruent to
+//!
+//! ```text
+//!   N* N + j (H* N − N* H) ≤ β² I   ⇔   σ̄( (N/β − j H/β) (I + H*H/β²)^(−1/2) ) ≤ 1,
+//! ```
+//!
+//! the Γ form of Young, Newlin & Doyle (1995) and of the paper's §3. So the smallest `β`
+//! for given scalings is `β² = λ_max(N*N + j(H*N − N*H))`, a quasi-convex function of the
+//! LMI variables (a generalised eigenvalue).
+//!
+//! # Method
+//! 1. Start: Osborne balancing of the block Frobenius norms of `M` (minimises
+//!    `Σ_{i≠j} (d_i/d_j)² ‖M_ij‖²_F`), `H = 0`; or a warm start ([`mu_upper_warm`]),
+//!    whichever gives the smaller `β`.
+//! 2. Minimise `λ_max(N*N + j(H*N − N*H))` over `log d_i` (full and `1×1` blocks), the
+//!    entries of a general invertible factor `L_i` with `D_i = L_i* L_i` (repeated scalars
+//!    of size `k > 1`) and the Hermitian `H_i` of the real blocks, by BFGS with a weak Wolfe
+//!    line search on the log-sum-exp smoothing `t log Σ exp(λ_k/t)` of the eigenvalues, for
+//!    a decreasing sequence of `t` (Lewis & Overton 2013 show BFGS copes with the remaining
+//!    non-smoothness). Gradients are exact: with `W = Σ_k w_k v_k v_k*` (softmax weights),
+//!    `K = N − jH` and `Z = W K*`, a multiplicative change `D̂ ← (I + E) D̂` gives
+//!    `dβ² = 2 Re tr(N Z E_r − Z N E_c)` and a change `dH` gives `dβ² = 2 Im tr(W N* dH)`.
+//! 3. Certify: assemble the LMI in the original coordinates with the returned
+//!    `D_r, D_c, G, β` and require its largest eigenvalue (Hermitian eigen-decomposition)
+//!    to be at most `c ε (p+q) (‖M‖²‖D_r‖ + 2‖G‖‖M‖ + β²‖D_c‖)` (Frobenius norms,
+//!    `c = MuOptions::certificate_factor`). If that fails, the D-only bound
+//!    `σ̄(D̂_r M D̂_c⁻¹)` with `G = 0` is certified instead, and failing that `σ̄(M)` with
+//!    `D = I`, `G = 0`.
+//!
+//! # Scalings for D–K fitting
+//! [`MuUpper::block_d`] and [`MuUpper::block_g`] are such that, with
+//! `D_ω = diag(block_d[i] · I)` applied as `d_i` on the **rows** (the block's outputs) and
+//! `d_i⁻¹` on the **columns** (the block's inputs), and `G_ω` the `p×q` matrix with
+//! `block_g[i] · I` on the real blocks,
+//!
+//! ```text
+//!   σ̄( (D_ω,rows M D_ω,cols⁻¹ / β − j G_ω) (I_q + G_ω* G_ω)^(−1/2) ) ≤ 1     (Γ form)
+//! ```
+//!
+//! holds at `β = value` (exactly for full blocks and `1×1` scalars; see the field docs for
+//! repeated scalars). [`gamma_condition`] evaluates the left side.
+
+use super::linalg::{c, fro, herm_eig, herm_max_eig, sigma_max, J};
+use super::{check_input, MuError, MuOptions};
+use crate::analysis::blocks::{BlockKind, BlockStructure};
+use crate::lti::CMatrix;
+use nalgebra::DMatrix;
+use num_complex::Complex64;
+
+/// Which bound was certified.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum UpperStatus {
+    /// The optimised D,G (or D for complex structures) bound passed the check.
+    Certified,
+    /// The optimised bound failed the check; the D-only bound with the same `D` passed.
+    DOnlyFallback,
+    /// Both failed; the trivial bound `σ̄(M)` (`D = I`, `G = 0`) passed.
+    SigmaMaxFallback,
+    /// No bound passed the check (only with pathological, e.g. huge, entries).
+    NotCertified,
+}
+
+/// Scalings in factored form, one entry per block (warm starts, exact Γ form).
+///
+/// `dhat[i]` is `D̂_i`: `1×1` holding the positive scalar `d_i` for full blocks and `1×1`
+/// scalars, or a general invertible `k×k` factor for repeated scalars (`D_i = D̂_i* D̂_i`).
+/// `h[i]` is the Hermitian `k×k` matrix `H_i` (scaled coordinates, not divided by `β`) of a
+/// real block, `0×0` for complex and full blocks.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MuScaling {
+    /// Factors `D̂_i`.
+    pub dhat: Vec<CMatrix>,
+    /// Scaled `H_i` of the real blocks.
+    pub h: Vec<CMatrix>,
+}
+
+/// The D,G certificate of `μ ≤ beta`: `M* d_rows M + j(g M − M* g*) − beta² d_cols ≤ 0`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MuCertificate {
+    /// The certified bound `β`.
+    pub beta: f64,
+    /// `D_r` (`p×p`, Hermitian positive definite, block diagonal, on the rows of `M`).
+    pub d_rows: CMatrix,
+    /// `D_c` (`q×q`, Hermitian positive definite, block diagonal, on the columns of `M`).
+    pub d_cols: CMatrix,
+    /// `G` (`q×p`, Hermitian blocks on the real blocks, zero elsewhere).
+    pub g: CMatrix,
+}
+
+/// Outcome of checking a certificate.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CertificateCheck {
+    /// Largest eigenvalue of the assembled LMI matrix.
+    pub max_eig: f64,
+    /// Tolerance it was compared with.
+    pub tol: f64,
+    /// `max_eig ≤ tol`, all entries finite and `d_rows`, `d_cols` positive definite.
+    pub ok: bool,
+}
+
+impl MuCertificate {
+    /// Checks `λ_max(M* D_r M + j(G M − M* G*) − β² D_c) ≤ c ε (p+q) scale` and that
+    /// `D_r`, `D_c` are positive definite (smallest eigenvalue `> c ε (p+q) ‖D‖`), where
+    /// `scale = ‖M‖²‖D_r‖ + 2‖G‖‖M‖ + β²‖D_c‖` (Frobenius norms) and `c = factor`.
+    ///
+    /// # Errors
+    /// [`MuError::Block`] if the certificate's sizes do not fit `m`,
+    /// [`MuError::NoConvergence`] if the eigenvalue iteration fails.
+    pub fn check(&self, m: &CMatrix, factor: f64) -> Result<CertificateCheck, MuError> {
+        let (p, q) = (m.nrows(), m.ncols());
+        if self.d_rows.shape() != (p, p)
+            || self.d_cols.shape() != (q, q)
+            || self.g.shape() != (q, p)
+        {
+            return Err(MuError::Block(crate::analysis::blocks::BlockError::Size {
+                rows: self.d_rows.nrows(),
+                cols: self.d_cols.nrows(),
+                m_rows: p,
+                m_cols: q,
+            }));
+        }
+        let finite = |a: &CMatrix| a.iter().all(|z| z.re.is_finite() && z.im.is_finite());
+        if !(self.beta.is_finite()
+            && self.beta >= 0.0
+            && finite(&self.d_rows)
+            && finite(&self.d_cols)
+            && finite(&self.g)
+            && finite(m))
+        {
+            return Ok(CertificateCheck {
+                max_eig: f64::NAN,
+                tol: 0.0,
+                ok: false,
+            });
+        }
+        let mh = m.adjoint();
+        let gm = &self.g * m;
+        let lmi = &mh * &self.d_rows * m + (&gm - gm.adjoint()) * J
+            - &self.d_cols * c(self.beta * self.beta);
+        let nm = fro(m);
+        let scale = nm * nm * fro(&self.d_rows)
+            + 2.0 * fro(&self.g) * nm
+            + self.beta * self.beta * fro(&self.d_cols);
+        let tol = factor * f64::EPSILON * (p + q) as f64 * scale;
+        let max_eig = herm_max_eig(&lmi)?;
+        let pd = |d: &CMatrix| -> Result<bool, MuError> {
+            let min = -herm_max_eig(&(-d))?;
+            Ok(min > factor * f64::EPSILON * d.nrows() as f64 * fro(d))
+        };
+        let ok = max_eig <= tol && pd(&self.d_rows)? && pd(&self.d_cols)?;
+        Ok(CertificateCheck { max_eig, tol, ok })
+    }
+}
+
+/// A certified upper bound of `μ_Δ(M)` with its scalings.
+#[derive(Debug, Clone)]
+pub struct MuUpper {
+    /// The upper bound `β` (the certified one when `certified`).
+    pub value: f64,
+    /// `true` if `certificate` passed [`MuCertificate::check`].
+    pub certified: bool,
+    /// Which bound is reported.
+    pub status: UpperStatus,
+    /// The D,G certificate of `value`.
+    pub certificate: MuCertificate,
+    /// Result of checking the certificate.
+    pub check: CertificateCheck,
+    /// One positive scalar per block, normalised so that the last block has `d = 1`:
+    /// `D̂_i = d_i I` on the block's rows (outputs) and columns (inputs) for full blocks and
+    /// `1×1` scalars (exact). For a repeated scalar of size `k > 1` the optimal `D̂_i` is a
+    /// full matrix and `d_i = |det D̂_i|^(1/k)` is only its geometric-mean magnitude (the
+    /// exact factor is in `scaling`). Rows get `d_i`, columns `d_i⁻¹`: `D M D⁻¹`.
+    pub block_d: Vec<f64>,
+    /// One real scalar per block: `H_i / β` for `1×1` real blocks (exact), the mean of the
+    /// diagonal of `H_i / β` for repeated real blocks (approximate; exact in `scaling`),
+    /// `0` for complex and full blocks, and all `0` when `value == 0`.
+    pub block_g: Vec<f64>,
+    /// The factored scalings (normalised as `block_d`), usable as a warm start.
+    pub scaling: MuScaling,
+    /// `σ̄(M)`, the trivial bound.
+    pub sigma_max: f64,
+    /// Objective evaluations (eigen-decompositions) spent by the optimisation.
+    pub evaluations: usize,
+}
+
+/// How the scaling of block `i` enters the variable vector.
+#[derive(Debug, Clone, Copy)]
+enum DVar {
+    /// `d = 1` (the normalised last block).
+    Fixed,
+    /// `d = exp(x[idx])`.
+    Log(usize),
+    /// `D̂_i` is the complex `k×k` matrix stored column-major as `(re, im)` pairs from `idx`.
+    Mat(usize, usize),
+}
+
+/// How the `H_i` of block `i` enters the variable vector.
+#[derive(Debug, Clone, Copy)]
+enum HVar {
+    /// No `H` (complex or full block).
+    Zero,
+    /// `H_i = x[idx]` (`1×1` real block).
+    Scalar(usize),
+    /// Hermitian `k×k`: diagonal at `idx..idx+k`, then `(re, im)` of each `a < b`.
+    Herm(usize, usize),
+}
+
+/// Variable layout and data of one upper-bound problem.
+struct Problem<'a> {
+    m: &'a CMatrix,
+    s: &'a BlockStructure,
+    row_off: Vec<usize>,
+    col_off: Vec<usize>,
+    dvar: Vec<DVar>,
+    hvar: Vec<HVar>,
+    nvar: usize,
+}
+
+/// One evaluation of the smoothed objective.
+struct Eval {
+    /// Smoothed value `t log Σ exp(λ_k / t)`.
+    f: f64,
+    /// Its gradient.
+    g: Vec<f64>,
+    /// `λ_max = β²` at this point.
+    lmax: f64,
+}
+
+impl<'a> Problem<'a> {
+    fn new(m: &'a CMatrix, s: &'a BlockStructure) -> Self {
+        let nb = s.blocks.len();
+        let mut nvar = 0;
+        let mut dvar = Vec::with_capacity(nb);
+        for (i, b) in s.blocks.iter().enumerate() {
+            let k = b.inputs;
+            if b.kind != BlockKind::Full && k > 1 {
+                dvar.push(DVar::Mat(nvar, k));
+                nvar += 2 * k * k;
+            } else if i + 1 == nb {
+                dvar.push(DVar::Fixed);
+            } else {
+                dvar.push(DVar::Log(nvar));
+                nvar += 1;
+            }
+        }
+        let mut hvar = Vec::with_capacity(nb);
+        for b in &s.blocks {
+            if b.kind != BlockKind::Real {
+                hvar.push(HVar::Zero);
+            } else if b.inputs == 1 {
+                hvar.push(HVar::Scalar(nvar));
+                nvar += 1;
+            } else {
+                hvar.push(HVar::Herm(nvar, b.inputs));
+                nvar += b.inputs * b.inputs;
+            }
+        }
+        Self {
+            m,
+            s,
+            row_off: s.row_offsets(),
+            col_off: s.col_offsets(),
+            dvar,
+            hvar,
+            nvar,
+        }
+    }
+
+    /// Scalings at `x`.
+    fn scaling(&self, x: &[f64]) -> MuScaling {
+        let mut dhat = Vec::new();
+        let mut h = Vec::new();
+        for i in 0..self.s.blocks.len() {
+            dhat.push(match self.dvar[i] {
+                DVar::Fixed => CMatrix::from_element(1, 1, c(1.0)),
+                DVar::Log(idx) => CMatrix::from_element(1, 1, c(x[idx].exp())),
+                DVar::Mat(idx, k) => CMatrix::from_fn(k, k, |a, b| {
+                    let o = idx + 2 * (a + b * k);
+                    Complex64::new(x[o], x[o + 1])
+                }),
+            });
+            h.push(match self.hvar[i] {
+                HVar::Zero => CMatrix::zeros(0, 0),
+                HVar::Scalar(idx) => CMatrix::from_element(1, 1, c(x[idx])),
+                HVar::Herm(idx, k) => herm_from_params(&x[idx..idx + k * k], k),
+            });
+        }
+        MuScaling { dhat, h }
+    }
+
+    /// Variables of a scaling (normalised so a `Fixed` last block has `d = 1`).
+    fn vars(&self, sc: &MuScaling) -> Result<Vec<f64>, MuError> {
+        let nb = self.s.blocks.len();
+        if sc.dhat.len() != nb || sc.h.len() != nb {
+            return Err(MuError::WarmStart(format!(
+                "{} D and {} H blocks for {nb} blocks",
+                sc.dhat.len(),
+                sc.h.len()
+            )));
+        }
+        let norm = match self.dvar[nb - 1] {
+            DVar::Fixed => scalar_d(&sc.dhat[nb - 1])?,
+            _ => 1.0,
+        };
+        let mut x = vec![0.0; self.nvar];
+        for i in 0..nb {
+            match self.dvar[i] {
+                DVar::Fixed => {}
+                DVar::Log(idx) => x[idx] = (scalar_d(&sc.dhat[i])? / norm).ln(),
+                DVar::Mat(idx, k) => {
+                    if sc.dhat[i].shape() != (k, k) {
+                        return Err(MuError::WarmStart(format!("D of block {i} is not {k}x{k}")));
+                    }
+                    for b in 0..k {
+                        for a in 0..k {
+                            let z = sc.dhat[i][(a, b)] / norm;
+                            x[idx + 2 * (a + b * k)] = z.re;
+                            x[idx + 2 * (a + b * k) + 1] = z.im;
+                        }
+                    }
+                }
+            }
+            match self.hvar[i] {
+                HVar::Zero => {}
+                HVar::Scalar(idx) => {
+                    if sc.h[i].shape() != (1, 1) {
+                        return Err(MuError::WarmStart(format!("H of block {i} is not 1x1")));
+                    }
+                    x[idx] = sc.h[i][(0, 0)].re;
+                }
+                HVar::Herm(idx, k) => {
+                    if sc.h[i].shape() != (k, k) {
+                        return Err(MuError::WarmStart(format!("H of block {i} is not {k}x{k}")));
+                    }
+                    params_from_herm(&sc.h[i], &mut x[idx..idx + k * k]);
+                }
+            }
+        }
+        if x.iter().any(|v| !v.is_finite()) {
+            return Err(MuError::WarmStart("non-finite scaling".into()));
+        }
+        Ok(x)
+    }
+
+    /// `D̂_r` (`p×p`) and `D̂_c⁻¹` (`q×q`), or `None` if a factor is singular.
+    fn factors(&self, sc: &MuScaling) -> Option<(CMatrix, CMatrix, CMatrix)> {
+        let (p, q) = (self.m.nrows(), self.m.ncols());
+        let mut dr = CMatrix::zeros(p, p);
+        let mut dc = CMatrix::zeros(q, q);
+        let mut dci = CMatrix::zeros(q, q);
+        for (i, b) in self.s.blocks.iter().enumerate() {
+            let (r0, c0) = (self.row_off[i], self.col_off[i]);
+            let d = &sc.dhat[i];
+            if d.shape() == (1, 1) && (b.kind == BlockKind::Full || b.inputs == 1) {
+                let v = d[(0, 0)];
+                if !(v.norm() > 0.0 && v.norm().is_finite()) {
+                    return None;
+                }
+                for a in 0..b.outputs {
+                    dr[(r0 + a, r0 + a)] = v;
+                }
+                for a in 0..b.inputs {
+                    dc[(c0 + a, c0 + a)] = v;
+                    dci[(c0 + a, c0 + a)] = c(1.0) / v;
+                }
+            } else {
+                let k = b.inputs;
+                let inv = d.clone().try_inverse()?;
+                if inv.iter().any(|z| !(z.re.is_finite() && z.im.is_finite())) {
+                    return None;
+                }
+                dr.view_mut((r0, r0), (k, k)).copy_from(d);
+                dc.view_mut((c0, c0), (k, k)).copy_from(d);
+                dci.view_mut((c0, c0), (k, k)).copy_from(&inv);
+            }
+        }
+        Some((dr, dc, dci))
+    }
+
+    /// The `p×q` matrix `H` (scaled coordinates).
+    fn hmat(&self, sc: &MuScaling) -> CMatrix {
+        let (p, q) = (self.m.nrows(), self.m.ncols());
+        let mut h = CMatrix::zeros(p, q);
+        for (i, hi) in sc.h.iter().enumerate() {
+            if hi.nrows() > 0 {
+                h.view_mut((self.row_off[i], self.col_off[i]), hi.shape())
+                    .copy_from(hi);
+            }
+        }
+        h
+    }
+
+    /// Smoothed objective, its gradient and `λ_max` at `x`; `None` where undefined.
+    fn eval(&self, x: &[f64], t: f64) -> Result<Option<Eval>, MuError> {
+        let sc = self.scaling(x);
+        let Some((dr, _dc, dci)) = self.factors(&sc) else {
+            return Ok(None);
+        };
+        let n = &dr * self.m * &dci;
+        let h = self.hmat(&sc);
+        let k = &n - &h * J;
+        let a = k.adjoint() * &k - h.adjoint() * &h;
+        if a.iter().any(|z| !(z.re.is_finite() && z.im.is_finite())) {
+            return Ok(None);
+        }
+        let (lam, v) = herm_eig(&a)?;
+        let lmax = lam.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        let q = a.nrows();
+        let mut w = vec![0.0; q];
+        let mut sum = 0.0;
+        for (wi, &l) in w.iter_mut().zip(lam.iter()) {
+            *wi = ((l - lmax) / t).exp();
+            sum += *wi;
+        }
+        let f = lmax + t * sum.ln();
+        // W = V diag(w / sum) V*, only the columns with non-negligible weight.
+        let mut wm = CMatrix::zeros(q, q);
+        for (col, &wi) in w.iter().enumerate() {
+            let wi = wi / sum;
+            if wi < 1e-16 {
+                continue;
+            }
+            let vc = v.column(col);
+            wm += (&vc * vc.adjoint()) * c(wi);
+        }
+        let z = &wm * k.adjoint();
+        let nz = &n * &z;
+        let zn = &z * &n;
+        let y = &wm * n.adjoint();
+        let mut g = vec![0.0; self.nvar];
+        for (i, b) in self.s.blocks.iter().enumerate() {
+            let (r0, c0) = (self.row_off[i], self.col_off[i]);
+            match self.dvar[i] {
+                DVar::Fixed => {}
+                DVar::Log(idx) => {
+                    let mut tr = c(0.0);
+                    for a in 0..b.outputs {
+                        tr += nz[(r0 + a, r0 + a)];
+                    }
+                    for a in 0..b.inputs {
+                        tr -= zn[(c0 + a, c0 + a)];
+                    }
+                    g[idx] = 2.0 * tr.re;
+                }
+                DVar::Mat(idx, kk) => {
+                    let xm = nz.view((r0, r0), (kk, kk)) - zn.view((c0, c0), (kk, kk));
+                    let linv = sc.dhat[i]
+                        .clone()
+                        .try_inverse()
+                        .expect("factor invertibility was checked when forming N");
+                    let yl = linv * xm;
+                    for bb in 0..kk {
+                        for aa in 0..kk {
+                            let o = idx + 2 * (aa + bb * kk);
+                            g[o] = 2.0 * yl[(bb, aa)].re;
+                            g[o + 1] = -2.0 * yl[(bb, aa)].im;
+                        }
+                    }
+                }
+            }
+            match self.hvar[i] {
+                HVar::Zero => {}
+                HVar::Scalar(idx) => g[idx] = 2.0 * y[(c0, r0)].im,
+                HVar::Herm(idx, kk) => {
+                    let yi = |u: usize, v: usize| y[(c0 + u, r0 + v)];
+                    for aa in 0..kk {
+                        g[idx + aa] = 2.0 * yi(aa, aa).im;
+                    }
+                    let mut o = idx + kk;
+                    for aa in 0..kk {
+                        for bb in aa + 1..kk {
+                            g[o] = 2.0 * (yi(bb, aa) + yi(aa, bb)).im;
+                            g[o + 1] = 2.0 * (yi(bb, aa) - yi(aa, bb)).re;
+                            o += 2;
+                        }
+                    }
+                }
+            }
+        }
+        if !f.is_finite() || g.iter().any(|v| !v.is_finite()) {
+            return Ok(None);
+        }
+        Ok(Some(Eval { f, g, lmax }))
+    }
+
+    /// Osborne balancing of the block Frobenius norms: `x_i = d_i²` minimising
+    /// `Σ_{i≠j} b_ij x_i / x_j` with `b_ij = ‖M_ij‖²_F` by exact coordinate minimisation.
+    fn osborne(&self) -> MuScaling {
+        let nb = self.s.blocks.len();
+        let mut bm = DMatrix::<f64>::zeros(nb, nb);
+        for (i, bi) in self.s.blocks.iter().enumerate() {
+            for (j, bj) in self.s.blocks.iter().enumerate() {
+                let v = self
+                    .m
+                    .view((self.row_off[i], self.col_off[j]), (bi.outputs, bj.inputs));
+                bm[(i, j)] = v.iter().map(|z| z.norm_sqr()).sum();
+            }
+        }
+        let mut lx = vec![0.0f64; nb];
+        for _sweep in 0..40 {
+            let mut change = 0.0f64;
+            for i in 0..nb {
+                let (mut num, mut den) = (0.0, 0.0);
+                for j in 0..nb {
+                    if j != i {
+                        num += bm[(j, i)] * lx[j].exp();
+                        den += bm[(i, j)] * (-lx[j]).exp();
+                    }
+                }
+                if num > 0.0 && den > 0.0 {
+                    let new = (0.5 * (num.ln() - den.ln())).clamp(-60.0, 60.0);
+                    change = change.max((new - lx[i]).abs());
+                    lx[i] = new;
+                }
+            }
+            if change < 1e-3 {
+                break;
+            }
+        }
+        let last = lx[nb - 1];
+        let mut dhat = Vec::with_capacity(nb);
+        let mut h = Vec::with_capacity(nb);
+        for (i, b) in self.s.blocks.iter().enumerate() {
+            let d = (0.5 * (lx[i] - last)).exp();
+            let k = if b.kind == BlockKind::Full { 1 } else { b.inputs };
+            dhat.push(CMatrix::identity(k, k) * c(d));
+            h.push(if b.kind == BlockKind::Real {
+                CMatrix::zeros(b.inputs, b.inputs)
+            } else {
+                CMatrix::zeros(0, 0)
+            });
+        }
+        MuScaling { dhat, h }
+    }
+}
+
+/// The positive scalar of a `1×1` factor.
+fn scalar_d(d: &CMatrix) -> Result<f64, MuError> {
+    if d.shape() != (1, 1) || !(d[(0, 0)].norm() > 0.0) || !d[(0, 0)].norm().is_finite() {
+        return Err(MuError::WarmStart(
+            "scalar D must be 1x1, non-zero and finite".into(),
+        ));
+    }
+    Ok(d[(0, 0)].norm())
+}
+
+/// Hermitian `k×k` matrix from `k²` parameters (diagonal, then `(re, im)` of `a < b`).
+fn herm_from_params(x: &[f64], k: usize) -> CMatrix {
+    let mut h = CMatrix::zeros(k, k);
+    for a in 0..k {
+        h[(a, a)] = c(x[a]);
+    }
+    let mut o = k;
+    for a in 0..k {
+        for b in a + 1..k {
+            h[(a, b)] = Complex64::new(x[o], x[o + 1]);
+            h[(b, a)] = Complex64::new(x[o], -x[o + 1]);
+            o += 2;
+        }
+    }
+    h
+}
+
+/// Inverse of [`herm_from_params`] (of the Hermitian part).
+fn params_from_herm(h: &CMatrix, x: &mut [f64]) {
+    let k = h.nrows();
+    for a in 0..k {
+        x[a] = h[(a, a)].re;
+    }
+    let mut o = k;
+    for a in 0..k {
+        for b in a + 1..k {
+            let z = (h[(a, b)] + h[(b, a)].conj()) * 0.5;
+            x[o] = z.re;
+            x[o + 1] = z.im;
+            o += 2;
+        }
+    }
+}
+
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+/// BFGS with a weak Wolfe line search on the smoothed objective at smoothing `t`.
+/// Returns the point with the smallest `λ_max` met and the number of evaluations.
+fn bfgs(
+    pb: &Problem<'_>,
+    x0: Vec<f64>,
+    t: f64,
+    iters: usize,
+    rtol: f64,
+) -> Result<(Vec<f64>, f64, usize), MuError> {
+    let n = x0.len();
+    let mut evals = 1;
+    let Some(mut cur) = pb.eval(&x0, t)? else {
+        return Ok((x0, f64::INFINITY, evals));
+    };
+    let mut x = x0;
+    let mut best = (x.clone(), cur.lmax);
+    if n == 0 {
+        return Ok((best.0, best.1, evals));
+    }
+    let mut hinv = DMatrix::<f64>::identity(n, n);
+    let mut first = true;
+    let mut stall = 0;
+    for _ in 0..iters {
+        if cur.lmax <= 0.0 {
+            break;
+        }
+        let g = nalgebra::DVector::from_column_slice(&cur.g);
+        let mut d: Vec<f64> = (-(&hinv * &g)).iter().copied().collect();
+        let mut gd = dot(&cur.g, &d);
+        if !(gd < 0.0) {
+            hinv = DMatrix::identity(n, n);
+            d = cur.g.iter().map(|v| -v).collect();
+            gd = dot(&cur.g, &d);
+            first = true;
+        }
+        if !(gd < 0.0) {
+            break;
+        }
+        let dn = dot(&d, &d).sqrt();
+        let mut step = if first { (1.0 / dn).min(1.0) } else { 1.0 };
+        let (mut lo, mut hi) = (0.0f64, f64::INFINITY);
+        let mut accepted = None;
+        for _ in 0..40 {
+            let xt: Vec<f64> = x.iter().zip(&d).map(|(a, b)| a + step * b).collect();
+            evals += 1;
+            match pb.eval(&xt, t)? {
+                Some(e) if e.f <= cur.f + 1e-4 * step * gd => {
+                    if e.lmax < best.1 {
+                        best = (xt.clone(), e.lmax);
+                    }
+                    if dot(&e.g, &d) >= 0.9 * gd {
+                        accepted = Some((xt, e, step));
+                        break;
+                    }
+                    lo = step;
+                    if hi.is_finite() {
+                        accepted = Some((xt, e, step));
+                    }
+                }
+                _ => hi = step,
+            }
+            step = if hi.is_finite() {
+                0.5 * (lo + hi)
+            } else {
+                2.0 * step
+            };
+            if hi.is_finite() && (hi - lo) < 1e-14 * (1.0 + lo) {
+                break;
+            }
+        }
+        let Some((xt, e, st)) = accepted else {
+            break;
+        };
+        let s: Vec<f64> = d.iter().map(|v| st * v).collect();
+        let yv: Vec<f64> = e.g.iter().zip(&cur.g).map(|(a, b)| a - b).collect();
+        let sy = dot(&s, &yv);
+        let decrease = cur.f - e.f;
+        let fscale = cur.f.abs().max(1e-300);
+        x = xt;
+        cur = e;
+        if sy > 1e-12 * dot(&s, &s).sqrt() * dot(&yv, &yv).sqrt() {
+            if first {
+                hinv *= sy / dot(&yv, &yv);
+                first = false;
+            }
+            let sv = nalgebra::DVector::from_column_slice(&s);
+            let yd = nalgebra::DVector::from_column_slice(&yv);
+            let rho = 1.0 / sy;
+            let hy = &hinv * &yd;
+            let yhy = yd.dot(&hy);
+            hinv += (&sv * sv.transpose()) * (rho * rho * yhy + rho)
+                - (&hy * sv.transpose() + &sv * hy.transpose()) * rho;
+        }
+        if decrease <= rtol * fscale {
+            stall += 1;
+            if stall >= 3 {
+                break;
+            }
+        } else {
+            stall = 0;
+        }
+    }
+    Ok((best.0, best.1, evals))
+}
+
+/// Certificate of the scalings `sc` at `beta`.
+fn certificate_of(pb: &Problem<'_>, sc: &MuScaling, beta: f64, with_g: bool) -> Option<MuCertificate> {
+    let (dr, dc, _dci) = pb.factors(sc)?;
+    let d_rows = dr.adjoint() * &dr;
+    let d_cols = dc.adjoint() * &dc;
+    let g = if with_g {
+        dc.adjoint() * pb.hmat(sc).adjoint() * &dr
+    } else {
+        CMatrix::zeros(pb.m.ncols(), pb.m.nrows())
+    };
+    Some(MuCertificate {
+        beta,
+        d_rows,
+        d_cols,
+        g,
+    })
+}
+
+/// Certified D,G upper bound of `μ_Δ(M)` (see the module documentation).
+///
+/// # Errors
+/// [`MuError::Block`] if the structure does not fit `m`, [`MuError::NonFinite`] for a
+/// NaN/∞ entry, [`MuError::InvalidOptions`], [`MuError::NoConvergence`] if an eigenvalue or
+/// singular value iteration fails. A bound that cannot be certified is not an error: it is
+/// reported through [`MuUpper::status`].
+pub fn mu_upper(m: &CMatrix, s: &BlockStructure, opts: &MuOptions) -> Result<MuUpper, MuError> {
+    mu_upper_warm(m, s, opts, None)
+}
+
+/// [`mu_upper`] with an optional warm start (e.g. the scalings of a neighbouring frequency);
+/// the start with the smaller initial `β` (warm or Osborne) is used.
+///
+/// # Errors
+/// As [`mu_upper`], and [`MuError::WarmStart`] if `warm` does not match the structure.
+pub fn mu_upper_warm(
+    m: &CMatrix,
+    s: &BlockStructure,
+    opts: &MuOptions,
+    warm: Option<&MuScaling>,
+) -> Result<MuUpper, MuError> {
+    check_input(m, s)?;
+    opts.validate()?;
+    let pb = Problem::new(m, s);
+    let sigma = sigma_max(m)?;
+    let mut evals = 0;
+    let mut x = pb.vars(&pb.osborne())?;
+    let lmax_of = |x: &[f64]| -> Result<f64, MuError> {
+        Ok(pb.eval(x, 1.0)?.map_or(f64::INFINITY, |e| e.lmax))
+    };
+    let mut lmax = lmax_of(&x)?;
+    evals += 1;
+    if let Some(w) = warm {
+        let xw = pb.vars(w)?;
+        let lw = lmax_of(&xw)?;
+        evals += 1;
+        if lw < lmax {
+            x = xw;
+            lmax = lw;
+        }
+    }
+    if !lmax.is_finite() {
+        x = vec![0.0; pb.nvar];
+        for (i, dv) in pb.dvar.iter().enumerate() {
+            if let DVar::Mat(idx, k) = *dv {
+                for a in 0..k {
+                    x[idx + 2 * (a + a * k)] = 1.0;
+                }
+            }
+            let _ = i;
+        }
+        lmax = lmax_of(&x)?;
+        evals += 1;
+    }
+    let floor = 1e-12 * sigma * sigma;
+    for &trel in &opts.smoothing {
+        if lmax <= 0.0 || !lmax.is_finite() {
+            break;
+        }
+        let t = trel * lmax.max(floor);
+        let (xn, ln, ne) = bfgs(&pb, x.clone(), t, opts.upper_iterations, opts.upper_rtol)?;
+        evals += ne;
+        if ln <= lmax {
+            x = xn;
+            lmax = ln;
+        }
+    }
+    let sc = normalise(&pb, pb.scaling(&x));
+    let beta = lmax.max(0.0).sqrt();
+    let factor = opts.certificate_factor;
+    let mut candidates: Vec<(UpperStatus, Option<MuCertificate>, bool)> = Vec::new();
+    if lmax.is_finite() {
+        candidates.push((UpperStatus::Certified, certificate_of(&pb, &sc, beta, true), true));
+        if let Some((dr, _dc, dci)) = pb.factors(&sc) {
+            let bd = sigma_max(&(&dr * m * &dci))?;
+            candidates.push((
+                UpperStatus::DOnlyFallback,
+                certificate_of(&pb, &sc, bd, false),
+                false,
+            ));
+        }
+    }
+    let (p, q) = (m.nrows(), m.ncols());
+    candidates.push((
+        UpperStatus::SigmaMaxFallback,
+        Some(MuCertificate {
+            beta: sigma,
+            d_rows: CMatrix::identity(p, p),
+            d_cols: CMatrix::identity(q, q),
+            g: CMatrix::zeros(q, p),
+        }),
+        false,
+    ));
+    let mut last = None;
+    for (status, cert, with_g) in candidates {
+        let Some(cert) = cert else { continue };
+        let check = cert.check(m, factor)?;
+        let ok = check.ok;
+        let use_sc = match status {
+            UpperStatus::SigmaMaxFallback => identity_scaling(s),
+            _ if !with_g => MuScaling {
+                dhat: sc.dhat.clone(),
+                h: sc.h.iter().map(|h| CMatrix::zeros(h.nrows(), h.ncols())).collect(),
+            },
+            _ => sc.clone(),
+        };
+        let result = build_result(s, cert, check, status, use_sc, sigma, evals);
+        if ok {
+            return Ok(result);
+        }
+        last = Some(result);
+    }
+    let mut r = last.expect("the sigma-max candidate is always present");
+    r.status = UpperStatus::NotCertified;
+    r.certified = false;
+    Ok(r)
+}
+
+/// Identity scalings (`D = I`, `H = 0`).
+fn identity_scaling(s: &BlockStructure) -> MuScaling {
+    MuScaling {
+        dhat: s
+            .blocks
+            .iter()
+            .map(|b| {
+                let k = if b.kind == BlockKind::Full { 1 } else { b.inputs };
+                CMatrix::identity(k, k)
+            })
+            .collect(),
+        h: s
+            .blocks
+            .iter()
+            .map(|b| {
+                if b.kind == BlockKind::Real {
+                    CMatrix::zeros(b.inputs, b.inputs)
+                } else {
+                    CMatrix::zeros(0, 0)
+                }
+            })
+            .collect(),
+    }
+}
+
+/// Divides all factors by the last block's scalar magnitude.
+fn normalise(pb: &Problem<'_>, mut sc: MuScaling) -> MuScaling {
+    let nb = sc.dhat.len();
+    let k = sc.dhat[nb - 1].nrows();
+    let det = sc.dhat[nb - 1].clone().determinant().norm();
+    let scale = det.powf(1.0 / k as f64);
+    if scale.is_finite() && scale > 0.0 && pb.nvar > 0 {
+        for d in &mut sc.dhat {
+            *d /= c(scale);
+        }
+    }
+    sc
+}
+
+fn build_result(
+    s: &BlockStructure,
+    certificate: MuCertificate,
+    check: CertificateCheck,
+    status: UpperStatus,
+    scaling: MuScaling,
+    sigma: f64,
+    evaluations: usize,
+) -> MuUpper {
+    let beta = certificate.beta;
+    let mags: Vec<f64> = scaling
+        .dhat
+        .iter()
+        .map(|d| d.clone().determinant().norm().powf(1.0 / d.nrows() as f64))
+        .collect();
+    let last = *mags.last().expect("a block structure has at least one block");
+    let block_d = mags.iter().map(|v| v / last).collect();
+    let block_g = s
+        .blocks
+        .iter()
+        .zip(&scaling.h)
+        .map(|(b, h)| {
+            if b.kind != BlockKind::Real || beta <= 0.0 {
+                0.0
+            } else {
+                (0..b.inputs).map(|a| h[(a, a)].re).sum::<f64>() / (b.inputs as f64 * beta)
+            }
+        })
+        .collect();
+    MuUpper {
+        value: beta,
+        certified: check.ok,
+        status,
+        certificate,
+        check,
+        block_d,
+        block_g,
+        scaling,
+        sigma_max: sigma,
+        evaluations,
+    }
+}
+
+/// The Γ-form quantity `σ̄((D M D⁻¹/β − jG)(I + G*G)^(−1/2))` for per-block scalars.
+///
+/// `D` puts `block_d[i]` on the rows (outputs) of block `i` and `1/block_d[i]` on its
+/// columns (inputs); `G` (`p×q`) is `block_g[i] I` on real blocks and zero elsewhere. A
+/// value `≤ 1` proves `μ_Δ(M) ≤ beta` (for repeated scalars only the scalar-times-identity
+/// scalings are expressible here).
+///
+/// # Errors
+/// [`MuError::Block`] if the structure does not fit, [`MuError::InvalidOptions`] if the
+/// vectors have the wrong length, `beta ≤ 0` or a `d ≤ 0`, [`MuError::NoConvergence`] if
+/// the SVD fails.
+pub fn gamma_condition(
+    m: &CMatrix,
+    s: &BlockStructure,
+    beta: f64,
+    block_d: &[f64],
+    block_g: &[f64],
+) -> Result<f64, MuError> {
+    check_input(m, s)?;
+    let nb = s.blocks.len();
+    if block_d.len() != nb || block_g.len() != nb {
+        return Err(MuError::InvalidOptions(format!(
+            "block_d and block_g need {nb} entries"
+        )));
+    }
+    if !(beta > 0.0) || block_d.iter().any(|d| !(*d > 0.0 && d.is_finite())) {
+        return Err(MuError::InvalidOptions(
+            "beta and block_d must be positive".into(),
+        ));
+    }
+    let (ro, co) = (s.row_offsets(), s.col_offsets());
+    let mut k = m.clone();
+    let mut colscale = vec![1.0; m.ncols()];
+    for (i, b) in s.blocks.iter().enumerate() {
+        for a in 0..b.outputs {
+            k.row_mut(ro[i] + a).scale_mut(block_d[i] / beta);
+        }
+        for a in 0..b.inputs {
+            k.column_mut(co[i] + a).scale_mut(1.0 / block_d[i]);
+        }
+    }
+    for (i, b) in s.blocks.iter().enumerate() {
+        if b.kind == BlockKind::Real {
+            for a in 0..b.inputs {
+                k[(ro[i] + a, co[i] + a)] -= J * block_g[i];
+                colscale[co[i] + a] = 1.0 / (1.0 + block_g[i] * block_g[i]).sqrt();
+            }
+        }
+    }
+    for (j, f) in colscale.iter().enumerate() {
+        k.column_mut(j).scale_mut(*f);
+    }
+    sigma_max(&k)
+}
