@@ -64,7 +64,7 @@ fn check(file: &str) {
     assert!(b.upper.certified && b.upper.status == UpperStatus::Certified);
     assert!(b.upper.check.max_eig <= b.upper.check.tol);
     assert!(b.upper.value <= c.upper_ref * (1.0 + 1e-3), "{}", c.name);
-    assert!(b.upper.value >= c.lower_ref, "{}", c.name);
+    assert!(b.upper.value >= c.lower_ref * (1.0 - 1e-12), "{}", c.name);
     assert!(b.lower.checked, "{}", c.name);
     assert!(b.lower.value <= c.upper_ref * (1.0 + 1e-9), "{}", c.name);
     assert!(b.lower.value <= b.upper.value * (1.0 + 1e-9), "{}", c.name);

@@ -37,6 +37,11 @@ use crate::rng::SplitMix64;
 use nalgebra::DVector;
 use num_complex::Complex64;
 
+/// Runs (by power-iteration gain) evaluated for structures with real blocks.
+const POLISHED_RUNS: usize = 3;
+/// Maximum number of projected ascent steps of the local search.
+const ASCENT_STEPS: usize = 16;
+
 /// A lower bound of `μ_Δ(M)` with the perturbation that proves it.
 #[derive(Debug, Clone)]
 pub struct MuLower {
@@ -90,9 +95,20 @@ pub(crate) fn mu_lower_with_hint(
         starts.push(DVector::from_element(ctx.q, c(1.0)));
     }
     let mut cands: Vec<Candidate> = Vec::new();
-    for b0 in starts {
-        let (a, b) = ctx.power(b0, opts.lower_iterations);
-        let delta = ctx.aligned_delta(&a, &b);
+    let mut runs: Vec<(f64, CMatrix)> = starts
+        .into_iter()
+        .map(|b0| {
+            let (a, b) = ctx.power(b0, opts.lower_iterations);
+            ((ctx.m * &b).norm() / b.norm().max(f64::MIN_POSITIVE), ctx.aligned_delta(&a, &b))
+        })
+        .collect();
+    // With real blocks each evaluation polishes eigenvalues (several eigen-decompositions):
+    // only the runs with the largest power-iteration gain are evaluated.
+    runs.sort_by(|x, y| y.0.total_cmp(&x.0));
+    if ctx.nreal > 0 {
+        runs.truncate(POLISHED_RUNS);
+    }
+    for (_, delta) in runs {
         if let Some(cand) = ctx.evaluate(delta)? {
             cands.push(cand);
         }
@@ -100,8 +116,10 @@ pub(crate) fn mu_lower_with_hint(
     cands.sort_by(|x, y| y.value.total_cmp(&x.value));
     if opts.lower_local_search && ctx.nreal > 0 {
         if let Some(bst) = cands.first().cloned() {
-            if let Some(better) = ctx.local_search(bst)? {
-                cands.insert(0, better);
+            if let Some(better) = ctx.ascend_from(bst.delta, bst.lambda, 0.2)? {
+                if better.value > cands[0].value {
+                    cands.insert(0, better);
+                }
             }
         }
     }
@@ -365,7 +383,7 @@ impl<'a> Ctx<'a> {
             }));
         }
         let mut best: Option<Candidate> = None;
-        for &lam in ev.iter().take(4) {
+        for &lam in ev.iter().take(2) {
             if !(lam.norm() > 0.0) {
                 continue;
             }
@@ -378,119 +396,185 @@ impl<'a> Ctx<'a> {
         Ok(best)
     }
 
-    /// Minimum-norm Newton iteration on `Im λ = 0` over the phase of the complex blocks and
-    /// the real parameters, tracking the eigenvalue nearest the previous one.
-    fn polish(&self, base: &CMatrix, lam0: Complex64) -> Result<Option<Candidate>, MuError> {
-        let nth = usize::from(self.has_complex);
-        let mut theta = 0.0;
-        let mut reals = self.reals(base);
-        let mut lam = lam0;
-        let track = |d: &CMatrix, near: Complex64| -> Result<Complex64, MuError> {
-            let ev = self.eigs(d)?;
-            Ok(ev
-                .into_iter()
-                .min_by(|x, y| (x - near).norm().total_cmp(&(y - near).norm()))
-                .unwrap_or(near))
-        };
-        for _ in 0..12 {
-            let f = lam.im / lam.norm();
-            if f.abs() <= 1e-13 {
-                break;
-            }
-            let h = 1e-7;
-            let np = nth + reals.len();
-            let mut grad = vec![0.0; np];
-            for (k, g) in grad.iter_mut().enumerate() {
-                let (mut th, mut rs) = (theta, reals.clone());
-                let step = if k < nth {
-                    th += h;
-                    h
-                } else {
-                    let j = k - nth;
-                    let st = if rs[j] + h > 1.0 { -h } else { h };
-                    rs[j] += st;
-                    st
-                };
-                let lk = track(&self.with_params(base, th, &rs), lam)?;
-                *g = (lk.im / lk.norm() - f) / step;
-            }
-            let gg: f64 = grad.iter().map(|g| g * g).sum();
-            if !(gg > 0.0) {
-                break;
-            }
-            let mut alpha = 1.0;
-            let mut improved = false;
-            for _ in 0..8 {
-                let th = if nth > 0 { theta - alpha * f * grad[0] / gg } else { theta };
-                let rs: Vec<f64> = reals
-                    .iter()
-                    .enumerate()
-                    .map(|(j, r)| (r - alpha * f * grad[nth + j] / gg).clamp(-1.0, 1.0))
-                    .collect();
-                let ln = track(&self.with_params(base, th, &rs), lam)?;
-                if (ln.im / ln.norm()).abs() < f.abs() {
-                    theta = th;
-                    reals = rs;
-                    lam = ln;
-                    improved = true;
-                    break;
-                }
-                alpha *= 0.5;
-            }
-            if !improved {
-                break;
-            }
-        }
-        let delta = self.with_params(base, theta, &reals);
-        let nd = self.delta_norm(&delta)?;
-        if (lam.im / lam.norm()).abs() > 1e-10 || !(nd > 0.0) {
-            return Ok(None);
-        }
-        Ok(Some(Candidate {
-            value: lam.norm() / nd,
-            delta,
-            lambda: lam,
-        }))
-    }
-
-    /// Coordinate search on the real parameters: each is moved to a few trial values and
-    /// the move kept if the polished value grows.
-    fn local_search(&self, start: Candidate) -> Result<Option<Candidate>, MuError> {
-        let mut best = start;
-        let mut improved_any = false;
-        for step in [0.5, 0.1] {
-            let reals = self.reals(&best.delta);
-            let nd = self.delta_norm(&best.delta)?;
-            for j in 0..reals.len() {
-                for dir in [-1.0, 1.0] {
-                    let mut rs = self.reals(&best.delta);
-                    rs[j] = (rs[j] + dir * step * nd).clamp(-nd, nd);
-                    let trial = self.with_params(&best.delta, 0.0, &rs);
-                    if let Some(cand) = self.evaluate_near(trial, best.lambda)? {
-                        if cand.value > best.value * (1.0 + 1e-12) {
-                            best = cand;
-                            improved_any = true;
-                        }
-                    }
-                }
-            }
-        }
-        Ok(improved_any.then_some(best))
-    }
-
-    /// Polish starting from the eigenvalue of `Δ M` nearest `near`.
-    fn evaluate_near(&self, delta: CMatrix, near: Complex64) -> Result<Option<Candidate>, MuError> {
-        let ev = self.eigs(&delta)?;
+    /// Eigenvalue of `Δ M` nearest `near` with right and left eigenvectors `x`, `y`
+    /// (one step of inverse iteration from the LU factors of `Δ M − σ I`, `σ ≈ λ`).
+    fn eigpair(
+        &self,
+        delta: &CMatrix,
+        near: Complex64,
+    ) -> Result<Option<(Complex64, DVector<Complex64>, DVector<Complex64>)>, MuError> {
+        let ev = self.eigs(delta)?;
         let Some(lam) = ev
             .into_iter()
             .min_by(|x, y| (x - near).norm().total_cmp(&(y - near).norm()))
         else {
             return Ok(None);
         };
-        if !(lam.norm() > 0.0) {
+        let a = delta * self.m;
+        let n = a.nrows();
+        let shift = lam + Complex64::new(1.0, 1.0) * (1e-10 * (lam.norm() + 1e-300));
+        let sh = &a - CMatrix::identity(n, n) * shift;
+        let ones = DVector::from_fn(n, |i, _| Complex64::new(1.0, 0.1 * i as f64));
+        let lu = sh.clone().lu();
+        let lua = sh.adjoint().lu();
+        let (Some(x1), Some(y1)) = (lu.solve(&ones), lua.solve(&ones)) else {
+            return Ok(None);
+        };
+        let (Some(x), Some(y)) = (lu.solve(&x1.normalize()), lua.solve(&y1.normalize())) else {
+            return Ok(None);
+        };
+        let (x, y) = (x.normalize(), y.normalize());
+        if x.iter().chain(y.iter()).any(|z| !(z.re.is_finite() && z.im.is_finite())) {
             return Ok(None);
         }
-        self.polish(&delta, lam)
+        Ok(Some((lam, x, y)))
+    }
+
+    /// `∂λ/∂p` for `p = (θ if complex blocks, real δ's)` at a simple eigenvalue:
+    /// `dλ = y* dΔ M x / (y* x)`, with `dΔ = jΔ_complex` for the phase `θ` and the block
+    /// identity for a real `δ_i`.
+    fn sensitivities(
+        &self,
+        delta: &CMatrix,
+        x: &DVector<Complex64>,
+        y: &DVector<Complex64>,
+    ) -> Option<Vec<Complex64>> {
+        let yx = y.dotc(x);
+        if !(yx.norm() > 1e-14) {
+            return None;
+        }
+        let u = self.m * x;
+        let mut dtheta = c(0.0);
+        let mut out = Vec::with_capacity(self.nreal + 1);
+        for (i, blk) in self.s.blocks.iter().enumerate() {
+            let (r0, c0) = (self.col_off[i], self.row_off[i]);
+            let ui = u.rows(c0, blk.outputs);
+            let yi = y.rows(r0, blk.inputs);
+            if blk.kind == BlockKind::Real {
+                out.push(yi.dotc(&ui) / yx);
+            } else {
+                let di = delta.view((r0, c0), (blk.inputs, blk.outputs));
+                dtheta += yi.dotc(&(di * ui)) * Complex64::new(0.0, 1.0) / yx;
+            }
+        }
+        if self.has_complex {
+            out.insert(0, dtheta);
+        }
+        Some(out)
+    }
+
+    /// Drives `Im λ` to zero by minimum-norm Newton steps over `θ` (common phase of the
+    /// complex blocks) and the real parameters (kept in `[−1, 1]`), tracking the
+    /// eigenvalue of `Δ M` nearest the previous one.
+    fn polish(&self, base: &CMatrix, lam0: Complex64) -> Result<Option<Candidate>, MuError> {
+        let nth = usize::from(self.has_complex);
+        let mut theta = 0.0;
+        let mut reals = self.reals(base);
+        let mut lam = lam0;
+        for _ in 0..30 {
+            let delta = self.with_params(base, theta, &reals);
+            let Some((l, x, y)) = self.eigpair(&delta, lam)? else {
+                return Ok(None);
+            };
+            lam = l;
+            if lam.im.abs() <= 1e-13 * lam.norm() {
+                let nd = self.delta_norm(&delta)?;
+                if !(nd > 0.0 && lam.norm() > 0.0) {
+                    return Ok(None);
+                }
+                return Ok(Some(Candidate {
+                    value: lam.norm() / nd,
+                    delta,
+                    lambda: lam,
+                }));
+            }
+            let Some(sens) = self.sensitivities(&delta, &x, &y) else {
+                return Ok(None);
+            };
+            let gi: Vec<f64> = sens.iter().map(|z| z.im).collect();
+            let gg: f64 = gi.iter().map(|v| v * v).sum();
+            if !(gg > 0.0) {
+                return Ok(None);
+            }
+            let f = lam.im;
+            if nth > 0 {
+                theta -= f * gi[0] / gg;
+            }
+            for (j, r) in reals.iter_mut().enumerate() {
+                *r = (*r - f * gi[nth + j] / gg).clamp(-1.0, 1.0);
+            }
+        }
+        Ok(None)
+    }
+
+    /// Projected-gradient ascent of `|λ|/σ̄(Δ)` along `Im λ = 0` from a polished
+    /// candidate: steps of length `step` in the parameters, quartered on failure, each
+    /// followed by a Newton polish.
+    fn ascend_from(
+        &self,
+        delta: CMatrix,
+        lam: Complex64,
+        step: f64,
+    ) -> Result<Option<Candidate>, MuError> {
+        let nd = self.delta_norm(&delta)?;
+        let start = Candidate {
+            value: lam.norm() / nd,
+            delta: delta.clone(),
+            lambda: lam,
+        };
+        let mut cur = start;
+        let mut step = step;
+        for _ in 0..ASCENT_STEPS {
+            if step < 1e-6 {
+                break;
+            }
+            match self.polish_steps(&cur, step)? {
+                Some(b) if b.value > cur.value * (1.0 + 1e-12) => cur = b,
+                _ => step *= 0.25,
+            }
+        }
+        Ok(Some(cur))
+    }
+
+    /// One projected ascent step of length `step` from `cur`, followed by Newton
+    /// corrections (no further ascent).
+    fn polish_steps(&self, cur: &Candidate, step: f64) -> Result<Option<Candidate>, MuError> {
+        let nth = usize::from(self.has_complex);
+        let Some((lam, x, y)) = self.eigpair(&cur.delta, cur.lambda)? else {
+            return Ok(None);
+        };
+        let Some(sens) = self.sensitivities(&cur.delta, &x, &y) else {
+            return Ok(None);
+        };
+        let gi: Vec<f64> = sens.iter().map(|z| z.im).collect();
+        let gg: f64 = gi.iter().map(|v| v * v).sum();
+        let sg = lam.re.signum();
+        let mut gr: Vec<f64> = sens.iter().map(|z| z.re * sg).collect();
+        let proj = if gg > 0.0 {
+            gr.iter().zip(&gi).map(|(a, b)| a * b).sum::<f64>() / gg
+        } else {
+            0.0
+        };
+        for (g, i) in gr.iter_mut().zip(&gi) {
+            *g -= proj * i;
+        }
+        let mut reals = self.reals(&cur.delta);
+        for (j, r) in reals.iter().enumerate() {
+            let g = &mut gr[nth + j];
+            if (*r >= 1.0 && *g > 0.0) || (*r <= -1.0 && *g < 0.0) {
+                *g = 0.0;
+            }
+        }
+        let gn = gr.iter().map(|v| v * v).sum::<f64>().sqrt();
+        if !(gn > 0.0) {
+            return Ok(None);
+        }
+        let theta = if nth > 0 { step * gr[0] / gn } else { 0.0 };
+        for (j, r) in reals.iter_mut().enumerate() {
+            *r = (*r + step * gr[nth + j] / gn).clamp(-1.0, 1.0);
+        }
+        let trial = self.with_params(&cur.delta, theta, &reals);
+        self.polish(&trial, lam)
     }
 
     /// Scales the best candidate into the destabilising `Δ` and checks it.

@@ -1,0 +1,76 @@
+//! Timing of the μ bounds on the paper-like structure (five real scalars, a 2×2 and a 4×8
+//! full block; `M` is 15×11): upper + lower bound per frequency, and a 200-point sweep of a
+//! random stable system. Run with `cargo bench --bench mu`.
+
+use num_complex::Complex64;
+use std::time::Instant;
+use suspmu::analysis::{
+    mu_lower, mu_sweep, mu_upper, Block, BlockStructure, MuOptions, SweepOptions,
+};
+use suspmu::lti::{logspace, CMatrix, StateSpace};
+use suspmu::rng::SplitMix64;
+
+fn paper_structure() -> BlockStructure {
+    let mut v = vec![Block::real(1); 5];
+    v.push(Block::full(2, 2));
+    v.push(Block::full(4, 8));
+    BlockStructure::new(v).expect("valid structure")
+}
+
+fn random_matrix(rng: &mut SplitMix64, p: usize, q: usize) -> CMatrix {
+    CMatrix::from_fn(p, q, |_, _| Complex64::new(rng.normal(), rng.normal()))
+}
+
+fn random_stable(rng: &mut SplitMix64, n: usize, m: usize, p: usize) -> StateSpace {
+    let mut a = nalgebra::DMatrix::from_fn(n, n, |_, _| rng.normal());
+    let shift = a.clone().complex_eigenvalues().iter().map(|z| z.re).fold(f64::MIN, f64::max);
+    for i in 0..n {
+        a[(i, i)] -= shift + 0.5;
+    }
+    let b = nalgebra::DMatrix::from_fn(n, m, |_, _| rng.normal());
+    let c = nalgebra::DMatrix::from_fn(p, n, |_, _| rng.normal());
+    let d = nalgebra::DMatrix::from_fn(p, m, |_, _| 0.3 * rng.normal());
+    StateSpace::new(a, b, c, d).expect("consistent dimensions")
+}
+
+fn main() {
+    let s = paper_structure();
+    let opts = MuOptions::default();
+    let mut rng = SplitMix64::new(7);
+    let cases: Vec<CMatrix> = (0..40).map(|_| random_matrix(&mut rng, 15, 11)).collect();
+    let (mut tu, mut tl, mut gap) = (0.0, 0.0, 0.0f64);
+    for m in &cases {
+        let t = Instant::now();
+        let u = mu_upper(m, &s, &opts).expect("upper bound");
+        tu += t.elapsed().as_secs_f64();
+        let t = Instant::now();
+        let l = mu_lower(m, &s, &opts).expect("lower bound");
+        tl += t.elapsed().as_secs_f64();
+        assert!(u.certified && l.value <= u.value * (1.0 + 1e-9));
+        gap = gap.max(1.0 - l.value / u.value);
+    }
+    let n = cases.len() as f64;
+    println!(
+        "paper-like 15x11 random M: upper {:.3} ms, lower {:.3} ms, total {:.3} ms per frequency (mean of {}), worst relative gap {:.3}",
+        1e3 * tu / n,
+        1e3 * tl / n,
+        1e3 * (tu + tl) / n,
+        cases.len(),
+        gap
+    );
+    let sys = random_stable(&mut rng, 24, 11, 15);
+    let omegas = logspace(1e-1, 1e3, 200);
+    let sopts = SweepOptions::default();
+    let t = Instant::now();
+    let sw = mu_sweep(&sys, &s, &omegas, &sopts).expect("sweep");
+    let el = t.elapsed().as_secs_f64();
+    let (wp, up) = sw.peak_upper();
+    println!(
+        "200-point sweep (24 states, {} threads): {:.3} s, {} points after refinement, peak upper {:.4} at {:.3} rad/s",
+        rayon::current_num_threads(),
+        el,
+        sw.omega.len(),
+        up,
+        wp
+    );
+}
