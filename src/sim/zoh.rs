@@ -220,7 +220,7 @@ impl Discrete {
         let u = inputs.transpose();
         let mut states = DMatrix::zeros(n, steps);
         let mut next = DVector::zeros(n);
-        for k in 0..steps {
+        for (k, &t) in time.iter().enumerate() {
             let magnitude = x.iter().fold(0.0f64, |acc, v| {
                 if v.is_finite() {
                     acc.max(v.abs())
@@ -230,7 +230,7 @@ impl Discrete {
             });
             if magnitude > settings.divergence_limit {
                 return Err(SimError::Unstable {
-                    time: time[k],
+                    time: t,
                     step: k,
                     magnitude,
                 });
