@@ -1,0 +1,258 @@
+//! Reduction kernels against SLICOT reference data (tests/data/reduce, provenance in
+//! tests/data/REFERENCE_PROVENANCE.md: AB09AD balanced truncation and optimal
+//! Hankel-norm approximation through slycot) and against the theory's identities:
+//! ‖G − G_r‖∞ ≤ 2 Σ_{i>r} σ_i (balanced), ‖G − G_r‖_H = σ_{r+1} and
+//! σ_{r+1} ≤ ‖G − G_r‖∞ ≤ Σ_{i>r} σ_i (Hankel), stability of G_r, and the unstable part
+//! kept exactly.
+
+use nalgebra::DMatrix;
+use serde_json::Value;
+use suspmu::lti::StateSpace;
+use suspmu::reduce::{
+    balanced_truncation, difference, hankel_norm_approx, hankel_singular_values,
+    stable_antistable_split, sweep_hinf_norm, ReduceError, Reduced, SweepSettings,
+    DEFAULT_STABILITY_MARGIN,
+};
+use suspmu::rng::SplitMix64;
+
+struct Case {
+    sys: StateSpace,
+    reference: Value,
+}
+
+fn matrix(v: &Value) -> DMatrix<f64> {
+    let rows = v.as_array().expect("matrix rows");
+    let nr = rows.len();
+    let nc = rows.first().map_or(0, |r| r.as_array().expect("row").len());
+    DMatrix::from_fn(nr, nc, |i, j| rows[i][j].as_f64().expect("number"))
+}
+
+fn load(name: &str) -> Case {
+    let path = format!(
+        "{}/tests/data/reduce/{name}.json",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    let text = std::fs::read_to_string(path).expect("reference file");
+    let v: Value = serde_json::from_str(&text).expect("json");
+    let sys = StateSpace::new(
+        matrix(&v["a"]),
+        matrix(&v["b"]),
+        matrix(&v["c"]),
+        matrix(&v["d"]),
+    )
+    .expect("realization");
+    Case {
+        sys,
+        reference: v["reference"].clone(),
+    }
+}
+
+fn floats(v: &Value) -> Vec<f64> {
+    v.as_array()
+        .expect("array")
+        .iter()
+        .map(|x| x.as_f64().expect("number"))
+        .collect()
+}
+
+fn hinf(sys: &StateSpace) -> f64 {
+    sweep_hinf_norm(sys, &SweepSettings::default())
+        .unwrap()
+        .norm
+}
+
+/// Hankel norm `σ_1` of the stable error system `G − G_r`.
+fn hankel_norm(sys: &StateSpace) -> f64 {
+    hankel_singular_values(sys).unwrap()[0]
+}
+
+fn check_case(name: &str) {
+    let case = load(name);
+    let refs = &case.reference;
+    let hsv_ref = floats(&refs["hankel_singular_values"]);
+    let hsv = hankel_singular_values(&case.sys).unwrap();
+    assert_eq!(hsv.len(), hsv_ref.len());
+    let s1 = hsv_ref[0];
+    for (i, (a, b)) in hsv.iter().zip(&hsv_ref).enumerate() {
+        // 1e-8 relative for every value above 1e-4·σ_1, and 1e-8·σ_1 absolute for all:
+        // the Gramian eigen-factors of `linalg` resolve small σ_i only to about
+        // eps·‖Wc‖‖Wo‖/σ_i (Hammarling's Cholesky factors would do better).
+        let tol = if *b >= 1e-4 * s1 { 1e-8 * b } else { 1e-8 * s1 };
+        assert!(
+            (a - b).abs() <= tol,
+            "{name}: σ_{} = {a:e} vs SLICOT {b:e}",
+            i + 1
+        );
+    }
+    let norm_ref = refs["hinf_norm"].as_f64().unwrap();
+    let norm = hinf(&case.sys);
+    assert!(
+        (norm - norm_ref).abs() <= 1e-10 * norm_ref,
+        "{name}: ‖G‖∞ {norm} vs {norm_ref}"
+    );
+
+    for order in refs["orders"].as_array().unwrap() {
+        let r = order["r"].as_u64().unwrap() as usize;
+        let bt = balanced_truncation(&case.sys, r).unwrap();
+        check_reduced(&bt, r);
+        let bounds = floats(&order["balanced_error_bounds"]);
+        assert!((bt.lower_bound - bounds[0]).abs() <= 1e-8 * bounds[0]);
+        assert!((bt.error_bound - bounds[1]).abs() <= 1e-8 * bounds[1]);
+        let err = hinf(&difference(&case.sys, &bt.sys).unwrap());
+        let err_ref = order["balanced_hinf_error"].as_f64().unwrap();
+        assert!(
+            (err - err_ref).abs() <= 1e-10 * err_ref,
+            "{name} r={r}: balanced error {err} vs SLICOT {err_ref}"
+        );
+        assert!(err <= bt.error_bound && err >= bt.lower_bound - 1e-10 * norm);
+
+        let hk = hankel_norm_approx(&case.sys, r).unwrap();
+        check_reduced(&hk, r);
+        let bounds = floats(&order["hankel_error_bounds"]);
+        assert!((hk.lower_bound - bounds[0]).abs() <= 1e-8 * bounds[0]);
+        assert!((hk.error_bound - bounds[1]).abs() <= 1e-8 * bounds[1]);
+        let e = difference(&case.sys, &hk.sys).unwrap();
+        let hn = hankel_norm(&e);
+        let hn_ref = order["hankel_norm_error"].as_f64().unwrap();
+        assert!(
+            (hn - hn_ref).abs() <= 1e-9 * hn_ref,
+            "{name} r={r}: Hankel-norm error {hn} vs SLICOT {hn_ref}"
+        );
+        let err = hinf(&e);
+        assert!(
+            err >= hk.lower_bound - 1e-10 * norm && err <= hk.error_bound + 1e-10 * norm,
+            "{name} r={r}: Hankel H∞ error {err} outside [{}, {}]",
+            hk.lower_bound,
+            hk.error_bound
+        );
+    }
+}
+
+fn check_reduced(red: &Reduced, r: usize) {
+    assert_eq!(red.order, r);
+    assert_eq!(red.sys.nstates(), r);
+    assert!(red.sys.is_stable(0.0), "reduced model unstable");
+}
+
+#[test]
+fn slicot_n20_siso() {
+    check_case("n20_siso");
+}
+
+#[test]
+fn slicot_n50_3x2() {
+    check_case("n50_3x2");
+}
+
+fn random_stable(seed: u64, n: usize, m: usize, p: usize) -> StateSpace {
+    let mut rng = SplitMix64::new(seed);
+    let mut a = DMatrix::from_fn(n, n, |_, _| rng.normal());
+    let shift = a
+        .complex_eigenvalues()
+        .iter()
+        .map(|l| l.re)
+        .fold(f64::MIN, f64::max);
+    for i in 0..n {
+        a[(i, i)] -= shift + 0.3;
+    }
+    let b = DMatrix::from_fn(n, m, |_, _| rng.normal());
+    let c = DMatrix::from_fn(p, n, |_, _| rng.normal());
+    let d = DMatrix::from_fn(p, m, |_, _| rng.normal());
+    StateSpace::new(a, b, c, d).unwrap()
+}
+
+#[test]
+fn error_identities_on_random_systems_for_every_order() {
+    for (seed, n, m, p) in [(1u64, 8usize, 1usize, 1usize), (2, 10, 2, 3), (3, 9, 3, 2)] {
+        let sys = random_stable(seed, n, m, p);
+        let hsv = hankel_singular_values(&sys).unwrap();
+        // Error systems are differences of O(‖G‖∞) responses: rounding is absolute.
+        let tol = 1e-10 * hinf(&sys);
+        for r in 0..n {
+            let tail: f64 = hsv[r..].iter().sum();
+            let bt = balanced_truncation(&sys, r).unwrap();
+            check_reduced(&bt, r);
+            let err = hinf(&difference(&sys, &bt.sys).unwrap());
+            assert!(
+                err <= 2.0 * tail + tol,
+                "seed {seed} r {r}: BT {err} > 2Σ {tail}"
+            );
+            assert!(err >= hsv[r] - tol);
+
+            let hk = hankel_norm_approx(&sys, r).unwrap();
+            check_reduced(&hk, r);
+            let e = difference(&sys, &hk.sys).unwrap();
+            let err = hinf(&e);
+            assert!(
+                err >= hsv[r] - tol && err <= tail + tol,
+                "seed {seed} r {r}: Hankel H∞ error {err} outside [{}, {tail}]",
+                hsv[r]
+            );
+            // ‖E‖_H = σ_{r+1}, measured by the Hankel singular values of the (n + r)-state
+            // error system, which the Gramian eigen-factors resolve to about 1e-8·σ_1.
+            let hn = hankel_norm(&e);
+            assert!(
+                (hn - hsv[r]).abs() <= 5e-8 * hsv[0],
+                "seed {seed} r {r}: ‖E‖_H {hn} vs σ_(r+1) {}",
+                hsv[r]
+            );
+        }
+    }
+}
+
+#[test]
+fn unstable_part_is_kept_and_only_the_stable_part_reduced() {
+    // G = G_s (stable, 10 states) + G_u (2 antistable states).
+    let gs = random_stable(11, 10, 2, 2);
+    let gu = StateSpace::new(
+        DMatrix::from_row_slice(2, 2, &[0.5, 2.0, -2.0, 0.5]),
+        DMatrix::from_row_slice(2, 2, &[1.0, 0.0, 0.3, 1.0]),
+        DMatrix::from_row_slice(2, 2, &[1.0, -0.4, 0.0, 0.7]),
+        DMatrix::zeros(2, 2),
+    )
+    .unwrap();
+    let g = gs.parallel(&gu).unwrap();
+    let split = stable_antistable_split(&g, DEFAULT_STABILITY_MARGIN).unwrap();
+    assert_eq!(split.unstable.nstates(), 2);
+    let hsv_s = hankel_singular_values(&gs).unwrap();
+    let r = 6;
+    for red in [
+        balanced_truncation(&g, r).unwrap(),
+        hankel_norm_approx(&g, r).unwrap(),
+    ] {
+        assert_eq!(red.order, r);
+        assert_eq!(red.n_unstable, 2);
+        let unstable = red.sys.poles().iter().filter(|l| l.re > 0.0).count();
+        assert_eq!(unstable, 2);
+        for (a, b) in red.hsv.iter().zip(&hsv_s) {
+            assert!((a - b).abs() <= 1e-9 * hsv_s[0]);
+        }
+        // The error G − G_r is stable: the antistable parts cancel exactly.
+        let e = difference(&g, &red.sys).unwrap();
+        let es = stable_antistable_split(&e, 1e-7).unwrap();
+        let residual = hinf(&es.unstable);
+        assert!(
+            residual <= 1e-9 * hinf(&es.stable),
+            "antistable residue {residual:e}"
+        );
+        let err = hinf(&es.stable);
+        assert!(err <= red.error_bound * (1.0 + 1e-9) && err >= red.lower_bound * (1.0 - 1e-9));
+    }
+    assert!(matches!(
+        balanced_truncation(&g, 1),
+        Err(ReduceError::OrderBelowUnstable {
+            order: 1,
+            unstable: 2
+        })
+    ));
+}
+
+#[test]
+fn full_order_returns_the_system() {
+    let sys = random_stable(5, 6, 1, 2);
+    let red = balanced_truncation(&sys, 6).unwrap();
+    assert_eq!(red.sys, sys);
+    assert_eq!(red.error_bound, 0.0);
+    let red = hankel_norm_approx(&sys, 9).unwrap();
+    assert_eq!(red.sys, sys);
+}
