@@ -57,6 +57,10 @@ pub struct CareOptions {
     pub balance: bool,
     /// Apply one Newton (Kleinman) refinement step.
     pub refine: bool,
+    /// Verify stability of `A − R X` by an explicit eigenvalue computation. When false,
+    /// [`CareSolution::closed_loop_abscissa`] is the largest real part of the stable
+    /// Hamiltonian eigenvalues (equal in exact arithmetic).
+    pub check_stability: bool,
 }
 
 impl Default for CareOptions {
@@ -67,6 +71,7 @@ impl Default for CareOptions {
             residual_tol: CARE_RESIDUAL_TOL,
             balance: true,
             refine: true,
+            check_stability: true,
         }
     }
 }
@@ -283,12 +288,19 @@ pub fn care_with(
             tol: opts.residual_tol,
         });
     }
-    let ac = a - &r * &x;
-    let closed_loop_abscissa = super::schur::RealSchur::new(&ac)?
-        .eigenvalues()
-        .iter()
-        .map(|l| l.re)
-        .fold(f64::NEG_INFINITY, f64::max);
+    let closed_loop_abscissa = if opts.check_stability {
+        let ac = a - &r * &x;
+        super::schur::RealSchur::new(&ac)?
+            .eigenvalues()
+            .iter()
+            .map(|l| l.re)
+            .fold(f64::NEG_INFINITY, f64::max)
+    } else {
+        eigs.iter()
+            .map(|l| l.re)
+            .filter(|&re| re < 0.0)
+            .fold(f64::NEG_INFINITY, f64::max)
+    };
     if closed_loop_abscissa >= 0.0 {
         return Err(LinalgError::NotStabilizing {
             abscissa: closed_loop_abscissa,

@@ -1,0 +1,89 @@
+//! H∞ synthesis against SLICOT SB10AD reference optima (tests/data/hinf, provenance in
+//! tests/data/REFERENCE_PROVENANCE.md): γ must agree with `gamma_opt` to a relative 1e-4
+//! and the returned controller must pass the independent closed-loop check.
+
+use nalgebra::DMatrix;
+use suspmu::lti::norm::hinf_norm;
+use suspmu::lti::StateSpace;
+use suspmu::synth::hinf::{hinfsyn, HinfOptions, HinfStatus};
+
+fn matrix(v: &serde_json::Value, rows_hint: usize) -> DMatrix<f64> {
+    let rows = v.as_array().expect("matrix rows");
+    if rows.is_empty() {
+        return DMatrix::zeros(rows_hint, 0);
+    }
+    let r = rows.len();
+    let c = rows[0].as_array().expect("row").len();
+    DMatrix::from_fn(r, c, |i, j| rows[i][j].as_f64().expect("number"))
+}
+
+pub fn load(name: &str) -> (StateSpace, usize, usize, serde_json::Value) {
+    let path = format!("{}/tests/data/hinf/{name}.json", env!("CARGO_MANIFEST_DIR"));
+    let text = std::fs::read_to_string(&path).expect("reference file");
+    let v: serde_json::Value = serde_json::from_str(&text).expect("json");
+    let a = matrix(&v["a"], 0);
+    let n = a.nrows();
+    let b = matrix(&v["b"], n);
+    let c = matrix(&v["c"], 0);
+    let d = matrix(&v["d"], c.nrows());
+    let sys = StateSpace::new(a, b, c, d).expect("plant");
+    let n_meas = v["n_meas"].as_u64().expect("n_meas") as usize;
+    let n_ctrl = v["n_ctrl"].as_u64().expect("n_ctrl") as usize;
+    (sys, n_meas, n_ctrl, v["reference"].clone())
+}
+
+fn check(name: &str) {
+    let (plant, n_meas, n_ctrl, reference) = load(name);
+    let gamma_opt = reference["gamma_opt"].as_f64().expect("gamma_opt");
+    let sol = hinfsyn(&plant, n_meas, n_ctrl, &HinfOptions::default()).expect("synthesis");
+    assert_eq!(sol.status, HinfStatus::Converged);
+    let rel = (sol.gamma - gamma_opt).abs() / gamma_opt;
+    assert!(
+        rel <= 1e-4,
+        "{name}: gamma {} vs SB10AD {gamma_opt} (rel {rel:.2e}), bracket [{}, {}]",
+        sol.gamma,
+        sol.gamma_low,
+        sol.gamma
+    );
+    assert!(sol.gamma_low <= gamma_opt * (1.0 + 1e-6) && sol.gamma >= sol.gamma_low);
+    // Independent re-verification of the returned controller.
+    let cl = plant.lft_lower(&sol.controller).expect("closed loop");
+    assert!(cl.spectral_abscissa() < 0.0, "{name}: closed loop unstable");
+    let norm = hinf_norm(&cl).expect("norm").value;
+    assert!(
+        norm <= sol.gamma_controller * (1.0 + 1e-6),
+        "{name}: {norm} > {}",
+        sol.gamma_controller
+    );
+    assert!(
+        norm >= gamma_opt * (1.0 - 1e-6),
+        "{name}: norm {norm} below the optimum {gamma_opt}"
+    );
+    assert_eq!(sol.controller.nstates(), plant.nstates());
+    assert!(sol.x_residual <= 1e-9 && sol.y_residual <= 1e-9);
+}
+
+#[test]
+fn n4_a() {
+    check("n4_a");
+}
+
+#[test]
+fn n8_d11_d22() {
+    check("n8_d11_d22");
+}
+
+#[test]
+fn n16_a() {
+    check("n16_a");
+}
+
+#[test]
+fn n32_d11_d22() {
+    check("n32_d11_d22");
+}
+
+#[test]
+fn n64_a() {
+    check("n64_a");
+}
