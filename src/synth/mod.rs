@@ -1,1 +1,4 @@
 //! Controller synthesis: H∞ γ-iteration, H2/LQG, D–K and D,G–K iteration, scaling fits.
+
+pub mod fit;
+pub mod scale;

@@ -1,0 +1,1351 @@
+//! Rational fits of frequency-wise μ scalings: D-scale magnitudes and G-scales.
+//!
+//! **D-scales.** Given samples `m(ωᵢ) > 0` of a scaling magnitude, [`fit_magnitude`]
+//! finds a real-rational, stable, minimum-phase and biproper
+//!
+//! ```text
+//!   d(s) = e^κ · Π_j (s² + a1ⱼ s + a0ⱼ)/(s² + b1ⱼ s + b0ⱼ) · [(s + a)/(s + b)],
+//!   all of a1ⱼ, a0ⱼ, b1ⱼ, b0ⱼ, a, b > 0,
+//! ```
+//!
+//! of the lowest order `k ∈ 0..=max_order` whose weighted log-Chebyshev error
+//!
+//! ```text
+//!   E_k = max_i  ŵᵢ · | log10 |d(jωᵢ)| − log10 m(ωᵢ) |,      ŵᵢ = wᵢ / max w,
+//! ```
+//!
+//! is at most `tol` (default 0.05, a factor 10^0.05 ≈ 1.12). If no order reaches `tol`,
+//! the lowest order whose error is within a factor `1 + rel_improvement` of the best
+//! order's error is returned and [`MagnitudeFit::met_tolerance`] is `false`. Because
+//! every quadratic factor `s² + p s + q` with `p, q > 0` is Hurwitz, `d` and `d⁻¹` are
+//! stable and proper whatever the numbers: a fit can be poor, never unstable.
+//!
+//! Method, per order `k` (frequencies normalised by `ω_c = √(ω_min ω_max)`):
+//!
+//! 1. *Linear start* (Sanathanan & Koerner 1963, applied to `|d|²` as in the
+//!    magnitude-fitting step of the μ-Tools D–K iteration, Balas et al. 1991): fit
+//!    `|d(jω)|² ≈ A(ω²)/B(ω²)` by iteratively reweighted linear least squares on
+//!    `(A − m² B)/(m² B_prev)`, then spectrally factor: the roots `xᵣ` of `A` and `B` in
+//!    `x = ω² = −s²` give `s = −√(−xᵣ)`, the left-half-plane root of each pair
+//!    (`polynomial roots` by the eigenvalues of a balanced companion matrix with a Newton
+//!    polish, [`poly_roots`]). Roots of `A` or `B` on the positive real `x` axis (a
+//!    positivity failure) are moved to the negative axis.
+//! 2. *Continuation start*: the order `k − 1` fit with one more (nearly cancelling)
+//!    pole–zero pair placed at its worst frequency.
+//! 3. From each start: Levenberg–Marquardt on the log-magnitude residual in the
+//!    parameters `ln a1, ln a0, ln b1, ln b0, ln a, ln b, κ` (the stable factored form
+//!    above), then Lawson's iteratively reweighted least squares (Lawson 1961) toward the
+//!    weighted minimax solution; the iterate with the smallest `E_k` is kept.
+//!
+//! **G-scales.** For a real scalar block the mixed-μ upper bound supplies a real
+//! `g(ω)`; [`fit_g`] fits a stable real-rational `G_h(s)` with `G_h(jω) ≈ j g(ω)`
+//! (complex weighted least squares by Sanathanan–Koerner iteration, unstable poles
+//! reflected into the left half-plane at every step, numerator re-solved for the final
+//! denominator) and [`g_spectral_factor`] returns the stable minimum-phase `G_s` with
+//! `G_s~ G_s = (1 + G_h~ G_h)⁻¹`, so `|G_s(jω)|² (1 + |G_h(jω)|²) = 1` (Young 1996,
+//! "Controller design with real parametric uncertainty", Int. J. Control 65(3)).
+//!
+//! References: C. K. Sanathanan & J. Koerner, "Transfer function synthesis as a ratio of
+//! two complex polynomials", IEEE TAC 8(1), 1963; C. L. Lawson, *Contributions to the
+//! theory of linear least maximum approximation*, PhD thesis, UCLA, 1961; G. J. Balas,
+//! J. C. Doyle, K. Glover, A. Packard & R. Smith, *μ-Analysis and Synthesis Toolbox*,
+//! MUSYN/MathWorks, 1991; P. M. Young, Int. J. Control 65(3), 1996; G. T. Wilson,
+//! "Factorization of the covariance generating function of a pure moving average
+//! process", SIAM J. Numer. Anal. 6(1), 1969 (Newton refinement of spectral factors).
+
+use crate::lti::{poly_eval, poly_mul, TransferFunction};
+use nalgebra::{DMatrix, DVector};
+use num_complex::Complex64;
+
+/// Default highest order tried by [`fit_magnitude`] and [`fit_g`].
+pub const DEFAULT_MAX_ORDER: usize = 4;
+/// Default tolerance of the weighted log10 error of a D fit (factor ≈ 1.12).
+pub const DEFAULT_LOG_TOL: f64 = 0.05;
+/// Default tolerance of the relative G fit error `|G_h − jg| / √(1 + g²)`.
+pub const DEFAULT_G_TOL: f64 = 0.05;
+/// Default relative improvement below which a higher order is not worth its states.
+pub const DEFAULT_REL_IMPROVEMENT: f64 = 0.2;
+/// Highest order accepted in the options (the fits are meant for low orders).
+pub const MAX_SUPPORTED_ORDER: usize = 10;
+
+const SK_ITERATIONS: usize = 25;
+const LM_ITERATIONS: usize = 80;
+const LAWSON_ROUNDS: usize = 12;
+/// Bound on the log-parameters of a section (normalised frequency e^±25).
+const LOG_PARAM_BOUND: f64 = 25.0;
+
+/// Invalid input or a numerical failure in a fit.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum FitError {
+    /// No data point (or no point with positive weight).
+    #[error("no frequency point with positive weight to fit")]
+    NoData,
+    /// Input slices have different lengths.
+    #[error("length mismatch: {what} has {found} entries, omega has {expected}")]
+    Length {
+        /// Which slice.
+        what: &'static str,
+        /// Entries expected.
+        expected: usize,
+        /// Entries found.
+        found: usize,
+    },
+    /// A frequency is not positive and finite.
+    #[error("omega[{index}] = {value} must be positive and finite")]
+    BadFrequency {
+        /// Index of the point.
+        index: usize,
+        /// Value found.
+        value: f64,
+    },
+    /// A magnitude is not positive and finite.
+    #[error("magnitude[{index}] = {value} must be positive and finite")]
+    BadMagnitude {
+        /// Index of the point.
+        index: usize,
+        /// Value found.
+        value: f64,
+    },
+    /// A data value is not finite.
+    #[error("{what}[{index}] = {value} is not finite")]
+    NonFinite {
+        /// Which slice.
+        what: &'static str,
+        /// Index of the point.
+        index: usize,
+        /// Value found.
+        value: f64,
+    },
+    /// A weight is negative or not finite.
+    #[error("weight[{index}] = {value} must be finite and non-negative")]
+    BadWeight {
+        /// Index of the point.
+        index: usize,
+        /// Value found.
+        value: f64,
+    },
+    /// An option is out of range.
+    #[error("invalid fit option: {0}")]
+    InvalidOption(String),
+    /// A polynomial is identically zero.
+    #[error("polynomial is identically zero")]
+    ZeroPolynomial,
+    /// The eigenvalue iteration for polynomial roots did not converge.
+    #[error("polynomial root finding did not converge (degree {degree})")]
+    RootsNotConverged {
+        /// Degree of the polynomial.
+        degree: usize,
+    },
+    /// The transfer function handed to a factorization is not usable.
+    #[error("invalid transfer function: {0}")]
+    InvalidTransferFunction(String),
+    /// A computed fit failed its own stability or finiteness check (internal failure).
+    #[error("numerical failure in fit: {0}")]
+    Numerical(String),
+}
+
+/// Settings of [`fit_magnitude`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct FitOptions {
+    /// Highest order tried (default [`DEFAULT_MAX_ORDER`]).
+    pub max_order: usize,
+    /// Accept the lowest order whose weighted max |log10 error| is at most this
+    /// (default [`DEFAULT_LOG_TOL`]).
+    pub tol: f64,
+    /// If no order meets `tol`: take the lowest order whose error is at most
+    /// `(1 + rel_improvement)` times the best (default [`DEFAULT_REL_IMPROVEMENT`]).
+    pub rel_improvement: f64,
+}
+
+impl Default for FitOptions {
+    fn default() -> Self {
+        Self {
+            max_order: DEFAULT_MAX_ORDER,
+            tol: DEFAULT_LOG_TOL,
+            rel_improvement: DEFAULT_REL_IMPROVEMENT,
+        }
+    }
+}
+
+fn validate_common(max_order: usize, tol: f64, rel: f64) -> Result<(), FitError> {
+    if max_order > MAX_SUPPORTED_ORDER {
+        return Err(FitError::InvalidOption(format!(
+            "max_order = {max_order} exceeds {MAX_SUPPORTED_ORDER}"
+        )));
+    }
+    if !(tol.is_finite() && tol > 0.0) {
+        return Err(FitError::InvalidOption(format!(
+            "tol = {tol} must be positive"
+        )));
+    }
+    if !(rel.is_finite() && rel >= 0.0) {
+        return Err(FitError::InvalidOption(format!(
+            "rel_improvement = {rel} must be non-negative"
+        )));
+    }
+    Ok(())
+}
+
+impl FitOptions {
+    /// Checks the ranges of the settings.
+    ///
+    /// # Errors
+    /// [`FitError::InvalidOption`] for `max_order > MAX_SUPPORTED_ORDER`, a non-positive
+    /// `tol` or a negative `rel_improvement`.
+    pub fn validate(&self) -> Result<(), FitError> {
+        validate_common(self.max_order, self.tol, self.rel_improvement)
+    }
+}
+
+/// Result of [`fit_magnitude`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct MagnitudeFit {
+    /// The fit `d(s)`: stable, minimum phase, biproper (`deg num = deg den = order`).
+    pub tf: TransferFunction,
+    /// Order chosen.
+    pub order: usize,
+    /// `max ŵᵢ |log10 |d(jωᵢ)| − log10 mᵢ|` of the chosen fit (`ŵ = w / max w`).
+    pub max_log_error: f64,
+    /// `√(Σ ŵᵢ eᵢ² / Σ ŵᵢ)` with `eᵢ` the log10 errors.
+    pub rms_log_error: f64,
+    /// Whether `max_log_error ≤ tol`; `false` means the fallback rule chose the order.
+    pub met_tolerance: bool,
+    /// Weighted max log10 error of the best fit found at each order `0..=max_order`
+    /// (orders above the chosen one may be absent when the search stopped early).
+    pub errors_by_order: Vec<f64>,
+}
+
+/// Checked, normalised data: positive-weight points only, frequencies divided by `wc`.
+struct Data {
+    nu: Vec<f64>,
+    w: Vec<f64>,
+    wc: f64,
+}
+
+fn check_data(
+    omega: &[f64],
+    vals: &[f64],
+    what: &'static str,
+    positive: bool,
+    weight: Option<&[f64]>,
+) -> Result<(Data, Vec<usize>), FitError> {
+    let n = omega.len();
+    if vals.len() != n {
+        return Err(FitError::Length {
+            what,
+            expected: n,
+            found: vals.len(),
+        });
+    }
+    if let Some(w) = weight {
+        if w.len() != n {
+            return Err(FitError::Length {
+                what: "weight",
+                expected: n,
+                found: w.len(),
+            });
+        }
+    }
+    for (index, &value) in omega.iter().enumerate() {
+        if !(value.is_finite() && value > 0.0) {
+            return Err(FitError::BadFrequency { index, value });
+        }
+    }
+    for (index, &value) in vals.iter().enumerate() {
+        if positive && !(value.is_finite() && value > 0.0) {
+            return Err(FitError::BadMagnitude { index, value });
+        }
+        if !value.is_finite() {
+            return Err(FitError::NonFinite { what, index, value });
+        }
+    }
+    let raw: Vec<f64> = match weight {
+        Some(w) => {
+            for (index, &value) in w.iter().enumerate() {
+                if !(value.is_finite() && value >= 0.0) {
+                    return Err(FitError::BadWeight { index, value });
+                }
+            }
+            w.to_vec()
+        }
+        None => vec![1.0; n],
+    };
+    let wmax = raw.iter().copied().fold(0.0, f64::max);
+    if wmax <= 0.0 {
+        return Err(FitError::NoData);
+    }
+    let keep: Vec<usize> = (0..n).filter(|&i| raw[i] > 0.0).collect();
+    let lo = keep.iter().map(|&i| omega[i]).fold(f64::INFINITY, f64::min);
+    let hi = keep.iter().map(|&i| omega[i]).fold(0.0, f64::max);
+    let wc = (lo * hi).sqrt();
+    let data = Data {
+        nu: keep.iter().map(|&i| omega[i] / wc).collect(),
+        w: keep.iter().map(|&i| raw[i] / wmax).collect(),
+        wc,
+    };
+    Ok((data, keep))
+}
+
+// ---------------------------------------------------------------------------------
+// Polynomial roots
+// ---------------------------------------------------------------------------------
+
+/// Roots of a real polynomial `p(x) = p[0] xⁿ + … + p[n]` (descending coefficients).
+///
+/// Method: eigenvalues of the companion matrix after Parlett–Reinsch balancing (real
+/// Schur form), then up to a few Newton steps on `p` for each root, kept only when they
+/// reduce `|p(x)|`. Complex roots are returned in exactly conjugate pairs.
+///
+/// # Errors
+/// [`FitError::ZeroPolynomial`] if every coefficient is zero,
+/// [`FitError::NonFinite`] for a NaN or infinite coefficient,
+/// [`FitError::RootsNotConverged`] if the Schur iteration fails.
+pub fn poly_roots(p: &[f64]) -> Result<Vec<Complex64>, FitError> {
+    if let Some((index, &value)) = p.iter().enumerate().find(|(_, x)| !x.is_finite()) {
+        return Err(FitError::NonFinite {
+            what: "polynomial",
+            index,
+            value,
+        });
+    }
+    let first = p
+        .iter()
+        .position(|&x| x != 0.0)
+        .ok_or(FitError::ZeroPolynomial)?;
+    let p = &p[first..];
+    // Roots at zero: trailing zero coefficients.
+    let last = p.iter().rposition(|&x| x != 0.0).unwrap_or(0);
+    let zeros_at_origin = p.len() - 1 - last;
+    let q = &p[..=last];
+    let n = q.len() - 1;
+    let mut roots = vec![Complex64::new(0.0, 0.0); zeros_at_origin];
+    if n == 0 {
+        return Ok(roots);
+    }
+    if n == 1 {
+        roots.push(Complex64::new(-q[1] / q[0], 0.0));
+        return Ok(roots);
+    }
+    let mut comp = DMatrix::zeros(n, n);
+    for j in 0..n {
+        comp[(0, j)] = -q[j + 1] / q[0];
+    }
+    for i in 1..n {
+        comp[(i, i - 1)] = 1.0;
+    }
+    nalgebra::linalg::balancing::balance_parlett_reinsch(&mut comp);
+    let schur = nalgebra::linalg::Schur::try_new(comp, f64::EPSILON, 1000 * n)
+        .ok_or(FitError::RootsNotConverged { degree: n })?;
+    let eig = schur.complex_eigenvalues();
+    let mut reals = Vec::new();
+    let mut uppers = Vec::new();
+    let mut lowers = 0usize;
+    for z in eig.iter() {
+        if !(z.re.is_finite() && z.im.is_finite()) {
+            return Err(FitError::RootsNotConverged { degree: n });
+        }
+        if z.im == 0.0 {
+            reals.push(z.re);
+        } else if z.im > 0.0 {
+            uppers.push(*z);
+        } else {
+            lowers += 1;
+        }
+    }
+    if lowers != uppers.len() {
+        return Err(FitError::RootsNotConverged { degree: n });
+    }
+    for r in reals {
+        roots.push(newton_polish(q, Complex64::new(r, 0.0), true));
+    }
+    for z in uppers {
+        let z = newton_polish(q, z, false);
+        roots.push(z);
+        roots.push(z.conj());
+    }
+    Ok(roots)
+}
+
+fn newton_polish(p: &[f64], z0: Complex64, real: bool) -> Complex64 {
+    let eval = |z: Complex64| -> (Complex64, Complex64) {
+        let mut v = Complex64::new(0.0, 0.0);
+        let mut dv = Complex64::new(0.0, 0.0);
+        for &c in p {
+            dv = dv * z + v;
+            v = v * z + c;
+        }
+        (v, dv)
+    };
+    let mut z = z0;
+    let (mut v, _) = eval(z);
+    for _ in 0..4 {
+        let (vz, dz) = eval(z);
+        if dz.norm() == 0.0 {
+            break;
+        }
+        let mut step = vz / dz;
+        if real {
+            step.im = 0.0;
+        }
+        let cand = z - step;
+        let (vc, _) = eval(cand);
+        if vc.norm() < v.norm() {
+            z = cand;
+            v = vc;
+        } else {
+            break;
+        }
+    }
+    z
+}
+
+/// Monic real polynomial (descending) with the given roots; complex roots must come in
+/// conjugate pairs (the imaginary parts of the product are dropped).
+pub fn poly_from_roots(roots: &[Complex64]) -> Vec<f64> {
+    let mut acc = vec![Complex64::new(1.0, 0.0)];
+    for &r in roots {
+        let mut next = vec![Complex64::new(0.0, 0.0); acc.len() + 1];
+        for (i, &a) in acc.iter().enumerate() {
+            next[i] += a;
+            next[i + 1] -= a * r;
+        }
+        acc = next;
+    }
+    acc.iter().map(|c| c.re).collect()
+}
+
+// ---------------------------------------------------------------------------------
+// D-scale magnitude fit
+// ---------------------------------------------------------------------------------
+
+/// Parameter layout for order `k`: `[κ, (αn, βn, αd, βd) × ⌊k/2⌋, (γn, γd) if k odd]`,
+/// section `s² + e^α s + e^β`, linear factor `s + e^γ`, in normalised frequency.
+fn n_params(k: usize) -> usize {
+    1 + 4 * (k / 2) + 2 * (k % 2)
+}
+
+/// `ln |d(jν)|` and, if `grad` is given, its gradient with respect to the parameters.
+fn log_mag(theta: &[f64], k: usize, nu: f64, grad: Option<&mut [f64]>) -> f64 {
+    let nu2 = nu * nu;
+    let mut val = theta[0];
+    let quad = |alpha: f64, beta: f64| -> (f64, f64, f64) {
+        let a1 = alpha.exp();
+        let a0 = beta.exp();
+        let re = a0 - nu2;
+        let im2 = a1 * a1 * nu2;
+        let q = re * re + im2;
+        (0.5 * q.ln(), im2 / q, re * a0 / q)
+    };
+    let lin = |gamma: f64| -> (f64, f64) {
+        let a2 = (2.0 * gamma).exp();
+        let q = a2 + nu2;
+        (0.5 * q.ln(), a2 / q)
+    };
+    let mut g = grad;
+    if let Some(g) = g.as_deref_mut() {
+        g[0] = 1.0;
+    }
+    for j in 0..k / 2 {
+        let o = 1 + 4 * j;
+        let (ln_n, da_n, db_n) = quad(theta[o], theta[o + 1]);
+        let (ln_d, da_d, db_d) = quad(theta[o + 2], theta[o + 3]);
+        val += ln_n - ln_d;
+        if let Some(g) = g.as_deref_mut() {
+            g[o] = da_n;
+            g[o + 1] = db_n;
+            g[o + 2] = -da_d;
+            g[o + 3] = -db_d;
+        }
+    }
+    if k % 2 == 1 {
+        let o = 1 + 4 * (k / 2);
+        let (ln_n, dn) = lin(theta[o]);
+        let (ln_d, dd) = lin(theta[o + 1]);
+        val += ln_n - ln_d;
+        if let Some(g) = g {
+            g[o] = dn;
+            g[o + 1] = -dd;
+        }
+    }
+    val
+}
+
+/// Natural-log residuals `ln|d(jνᵢ)| − yᵢ`.
+fn residuals(theta: &[f64], k: usize, nu: &[f64], y: &[f64]) -> Vec<f64> {
+    nu.iter()
+        .zip(y)
+        .map(|(&v, &yi)| log_mag(theta, k, v, None) - yi)
+        .collect()
+}
+
+fn weighted_max(r: &[f64], w: &[f64]) -> f64 {
+    r.iter()
+        .zip(w)
+        .map(|(ri, wi)| (ri * wi).abs())
+        .fold(0.0, f64::max)
+}
+
+fn clamp_params(theta: &mut [f64]) {
+    for t in theta.iter_mut().skip(1) {
+        *t = t.clamp(-LOG_PARAM_BOUND, LOG_PARAM_BOUND);
+    }
+}
+
+/// Levenberg–Marquardt on `Σ λᵢ wᵢ² rᵢ²`; returns the final objective.
+fn levenberg_marquardt(theta: &mut Vec<f64>, k: usize, nu: &[f64], y: &[f64], w2l: &[f64]) -> f64 {
+    let np = theta.len();
+    let objective = |th: &[f64]| -> f64 {
+        nu.iter()
+            .zip(y)
+            .zip(w2l)
+            .map(|((&v, &yi), &c)| {
+                let r = log_mag(th, k, v, None) - yi;
+                c * r * r
+            })
+            .sum()
+    };
+    let mut f = objective(theta);
+    let mut mu = 1e-3;
+    let mut grad = vec![0.0; np];
+    let mut stalls = 0;
+    for _ in 0..LM_ITERATIONS {
+        let mut h = DMatrix::<f64>::zeros(np, np);
+        let mut g = DVector::<f64>::zeros(np);
+        for ((&v, &yi), &c) in nu.iter().zip(y).zip(w2l) {
+            let r = log_mag(theta, k, v, Some(&mut grad)) - yi;
+            for a in 0..np {
+                g[a] += c * grad[a] * r;
+                for b in a..np {
+                    h[(a, b)] += c * grad[a] * grad[b];
+                }
+            }
+        }
+        for a in 0..np {
+            for b in 0..a {
+                h[(a, b)] = h[(b, a)];
+            }
+        }
+        let hmax = (0..np).map(|a| h[(a, a)]).fold(0.0, f64::max).max(1e-300);
+        let mut improved = false;
+        for _ in 0..12 {
+            let mut m = h.clone();
+            for a in 0..np {
+                m[(a, a)] += mu * h[(a, a)] + mu * 1e-9 * hmax;
+            }
+            let step = match m.cholesky() {
+                Some(ch) => ch.solve(&(-&g)),
+                None => {
+                    mu *= 10.0;
+                    continue;
+                }
+            };
+            let mut cand: Vec<f64> = theta.iter().zip(step.iter()).map(|(t, s)| t + s).collect();
+            clamp_params(&mut cand);
+            let fc = objective(&cand);
+            if fc.is_finite() && fc < f {
+                let rel = (f - fc) / f.max(1e-300);
+                *theta = cand;
+                f = fc;
+                mu = (mu / 3.0).max(1e-12);
+                improved = true;
+                stalls = if rel < 1e-10 { stalls + 1 } else { 0 };
+                break;
+            }
+            mu *= 4.0;
+        }
+        if !improved || stalls >= 3 || f == 0.0 {
+            break;
+        }
+    }
+    f
+}
+
+/// LM followed by Lawson reweighting toward the weighted minimax fit; returns the
+/// parameters with the smallest weighted max residual and that residual (natural log).
+fn minimax_refine(theta0: Vec<f64>, k: usize, d: &Data, y: &[f64]) -> (Vec<f64>, f64) {
+    let n = d.nu.len();
+    let mut lambda = vec![1.0 / n as f64; n];
+    let mut theta = theta0;
+    let mut best = (theta.clone(), f64::INFINITY);
+    for _ in 0..LAWSON_ROUNDS {
+        let w2l: Vec<f64> = d.w.iter().zip(&lambda).map(|(w, l)| w * w * l).collect();
+        levenberg_marquardt(&mut theta, k, &d.nu, y, &w2l);
+        let r = residuals(&theta, k, &d.nu, y);
+        let e = weighted_max(&r, &d.w);
+        if e < best.1 {
+            best = (theta.clone(), e);
+        }
+        let mut sum = 0.0;
+        for i in 0..n {
+            lambda[i] *= (r[i] * d.w[i]).abs();
+            sum += lambda[i];
+        }
+        if !(sum > 0.0 && sum.is_finite()) {
+            break;
+        }
+        // Keep a floor so that no point is dropped for good.
+        let floor = 1e-6 / n as f64;
+        for l in lambda.iter_mut() {
+            *l = (*l / sum).max(floor);
+        }
+    }
+    best
+}
+
+/// Best gain `κ` (weighted least squares) for the shape given by the other parameters.
+fn set_gain(theta: &mut [f64], k: usize, d: &Data, y: &[f64]) {
+    theta[0] = 0.0;
+    let (mut num, mut den) = (0.0, 0.0);
+    for ((&v, &yi), &w) in d.nu.iter().zip(y).zip(&d.w) {
+        let r = yi - log_mag(theta, k, v, None);
+        num += w * w * r;
+        den += w * w;
+    }
+    theta[0] = num / den;
+}
+
+/// Groups left-half-plane roots into `⌊k/2⌋` quadratic factors `(ln p, ln q)` of
+/// `s² + p s + q` and, for odd `k`, one linear factor `ln a` of `s + a`.
+fn group_roots(roots: &[Complex64]) -> (Vec<(f64, f64)>, Option<f64>) {
+    let tiny = 1e-9;
+    let mut reals: Vec<f64> = Vec::new();
+    let mut quads = Vec::new();
+    for z in roots {
+        let mag = z.norm().max(tiny);
+        if z.im.abs() > 1e-12 * mag {
+            if z.im > 0.0 {
+                let re = z.re.min(-1e-6 * mag);
+                quads.push(((-2.0 * re).ln(), (re * re + z.im * z.im).ln()));
+            }
+        } else {
+            reals.push(z.re.min(-1e-6 * mag).min(-tiny));
+        }
+    }
+    reals.sort_by(|a, b| a.partial_cmp(b).expect("finite roots"));
+    let mut lin = None;
+    let mut it = reals.chunks(2);
+    for ch in &mut it {
+        if ch.len() == 2 {
+            quads.push(((-(ch[0] + ch[1])).ln(), (ch[0] * ch[1]).ln()));
+        } else {
+            lin = Some((-ch[0]).ln());
+        }
+    }
+    (quads, lin)
+}
+
+/// Map a root `x` of a polynomial in `x = ω²` to the left-half-plane root `s` of the
+/// factor in `s` (`s² = −x`); roots on the positive `x` axis (which would put a root of
+/// `|d|²` on the frequency axis) are reflected to the negative axis, roots at `x = 0`
+/// moved to a small positive frequency.
+fn x_root_to_s(x: Complex64, small: f64) -> Complex64 {
+    let mut x = x;
+    if x.im.abs() <= 1e-12 * x.norm() && x.re > 0.0 {
+        x = Complex64::new(-x.re, 0.0);
+    }
+    if x.norm() < small * small {
+        x = Complex64::new(-small * small, 0.0);
+    }
+    let s = -(-x).sqrt();
+    if s.re >= 0.0 {
+        Complex64::new(-1e-6 * s.norm().max(small), s.im)
+    } else {
+        s
+    }
+}
+
+/// Sanathanan–Koerner start for order `k ≥ 1`: fit `|d|² ≈ A(x)/B(x)`, `x = ν²`,
+/// `B(0) = 1`, spectrally factor, return the parameter vector.
+fn sk_start(k: usize, d: &Data, y: &[f64]) -> Option<Vec<f64>> {
+    let n = d.nu.len();
+    let ybar = y.iter().sum::<f64>() / n as f64;
+    let x: Vec<f64> = d.nu.iter().map(|v| v * v).collect();
+    let q: Vec<f64> = y.iter().map(|yi| (2.0 * (yi - ybar)).exp()).collect();
+    let nunk = 2 * k + 1;
+    let mut bprev = vec![1.0_f64; n];
+    let mut sol: Option<DVector<f64>> = None;
+    for _ in 0..SK_ITERATIONS {
+        let mut a = DMatrix::<f64>::zeros(n, nunk);
+        let mut rhs = DVector::<f64>::zeros(n);
+        for i in 0..n {
+            let s = d.w[i] / (q[i] * bprev[i].abs().max(1e-300));
+            let mut p = 1.0;
+            for j in 0..=k {
+                a[(i, j)] = s * p;
+                if j >= 1 {
+                    a[(i, k + j)] = -s * q[i] * p;
+                }
+                p *= x[i];
+            }
+            rhs[i] = s * q[i];
+        }
+        let z = scaled_lstsq(&a, &rhs)?;
+        let mut change = 0.0;
+        for i in 0..n {
+            let mut b = 1.0;
+            let mut p = 1.0;
+            for j in 1..=k {
+                p *= x[i];
+                b += z[k + j] * p;
+            }
+            change += ((b - bprev[i]) / bprev[i]).abs();
+            bprev[i] = b;
+        }
+        sol = Some(z);
+        if change / (n as f64) < 1e-10 {
+            break;
+        }
+    }
+    let z = sol?;
+    // Descending coefficients in x.
+    let a_desc: Vec<f64> = (0..=k).rev().map(|j| z[j]).collect();
+    let mut b_desc: Vec<f64> = (1..=k).rev().map(|j| z[k + j]).collect();
+    b_desc.push(1.0);
+    let small = d.nu.iter().copied().fold(f64::INFINITY, f64::min) * 1e-3;
+    let big = d.nu.iter().copied().fold(0.0, f64::max) * 1e3;
+    let s_roots = |p: &[f64]| -> Option<Vec<Complex64>> {
+        let r = poly_roots(p).ok()?;
+        let mut s: Vec<Complex64> = r.iter().map(|&x| x_root_to_s(x, small)).collect();
+        // Missing degree (leading coefficients that vanished): roots at "infinity".
+        while s.len() < k {
+            s.push(Complex64::new(-big, 0.0));
+        }
+        Some(s)
+    };
+    let zeros = s_roots(&a_desc)?;
+    let poles = s_roots(&b_desc)?;
+    let (qz, lz) = group_roots(&zeros);
+    let (qp, lp) = group_roots(&poles);
+    if qz.len() != k / 2 || qp.len() != k / 2 || lz.is_some() != (k % 2 == 1) {
+        return None;
+    }
+    let mut theta = vec![0.0; n_params(k)];
+    for j in 0..k / 2 {
+        let o = 1 + 4 * j;
+        theta[o] = qz[j].0;
+        theta[o + 1] = qz[j].1;
+        theta[o + 2] = qp[j].0;
+        theta[o + 3] = qp[j].1;
+    }
+    if let (Some(a), Some(b)) = (lz, lp) {
+        let o = 1 + 4 * (k / 2);
+        theta[o] = a;
+        theta[o + 1] = b;
+    }
+    clamp_params(&mut theta);
+    if theta.iter().any(|t| !t.is_finite()) {
+        return None;
+    }
+    set_gain(&mut theta, k, d, y);
+    Some(theta)
+}
+
+/// Least squares `min ‖A z − b‖` with column equilibration and a truncated SVD.
+fn scaled_lstsq(a: &DMatrix<f64>, b: &DVector<f64>) -> Option<DVector<f64>> {
+    let nc = a.ncols();
+    let scales: Vec<f64> = (0..nc)
+        .map(|j| {
+            let c = a.column(j).norm();
+            if c > 0.0 && c.is_finite() {
+                1.0 / c
+            } else {
+                1.0
+            }
+        })
+        .collect();
+    let mut a2 = a.clone();
+    for (j, s) in scales.iter().enumerate() {
+        a2.column_mut(j).scale_mut(*s);
+    }
+    let svd = a2.svd(true, true);
+    let smax = svd.singular_values.iter().copied().fold(0.0, f64::max);
+    let z = svd.solve(b, 1e-13 * smax).ok()?;
+    let out = DVector::from_fn(nc, |j, _| z[j] * scales[j]);
+    if out.iter().all(|v| v.is_finite()) {
+        Some(out)
+    } else {
+        None
+    }
+}
+
+/// Order `k` start from the order `k − 1` parameters: one more nearly cancelling
+/// pole–zero pair at the normalised frequency `nu_w`.
+fn continuation_start(prev: &[f64], k: usize, nu_w: f64) -> Vec<f64> {
+    let lw = nu_w.ln();
+    let mut theta = prev.to_vec();
+    if k % 2 == 1 {
+        theta.push(lw + 0.02);
+        theta.push(lw - 0.02);
+    } else {
+        // Previous order was odd: merge its linear factors with a new real root at nu_w.
+        let gd = theta
+            .pop()
+            .expect("odd order has a linear denominator factor");
+        let gn = theta
+            .pop()
+            .expect("odd order has a linear numerator factor");
+        let (an, ad) = (gn.exp(), gd.exp());
+        let (bn, bd) = (nu_w * 1.02, nu_w / 1.02);
+        theta.push((an + bn).ln());
+        theta.push((an * bn).ln());
+        theta.push((ad + bd).ln());
+        theta.push((ad * bd).ln());
+    }
+    clamp_params(&mut theta);
+    theta
+}
+
+/// Transfer function in physical frequency from normalised parameters.
+fn theta_to_tf(theta: &[f64], k: usize, wc: f64) -> Result<TransferFunction, FitError> {
+    let mut num = vec![theta[0].exp()];
+    let mut den = vec![1.0];
+    for j in 0..k / 2 {
+        let o = 1 + 4 * j;
+        num = poly_mul(
+            &num,
+            &[1.0, theta[o].exp() * wc, theta[o + 1].exp() * wc * wc],
+        );
+        den = poly_mul(
+            &den,
+            &[1.0, theta[o + 2].exp() * wc, theta[o + 3].exp() * wc * wc],
+        );
+    }
+    if k % 2 == 1 {
+        let o = 1 + 4 * (k / 2);
+        num = poly_mul(&num, &[1.0, theta[o].exp() * wc]);
+        den = poly_mul(&den, &[1.0, theta[o + 1].exp() * wc]);
+    }
+    TransferFunction::new(&num, &den).map_err(|e| FitError::Numerical(e.to_string()))
+}
+
+/// `true` if every root of `p` has a negative real part.
+pub fn is_hurwitz(p: &[f64]) -> Result<bool, FitError> {
+    Ok(poly_roots(p)?.iter().all(|z| z.re < 0.0))
+}
+
+/// Fits a stable, minimum-phase, biproper `d(s)` to magnitudes `mag(ω) > 0`.
+///
+/// `|d(jω)| ≈ mag(ω)` in the weighted log-Chebyshev sense, at the lowest order meeting
+/// `opts.tol` (see the module documentation for the criterion, the fallback rule and
+/// the method). `weight` (non-negative, not all zero; `None` = all ones) sets the
+/// relative importance of each frequency; zero-weight points are ignored.
+///
+/// # Errors
+/// [`FitError`] for mismatched lengths, non-positive or non-finite frequencies or
+/// magnitudes, bad weights or options. Numerical trouble at one order never fails
+/// the fit: that order's start is skipped and the best order found is returned.
+pub fn fit_magnitude(
+    omega: &[f64],
+    mag: &[f64],
+    weight: Option<&[f64]>,
+    opts: &FitOptions,
+) -> Result<MagnitudeFit, FitError> {
+    opts.validate()?;
+    if omega.is_empty() {
+        return Err(FitError::NoData);
+    }
+    let (data, keep) = check_data(omega, mag, "magnitude", true, weight)?;
+    let y: Vec<f64> = keep.iter().map(|&i| mag[i].ln()).collect();
+    let tol_ln = opts.tol * std::f64::consts::LN_10;
+
+    let mut fits: Vec<(Vec<f64>, f64)> = Vec::new();
+    // Order 0: the weighted minimax constant.
+    let mut theta0 = vec![0.0];
+    set_gain(&mut theta0, 0, &data, &y);
+    fits.push(minimax_refine(theta0, 0, &data, &y));
+    for k in 1..=opts.max_order {
+        if fits[k - 1].1 <= tol_ln {
+            break;
+        }
+        let prev = &fits[k - 1].0;
+        let r = residuals(prev, k - 1, &data.nu, &y);
+        let worst = (0..r.len())
+            .max_by(|&a, &b| {
+                (r[a] * data.w[a])
+                    .abs()
+                    .partial_cmp(&(r[b] * data.w[b]).abs())
+                    .expect("finite residuals")
+            })
+            .expect("at least one point");
+        let mut starts = vec![continuation_start(prev, k, data.nu[worst])];
+        if let Some(t) = sk_start(k, &data, &y) {
+            starts.push(t);
+        }
+        let mut best = (Vec::new(), f64::INFINITY);
+        for s in starts {
+            let cand = minimax_refine(s, k, &data, &y);
+            if cand.1 < best.1 {
+                best = cand;
+            }
+        }
+        // Never worse than the lower order (a cancelling pair reproduces it).
+        if best.1 > fits[k - 1].1 {
+            best = (continuation_start(prev, k, data.nu[worst]), fits[k - 1].1);
+        }
+        fits.push(best);
+    }
+    let errs: Vec<f64> = fits.iter().map(|f| f.1).collect();
+    let best_err = errs.iter().copied().fold(f64::INFINITY, f64::min);
+    let (order, met) = match errs.iter().position(|&e| e <= tol_ln) {
+        Some(k) => (k, true),
+        None => (
+            errs.iter()
+                .position(|&e| e <= best_err * (1.0 + opts.rel_improvement))
+                .expect("the best order satisfies its own bound"),
+            false,
+        ),
+    };
+    let tf = theta_to_tf(&fits[order].0, order, data.wc)?;
+    if !(is_hurwitz(&tf.num)? && is_hurwitz(&tf.den)?) {
+        return Err(FitError::Numerical(
+            "fitted D-scale lost stability or minimum phase in rounding".into(),
+        ));
+    }
+    // Report errors of the transfer function itself, at the kept frequencies.
+    let mut emax: f64 = 0.0;
+    let (mut s2, mut sw) = (0.0, 0.0);
+    for (idx, &i) in keep.iter().enumerate() {
+        let v = tf.eval(Complex64::new(0.0, omega[i])).norm();
+        let e = (v.log10() - mag[i].log10()).abs();
+        let w = data.w[idx];
+        emax = emax.max(w * e);
+        s2 += w * e * e;
+        sw += w;
+    }
+    if !emax.is_finite() {
+        return Err(FitError::Numerical("non-finite fit error".into()));
+    }
+    Ok(MagnitudeFit {
+        tf,
+        order,
+        max_log_error: emax,
+        rms_log_error: (s2 / sw).sqrt(),
+        met_tolerance: met && emax <= opts.tol * (1.0 + 1e-9),
+        errors_by_order: errs.iter().map(|e| e / std::f64::consts::LN_10).collect(),
+    })
+}
+
+// ---------------------------------------------------------------------------------
+// G-scales
+// ---------------------------------------------------------------------------------
+
+/// Settings of [`fit_g`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct GFitOptions {
+    /// Highest order of `G_h` tried (default [`DEFAULT_MAX_ORDER`]).
+    pub max_order: usize,
+    /// Accept the lowest order whose weighted max of `|G_h(jω) − j g| / √(1 + g²)` is at
+    /// most this (default [`DEFAULT_G_TOL`]).
+    pub tol: f64,
+    /// Fallback rule as in [`FitOptions::rel_improvement`].
+    pub rel_improvement: f64,
+}
+
+impl Default for GFitOptions {
+    fn default() -> Self {
+        Self {
+            max_order: DEFAULT_MAX_ORDER,
+            tol: DEFAULT_G_TOL,
+            rel_improvement: DEFAULT_REL_IMPROVEMENT,
+        }
+    }
+}
+
+impl GFitOptions {
+    /// Checks the ranges of the settings.
+    ///
+    /// # Errors
+    /// As [`FitOptions::validate`].
+    pub fn validate(&self) -> Result<(), FitError> {
+        validate_common(self.max_order, self.tol, self.rel_improvement)
+    }
+}
+
+/// Result of [`fit_g`]: `G_h(jω) ≈ j g(ω)` and its spectral factor `G_s`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GFit {
+    /// Stable, proper `G_h = n_h / d_h`.
+    pub gh: TransferFunction,
+    /// Stable, minimum-phase `G_s = d_h / e` with `e~e = d_h~d_h + n_h~n_h`.
+    pub gs: TransferFunction,
+    /// McMillan degree of `G_h` (and of `G_s`, which shares its denominator `e` with
+    /// `G_h G_s = n_h / e`): the states the pair adds per real channel.
+    pub order: usize,
+    /// Weighted max of `|G_h(jωᵢ) − j gᵢ| / √(1 + gᵢ²)` of the chosen fit.
+    pub max_error: f64,
+    /// Whether `max_error ≤ tol`; `false` means the fallback rule chose the order.
+    pub met_tolerance: bool,
+    /// Best error found at each order tried.
+    pub errors_by_order: Vec<f64>,
+}
+
+/// Evaluates a polynomial given in ascending coefficients at a complex point.
+fn eval_asc(p: &[f64], s: Complex64) -> Complex64 {
+    p.iter()
+        .rev()
+        .fold(Complex64::new(0.0, 0.0), |acc, &c| acc * s + c)
+}
+
+/// Reflects roots into the left half-plane and keeps a minimum relative distance from
+/// the imaginary axis (`Re z ≤ −10⁻³ |z|`, and `|z|` at least `small`).
+fn stabilize_roots(roots: &mut [Complex64], small: f64) {
+    for z in roots.iter_mut() {
+        if z.re > 0.0 {
+            z.re = -z.re;
+        }
+        let m = z.norm().max(small);
+        if z.re > -1e-3 * m {
+            z.re = -1e-3 * m;
+        }
+    }
+}
+
+/// Best numerator (ascending, degree `k`) for a fixed denominator (ascending, monic):
+/// `min Σ cᵢ² |n(jνᵢ)/d(jνᵢ) − yᵢ|²`.
+fn numerator_for(
+    den_asc: &[f64],
+    k: usize,
+    nu: &[f64],
+    target: &[Complex64],
+    c: &[f64],
+) -> Option<Vec<f64>> {
+    let n = nu.len();
+    let mut a = DMatrix::<f64>::zeros(2 * n, k + 1);
+    let mut b = DVector::<f64>::zeros(2 * n);
+    for i in 0..n {
+        let s = Complex64::new(0.0, nu[i]);
+        let dv = eval_asc(den_asc, s);
+        let mut p = Complex64::new(1.0, 0.0);
+        for j in 0..=k {
+            let v = p / dv * c[i];
+            a[(2 * i, j)] = v.re;
+            a[(2 * i + 1, j)] = v.im;
+            p *= s;
+        }
+        b[2 * i] = target[i].re * c[i];
+        b[2 * i + 1] = target[i].im * c[i];
+    }
+    scaled_lstsq(&a, &b).map(|z| z.iter().copied().collect())
+}
+
+/// Sanathanan–Koerner iteration for `G_h` of order `k ≥ 1` in normalised frequency;
+/// returns the ascending (numerator, monic denominator) with the smallest weighted
+/// max error met along the iteration, and that error.
+fn g_sk(
+    k: usize,
+    nu: &[f64],
+    target: &[Complex64],
+    c: &[f64],
+) -> Option<(Vec<f64>, Vec<f64>, f64)> {
+    let n = nu.len();
+    let nunk = 2 * k + 1;
+    let small = nu.iter().copied().fold(f64::INFINITY, f64::min) * 1e-3;
+    let mut den_prev: Vec<f64> = {
+        // Start: poles spread log-uniformly over the band (all stable).
+        let lo = nu.iter().copied().fold(f64::INFINITY, f64::min);
+        let hi = nu.iter().copied().fold(0.0, f64::max);
+        let roots: Vec<Complex64> = (0..k)
+            .map(|j| {
+                let t = (j as f64 + 0.5) / k as f64;
+                Complex64::new(-(lo.ln() + t * (hi.ln() - lo.ln())).exp(), 0.0)
+            })
+            .collect();
+        poly_from_roots(&roots).into_iter().rev().collect()
+    };
+    let mut best: Option<(Vec<f64>, Vec<f64>, f64)> = None;
+    for _ in 0..SK_ITERATIONS {
+        let mut a = DMatrix::<f64>::zeros(2 * n, nunk);
+        let mut b = DVector::<f64>::zeros(2 * n);
+        for i in 0..n {
+            let s = Complex64::new(0.0, nu[i]);
+            let wgt = c[i] / eval_asc(&den_prev, s).norm().max(1e-300);
+            let mut p = Complex64::new(1.0, 0.0);
+            let mut powers = Vec::with_capacity(k + 1);
+            for _ in 0..=k {
+                powers.push(p);
+                p *= s;
+            }
+            for j in 0..=k {
+                let v = powers[j] * wgt;
+                a[(2 * i, j)] = v.re;
+                a[(2 * i + 1, j)] = v.im;
+            }
+            for j in 0..k {
+                let v = -target[i] * powers[j] * wgt;
+                a[(2 * i, k + 1 + j)] = v.re;
+                a[(2 * i + 1, k + 1 + j)] = v.im;
+            }
+            let r = target[i] * powers[k] * wgt;
+            b[2 * i] = r.re;
+            b[2 * i + 1] = r.im;
+        }
+        let z = scaled_lstsq(&a, &b)?;
+        let mut den_desc: Vec<f64> = vec![1.0];
+        den_desc.extend((0..k).rev().map(|j| z[k + 1 + j]));
+        let mut roots = poly_roots(&den_desc).ok()?;
+        stabilize_roots(&mut roots, small);
+        let den_asc: Vec<f64> = poly_from_roots(&roots).into_iter().rev().collect();
+        let num_asc = numerator_for(&den_asc, k, nu, target, c)?;
+        let err = (0..n)
+            .map(|i| {
+                let s = Complex64::new(0.0, nu[i]);
+                c[i] * (eval_asc(&num_asc, s) / eval_asc(&den_asc, s) - target[i]).norm()
+            })
+            .fold(0.0, f64::max);
+        let change = den_asc
+            .iter()
+            .zip(&den_prev)
+            .map(|(a, b)| (a - b).abs() / (1.0 + b.abs()))
+            .fold(0.0, f64::max);
+        if err.is_finite() && best.as_ref().map_or(true, |bst| err < bst.2) {
+            best = Some((num_asc, den_asc.clone(), err));
+        }
+        den_prev = den_asc;
+        if change < 1e-12 {
+            break;
+        }
+    }
+    best
+}
+
+/// Rescales a normalised-frequency polynomial (ascending, in `ŝ = s / wc`) to
+/// descending coefficients in `s` multiplied by `wc^deg`.
+fn denormalize(p_asc: &[f64], deg: usize, wc: f64) -> Vec<f64> {
+    // Σ p_j (s/wc)^j · wc^deg = Σ p_j wc^(deg−j) s^j.
+    let mut out = vec![0.0; deg + 1];
+    for (j, &pj) in p_asc.iter().enumerate() {
+        out[deg - j] = pj * wc.powi((deg - j) as i32);
+    }
+    out
+}
+
+/// Fits a stable real-rational `G_h(s)` with `G_h(jω) ≈ j g(ω)` and returns it with its
+/// spectral factor `G_s` (see the module documentation).
+///
+/// The error measure is `|G_h(jωᵢ) − j gᵢ| / √(1 + gᵢ²)`, the perturbation this error
+/// causes in the scaled matrix `Γ(ω)` relative to its size; weighted by `weight`
+/// (normalised to a maximum of one). Order 0 is `G_h = 0, G_s = 1`.
+///
+/// # Errors
+/// [`FitError`] for mismatched lengths, non-positive frequencies, non-finite `g`, bad
+/// weights or options, or a failed spectral factorization.
+pub fn fit_g(
+    omega: &[f64],
+    g: &[f64],
+    weight: Option<&[f64]>,
+    opts: &GFitOptions,
+) -> Result<GFit, FitError> {
+    opts.validate()?;
+    if omega.is_empty() {
+        return Err(FitError::NoData);
+    }
+    let (data, keep) = check_data(omega, g, "g", false, weight)?;
+    let target: Vec<Complex64> = keep.iter().map(|&i| Complex64::new(0.0, g[i])).collect();
+    let c: Vec<f64> = keep
+        .iter()
+        .zip(&data.w)
+        .map(|(&i, &w)| w / (1.0 + g[i] * g[i]).sqrt())
+        .collect();
+    // Order 0: the best real constant for purely imaginary data is zero.
+    let e0 = target
+        .iter()
+        .zip(&c)
+        .map(|(t, ci)| ci * t.norm())
+        .fold(0.0, f64::max);
+    let mut fits: Vec<(Vec<f64>, Vec<f64>, f64)> = vec![(vec![0.0], vec![1.0], e0)];
+    for k in 1..=opts.max_order {
+        if fits[k - 1].2 <= opts.tol {
+            break;
+        }
+        match g_sk(k, &data.nu, &target, &c) {
+            Some(f) => fits.push(f),
+            None => {
+                let prev = fits[k - 1].clone();
+                fits.push((prev.0, prev.1, f64::INFINITY));
+            }
+        }
+    }
+    let errs: Vec<f64> = fits.iter().map(|f| f.2).collect();
+    let best_err = errs.iter().copied().fold(f64::INFINITY, f64::min);
+    let (order, met) = match errs.iter().position(|&e| e <= opts.tol) {
+        Some(k) => (k, true),
+        None => (
+            errs.iter()
+                .position(|&e| e <= best_err * (1.0 + opts.rel_improvement))
+                .expect("the best order satisfies its own bound"),
+            false,
+        ),
+    };
+    let (num_asc, den_asc, _) = &fits[order];
+    let num = denormalize(num_asc, order, data.wc);
+    let den = denormalize(den_asc, order, data.wc);
+    let gh = TransferFunction::new(&num, &den).map_err(|e| FitError::Numerical(e.to_string()))?;
+    if order > 0 && !is_hurwitz(&gh.den)? {
+        return Err(FitError::Numerical("fitted G_h is not stable".into()));
+    }
+    let gs = g_spectral_factor(&gh)?;
+    let mut emax: f64 = 0.0;
+    for (idx, &i) in keep.iter().enumerate() {
+        let v = gh.eval(Complex64::new(0.0, omega[i]));
+        emax = emax.max(c[idx] * (v - target[idx]).norm());
+    }
+    Ok(GFit {
+        order: gh.order(),
+        gh,
+        gs,
+        max_error: emax,
+        met_tolerance: met && emax <= opts.tol * (1.0 + 1e-9),
+        errors_by_order: errs,
+    })
+}
+
+/// Reverses the sign of the odd powers: coefficients of `p(−s)` (descending input).
+fn para(p: &[f64]) -> Vec<f64> {
+    let n = p.len();
+    p.iter()
+        .enumerate()
+        .map(|(i, &c)| if (n - 1 - i) % 2 == 1 { -c } else { c })
+        .collect()
+}
+
+fn poly_add(a: &[f64], b: &[f64]) -> Vec<f64> {
+    let n = a.len().max(b.len());
+    let mut out = vec![0.0; n];
+    for (i, &c) in a.iter().enumerate() {
+        out[n - a.len() + i] += c;
+    }
+    for (i, &c) in b.iter().enumerate() {
+        out[n - b.len() + i] += c;
+    }
+    out
+}
+
+/// The stable, minimum-phase spectral factor of `1 + G_h~ G_h`, inverted:
+///
+/// ```text
+///   G_s = d / e,    e(s) e(−s) = d(s) d(−s) + n(s) n(−s),    G_h = n / d,
+/// ```
+///
+/// so `G_s~ G_s = (1 + G_h~ G_h)⁻¹` and `|G_s(jω)|² (1 + |G_h(jω)|²) = 1`.
+///
+/// Assumptions: `G_h` proper and stable (then `e` has the degree of `d` and all its
+/// roots strictly in the left half-plane, since `|d(jω)|² + |n(jω)|² > 0`).
+///
+/// Method: `q(s) = d d~ + n n~` is even; its roots in `y = s²` give `s = −√y` (the
+/// left-half-plane root of each pair), `e = √(d₀² + n₀²) Π (s − sᵣ)` with `d₀, n₀` the
+/// `s^k` coefficients; then Newton steps on the coefficient equations `e e~ = q`
+/// (Wilson 1969), kept while they reduce the residual. Frequencies are normalised by
+/// `|e(0)/e₀|^{1/k}` internally.
+///
+/// # Errors
+/// [`FitError::InvalidTransferFunction`] for an improper or unstable `G_h`,
+/// [`FitError::RootsNotConverged`] if root finding fails.
+pub fn g_spectral_factor(gh: &TransferFunction) -> Result<TransferFunction, FitError> {
+    let k = gh.order();
+    if gh.num.len() > gh.den.len() {
+        return Err(FitError::InvalidTransferFunction("G_h is improper".into()));
+    }
+    if k == 0 {
+        let c = gh.num[0] / gh.den[0];
+        return TransferFunction::new(&[1.0 / (1.0 + c * c).sqrt()], &[1.0])
+            .map_err(|e| FitError::Numerical(e.to_string()));
+    }
+    if !is_hurwitz(&gh.den)? {
+        return Err(FitError::InvalidTransferFunction(
+            "G_h is not stable".into(),
+        ));
+    }
+    // Normalise: den monic, frequency scale wc = |d(0)|^(1/k).
+    let lead = gh.den[0];
+    let den: Vec<f64> = gh.den.iter().map(|x| x / lead).collect();
+    let mut num = vec![0.0; den.len() - gh.num.len()];
+    num.extend(gh.num.iter().map(|x| x / lead));
+    let wc = den[k].abs().powf(1.0 / k as f64).max(f64::MIN_POSITIVE);
+    let scale = |p: &[f64]| -> Vec<f64> {
+        // p(wc ŝ) / wc^k, descending.
+        p.iter()
+            .enumerate()
+            .map(|(i, &c)| c * wc.powi(k as i32 - i as i32) / wc.powi(k as i32))
+            .collect()
+    };
+    let dn = scale(&den);
+    let nn = scale(&num);
+    let q = poly_add(&poly_mul(&dn, &para(&dn)), &poly_mul(&nn, &para(&nn)));
+    // q has degree 2k and only even powers: coefficients in y = s².
+    let qy: Vec<f64> = q.iter().step_by(2).copied().collect();
+    let yroots = poly_roots(&qy)?;
+    if yroots.len() != k {
+        return Err(FitError::Numerical(format!(
+            "spectral factor: {} roots for degree {k}",
+            yroots.len()
+        )));
+    }
+    let sroots: Vec<Complex64> = yroots.iter().map(|&y| -y.sqrt()).collect();
+    if sroots.iter().any(|z| z.re >= 0.0) {
+        return Err(FitError::Numerical(
+            "spectral factor has a root on the imaginary axis".into(),
+        ));
+    }
+    let c0 = (dn[0] * dn[0] + nn[0] * nn[0]).sqrt();
+    let mut e: Vec<f64> = poly_from_roots(&sroots).iter().map(|x| x * c0).collect();
+    wilson_refine(&mut e, &q);
+    if !is_hurwitz(&e)? {
+        return Err(FitError::Numerical("spectral factor is not stable".into()));
+    }
+    // Back to physical frequency: G_s = dn(ŝ)/e(ŝ) with ŝ = s/wc; multiply by wc^k.
+    let unscale = |p: &[f64]| -> Vec<f64> {
+        p.iter()
+            .enumerate()
+            .map(|(i, &c)| c * wc.powi(i as i32))
+            .collect()
+    };
+    TransferFunction::new(&unscale(&dn), &unscale(&e))
+        .map_err(|err| FitError::Numerical(err.to_string()))
+}
+
+/// Residual of the even coefficients of `e e~ − q` (descending `e`, degree k).
+fn spectral_residual(e: &[f64], q: &[f64]) -> Vec<f64> {
+    let p = poly_mul(e, &para(e));
+    p.iter().zip(q).step_by(2).map(|(a, b)| a - b).collect()
+}
+
+/// Newton (Wilson) refinement of `e e~ = q`, keeping a step only if it lowers the
+/// residual norm.
+fn wilson_refine(e: &mut Vec<f64>, q: &[f64]) {
+    let k = e.len() - 1;
+    let norm = |v: &[f64]| v.iter().map(|x| x * x).sum::<f64>().sqrt();
+    let mut r = spectral_residual(e, q);
+    for _ in 0..3 {
+        let rn = norm(&r);
+        if rn == 0.0 {
+            break;
+        }
+        // Jacobian of the even coefficients with respect to e: d(e e~) = de e~ + e de~.
+        let mut jac = DMatrix::<f64>::zeros(k + 1, k + 1);
+        for col in 0..=k {
+            let mut unit = vec![0.0; k + 1];
+            unit[col] = 1.0;
+            let dp = poly_add(&poly_mul(&unit, &para(e)), &poly_mul(e, &para(&unit)));
+            for (row, v) in dp.iter().step_by(2).enumerate() {
+                jac[(row, col)] = *v;
+            }
+        }
+        let rhs = DVector::from_iterator(k + 1, r.iter().map(|x| -x));
+        let Some(step) = jac.lu().solve(&rhs) else {
+            break;
+        };
+        let cand: Vec<f64> = e.iter().zip(step.iter()).map(|(a, b)| a + b).collect();
+        let rc = spectral_residual(&cand, q);
+        if norm(&rc) < rn {
+            *e = cand;
+            r = rc;
+        } else {
+            break;
+        }
+    }
+}
+
+/// Value of a transfer function at `jω` (convenience for tests and diagnostics).
+pub fn eval_jw(tf: &TransferFunction, omega: f64) -> Complex64 {
+    poly_eval(&tf.num, Complex64::new(0.0, omega)) / poly_eval(&tf.den, Complex64::new(0.0, omega))
+}

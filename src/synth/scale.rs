@@ -1,0 +1,498 @@
+//! Scaled plants for the K-step of D–K and D,G–K iteration.
+//!
+//! Let `P` be the generalized plant with inputs `[w | u]` and outputs `[z | y]`, where
+//! `w` (`Σ inputs` channels) and `z` (`Σ outputs` channels) are the Δ-channels of the
+//! block structure (DESIGN.md §5, [`BlockStructure`]), `u` the last `n_ctrl` inputs and
+//! `y` the last `n_meas` outputs. With one scalar scaling `dᵢ(s)` per block,
+//! `D_rows = diag(dᵢ I_{outputsᵢ})` and `D_cols = diag(dᵢ I_{inputsᵢ})`.
+//!
+//! **D–K** ([`scaled_plant`] with `g = None`):
+//!
+//! ```text
+//!   P_D = diag(D_rows, I) · P · diag(D_cols⁻¹, I),   F_l(P_D, K) = D_rows F_l(P, K) D_cols⁻¹.
+//! ```
+//!
+//! **D,G–K** (`g = Some(..)`, one optional pair `(G_h, G_s)` per real block):
+//!
+//! ```text
+//!   F_l(P_DG, K) = (D_rows F_l(P, K) D_cols⁻¹ / β − Ĝ_h) Ĝ_s,
+//! ```
+//!
+//! where `Ĝ_h` (rows × columns of `M = F_l(P, K)`) carries `G_h,ᵢ I_k` at the position of
+//! real block `i` (its output rows × its input columns) and zeros elsewhere, and the
+//! right factor `Ĝ_s` (columns × columns) is diagonal with `G_s,ᵢ I_k` on the real blocks'
+//! columns and one elsewhere.
+//!
+//! *Why this placement.* The mixed upper bound (Fan, Tits & Doyle 1991; Young 1996) at
+//! one frequency is: `μ(M) ≤ β` if there are `D > 0` commuting with Δ and a Hermitian `G`
+//! on the real blocks with `M* D_r M + j(G M − M* G*) − β² D_c ≤ 0`. With
+//! `M̃ = D_r^½ M D_c^−½ / β` and `g = D^−½ G D^−½ / β` this is
+//! `M̃*M̃ + j(g M̃ − M̃* g) ≤ I`, i.e. `(M̃ − j g)*(M̃ − j g) ≤ I + g²`, i.e.
+//! `σ̄((M̃ − j g)(I + g²)^−½) ≤ 1` — the paper's `Γ(ω)`, with the factor `(I + g²)^−½`
+//! acting on the **columns** (a right factor). Replacing `jg` by a stable `G_h(jω)` and
+//! `(I + g²)^−½` by `G_s(jω)` with `|G_s|²(1 + |G_h|²) = 1` gives the dynamic version
+//! whose H∞ norm is the synthesis bound (Young 1996, §4; the μ-Tools mixed D,G–K code
+//! forms `D P D⁻¹ G_s − β G_h G_s` the same way, with the symmetric
+//! `(I + G²)^−¼ (·) (I + G²)^−¼` bound of the analysis step converted by `D ← (I + G²)^−¼ D`,
+//! see [`young_to_gamma_form`]). The bound is exact when `Re G_h(jω) = 0`; a stable
+//! real-rational `G_h` can only approach the purely imaginary `jg` on the fitted band,
+//! so the D,G–K step must re-analyse the closed loop with the true mixed bound.
+//!
+//! *States.* A biproper `dᵢ` of order `kᵢ` adds `kᵢ` states per scaled row and per
+//! scaled column (`D` and `D⁻¹`): `d_order = Σ kᵢ (outputsᵢ + inputsᵢ)` (the "D-scale
+//! order" of the paper's tables). When `G_s = d_h / e` and `G_h = n_h / d_h` (as
+//! [`fit_g`](super::fit::fit_g) returns them), `[G_s; G_h G_s] = [d_h; n_h] / e` shares
+//! one realization of order `deg e` per real channel: `g_order = Σ deg e · k`. Otherwise
+//! the two are realized in series (`deg G_s + deg G_h` per channel).
+//!
+//! *Realizations.* `d` and `d⁻¹` are realized as cascades of first- and second-order
+//! sections (poles and zeros paired by natural frequency, each section
+//! `A = [[0, ωₙ], [−ωₙ, −b₁]]`), which stays well scaled when the corner frequencies
+//! span decades; `[G_s; G_h G_s]` in controllable canonical form in a normalised
+//! frequency.
+
+use super::fit::{poly_roots, FitError};
+use crate::analysis::blocks::{BlockKind, BlockStructure};
+use crate::lti::{LtiError, StateSpace, TransferFunction};
+use nalgebra::DMatrix;
+use num_complex::Complex64;
+
+/// A scaled plant and the states its scalings add.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ScaledPlant {
+    /// `P_D` or `P_DG`, with `P`'s signal names and partition (`n_meas`, `n_ctrl`).
+    pub sys: StateSpace,
+    /// States added by `D` and `D⁻¹`.
+    pub d_order: usize,
+    /// States added by `G_h` and `G_s`.
+    pub g_order: usize,
+}
+
+/// Invalid input to [`scaled_plant`].
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ScaleError {
+    /// The plant does not match the block structure and partition.
+    #[error(
+        "plant is {outputs}x{inputs}, block structure and partition need {expected_outputs}x{expected_inputs}"
+    )]
+    PlantSize {
+        /// Plant outputs.
+        outputs: usize,
+        /// Plant inputs.
+        inputs: usize,
+        /// Σ block outputs + n_meas.
+        expected_outputs: usize,
+        /// Σ block inputs + n_ctrl.
+        expected_inputs: usize,
+    },
+    /// Wrong number of scalings.
+    #[error("{what}: {found} given, one per block ({expected}) expected")]
+    Count {
+        /// Which list.
+        what: &'static str,
+        /// Blocks.
+        expected: usize,
+        /// Entries found.
+        found: usize,
+    },
+    /// A D-scale is not biproper (`d⁻¹` would be improper).
+    #[error("block {block}: D-scale must be biproper (numerator degree {num}, denominator degree {den})")]
+    NotBiproper {
+        /// Block index.
+        block: usize,
+        /// Numerator degree.
+        num: usize,
+        /// Denominator degree.
+        den: usize,
+    },
+    /// A scaling has a pole in the closed right half-plane.
+    #[error("block {block}: {which} is not stable")]
+    NotStable {
+        /// Block index.
+        block: usize,
+        /// Which scaling (`"D"`, `"D^-1"`, `"G_h"`, `"G_s"`).
+        which: &'static str,
+    },
+    /// A G-scale is given for a block that is not real.
+    #[error("block {block}: G-scales apply to real blocks only, this block is {kind:?}")]
+    GOnNonReal {
+        /// Block index.
+        block: usize,
+        /// Its kind.
+        kind: BlockKind,
+    },
+    /// A G-scale transfer function is improper.
+    #[error("block {block}: {which} is improper")]
+    Improper {
+        /// Block index.
+        block: usize,
+        /// Which scaling.
+        which: &'static str,
+    },
+    /// `β` is not positive and finite.
+    #[error("beta = {0} must be positive and finite")]
+    BadBeta(f64),
+    /// Root finding for a realization failed.
+    #[error(transparent)]
+    Fit(#[from] FitError),
+    /// An interconnection failed.
+    #[error(transparent)]
+    Lti(#[from] LtiError),
+}
+
+/// Converts the D-scale of the symmetric mixed bound
+/// `σ̄((I + g²)^−¼ (D M D⁻¹/β − j g)(I + g²)^−¼) ≤ 1` to the `Γ(ω)` form used here,
+/// `σ̄((D' M D'⁻¹/β − j g)(I + g²)^−½) ≤ 1`: `d' = d (1 + g²)^−¼` for a real block.
+pub fn young_to_gamma_form(d: f64, g: f64) -> f64 {
+    d * (1.0 + g * g).powf(-0.25)
+}
+
+/// Roots grouped into real factors: quadratics `(p, q)` of `s² + p s + q` (complex pairs,
+/// then real roots paired by magnitude) and linear `a` of `s + a`.
+fn real_factors(roots: &[Complex64]) -> (Vec<(f64, f64)>, Vec<f64>) {
+    let mut quads = Vec::new();
+    let mut reals = Vec::new();
+    for z in roots {
+        if z.im > 0.0 {
+            quads.push((-2.0 * z.re, z.norm_sqr()));
+        } else if z.im == 0.0 {
+            reals.push(z.re);
+        }
+    }
+    reals.sort_by(|a, b| {
+        a.abs()
+            .partial_cmp(&b.abs())
+            .unwrap_or(std::cmp::Ordering::Equal)
+    });
+    let mut lin = Vec::new();
+    for ch in reals.chunks(2) {
+        if ch.len() == 2 {
+            quads.push((-(ch[0] + ch[1]), ch[0] * ch[1]));
+        } else {
+            lin.push(-ch[0]);
+        }
+    }
+    (quads, lin)
+}
+
+/// `(c2 s² + c1 s + c0)/(s² + b1 s + b0)` with `b0 > 0`, scaled as in the module docs.
+fn quad_section(c: [f64; 3], b1: f64, b0: f64) -> StateSpace {
+    let wn = b0.sqrt();
+    let a = DMatrix::from_row_slice(2, 2, &[0.0, wn, -wn, -b1]);
+    let b = DMatrix::from_row_slice(2, 1, &[0.0, wn]);
+    let alpha = c[1] - c[0] * b1;
+    let beta = c[2] - c[0] * b0;
+    let cm = DMatrix::from_row_slice(1, 2, &[beta / b0, alpha / wn]);
+    let d = DMatrix::from_element(1, 1, c[0]);
+    StateSpace::new(a, b, cm, d).expect("2x2 section has consistent dimensions")
+}
+
+/// `(c1 s + c0)/(s + b0)` with `b0 ≠ 0`.
+fn lin_section(c: [f64; 2], b0: f64) -> StateSpace {
+    StateSpace::new(
+        DMatrix::from_element(1, 1, -b0),
+        DMatrix::from_element(1, 1, b0),
+        DMatrix::from_element(1, 1, (c[1] - c[0] * b0) / b0),
+        DMatrix::from_element(1, 1, c[0]),
+    )
+    .expect("1x1 section has consistent dimensions")
+}
+
+/// Cascade realization of a proper scalar transfer function with poles in the open left
+/// half-plane (see the module documentation). `which` names it in errors.
+fn cascade(
+    tf: &TransferFunction,
+    block: usize,
+    which: &'static str,
+) -> Result<StateSpace, ScaleError> {
+    let n = tf.order();
+    let gain = tf.num[0] / tf.den[0];
+    if n == 0 {
+        return Ok(StateSpace::gain(DMatrix::from_element(1, 1, gain)));
+    }
+    let poles = poly_roots(&tf.den)?;
+    if poles.iter().any(|p| p.re >= 0.0) {
+        return Err(ScaleError::NotStable { block, which });
+    }
+    let zeros = poly_roots(&tf.num)?;
+    let (mut pq, mut pl) = real_factors(&poles);
+    let (mut zq, mut zl) = real_factors(&zeros);
+    let by_mag =
+        |a: &(f64, f64), b: &(f64, f64)| a.1.partial_cmp(&b.1).unwrap_or(std::cmp::Ordering::Equal);
+    pq.sort_by(by_mag);
+    zq.sort_by(by_mag);
+    pl.sort_by(|a, b| a.partial_cmp(b).unwrap_or(std::cmp::Ordering::Equal));
+    zl.sort_by(|a, b| a.partial_cmp(b).unwrap_or(std::cmp::Ordering::Equal));
+    // Numerator factors for each denominator section.
+    let mut quad_nums: Vec<[f64; 3]> = vec![[0.0, 0.0, 1.0]; pq.len()];
+    let mut lin_nums: Vec<[f64; 2]> = vec![[0.0, 1.0]; pl.len()];
+    let mut free_quads: Vec<usize> = (0..pq.len()).collect();
+    for (i, &(p, q)) in zq.iter().enumerate() {
+        if i < pq.len() {
+            quad_nums[i] = [1.0, p, q];
+            free_quads.retain(|&j| j != i);
+        } else {
+            return Err(ScaleError::Improper { block, which });
+        }
+    }
+    // Linear numerator factors: into linear sections first, then into free quadratics
+    // (two per quadratic at most).
+    let mut lin_slots: Vec<usize> = (0..pl.len()).collect();
+    let mut quad_lin_count = vec![0usize; pq.len()];
+    for &a in &zl {
+        if let Some(j) = lin_slots.first().copied() {
+            lin_nums[j] = [1.0, a];
+            lin_slots.remove(0);
+        } else if let Some(&j) = free_quads.iter().find(|&&j| quad_lin_count[j] < 2) {
+            let c = quad_nums[j];
+            // Multiply the (degree ≤ 1) numerator by (s + a).
+            quad_nums[j] = [c[1], c[1] * a + c[2], c[2] * a];
+            quad_lin_count[j] += 1;
+        } else {
+            return Err(ScaleError::Improper { block, which });
+        }
+    }
+    let mut sections: Vec<StateSpace> = Vec::with_capacity(pq.len() + pl.len());
+    for (j, &(p, q)) in pq.iter().enumerate() {
+        sections.push(quad_section(quad_nums[j], p, q));
+    }
+    for (j, &a) in pl.iter().enumerate() {
+        sections.push(lin_section(lin_nums[j], a));
+    }
+    let mut sys = sections[0].clone();
+    for s in &sections[1..] {
+        sys = sys.series(s)?;
+    }
+    sys.c.scale_mut(gain);
+    sys.d.scale_mut(gain);
+    Ok(sys)
+}
+
+/// `[G_s; G_h G_s]` as one single-input, two-output system.
+fn g_pair(
+    gh: &TransferFunction,
+    gs: &TransferFunction,
+    block: usize,
+) -> Result<StateSpace, ScaleError> {
+    if gh.num.len() > gh.den.len() {
+        return Err(ScaleError::Improper {
+            block,
+            which: "G_h",
+        });
+    }
+    if gs.num.len() > gs.den.len() {
+        return Err(ScaleError::Improper {
+            block,
+            which: "G_s",
+        });
+    }
+    for (tf, which) in [(gh, "G_h"), (gs, "G_s")] {
+        if tf.order() > 0 && poly_roots(&tf.den)?.iter().any(|p| p.re >= 0.0) {
+            return Err(ScaleError::NotStable { block, which });
+        }
+    }
+    // Shared denominator: G_s = d_h / e and G_h = n_h / d_h, so G_h G_s = n_h / e.
+    let monic = |p: &[f64]| -> Vec<f64> { p.iter().map(|x| x / p[0]).collect() };
+    let shared = gs.num.len() == gh.den.len() && {
+        let a = monic(&gs.num);
+        let b = monic(&gh.den);
+        a.iter()
+            .zip(&b)
+            .all(|(x, y)| (x - y).abs() <= 1e-12 * (1.0 + y.abs()))
+    };
+    if shared {
+        let k = gs.order();
+        let lead = gs.den[0];
+        let e: Vec<f64> = gs.den.iter().map(|x| x / lead).collect();
+        let scale_num = gs.num[0] / gh.den[0];
+        // G_s numerator, and n_h · (gs.num[0]/gh.den[0]) as the G_h G_s numerator.
+        let mut nh = vec![0.0; gs.den.len() - gh.num.len()];
+        nh.extend(gh.num.iter().map(|x| x * scale_num / lead));
+        let ds: Vec<f64> = gs.num.iter().map(|x| x / lead).collect();
+        if k == 0 {
+            return Ok(StateSpace::gain(DMatrix::from_row_slice(
+                2,
+                1,
+                &[ds[0], nh[0]],
+            )));
+        }
+        // Normalised frequency ŝ = s / wc with wc = |e(0)|^(1/k).
+        let wc = e[k].abs().powf(1.0 / k as f64);
+        let norm = |p: &[f64]| -> Vec<f64> {
+            let off = k + 1 - p.len();
+            p.iter()
+                .enumerate()
+                .map(|(i, &c)| c / wc.powi((i + off) as i32))
+                .collect()
+        };
+        let en = norm(&e);
+        let s1 = TransferFunction::new(&norm(&ds), &en)?.to_state_space();
+        let s2 = TransferFunction::new(&norm(&nh), &en)?.to_state_space();
+        let mut c = DMatrix::zeros(2, k);
+        c.row_mut(0).copy_from(&s1.c.row(0));
+        c.row_mut(1).copy_from(&s2.c.row(0));
+        let d = DMatrix::from_row_slice(2, 1, &[s1.d[(0, 0)], s2.d[(0, 0)]]);
+        return Ok(StateSpace::new(s1.a * wc, s1.b * wc, c, d)?);
+    }
+    // General case: G_s, then [1; G_h] in series.
+    let s = cascade(gs, block, "G_s")?;
+    let h = cascade(gh, block, "G_h")?;
+    let nh = h.nstates();
+    let mut c = DMatrix::zeros(2, nh);
+    c.row_mut(1).copy_from(&h.c.row(0));
+    let d = DMatrix::from_row_slice(2, 1, &[1.0, h.d[(0, 0)]]);
+    let one_h = StateSpace::new(h.a, h.b, c, d)?;
+    Ok(s.series(&one_h)?)
+}
+
+fn repeat(sys: &StateSpace, times: usize) -> StateSpace {
+    (0..times)
+        .map(|_| sys.clone())
+        .reduce(|acc, s| acc.append(&s))
+        .unwrap_or_else(|| StateSpace::gain(DMatrix::zeros(0, 0)))
+}
+
+fn identity(n: usize) -> StateSpace {
+    StateSpace::gain(DMatrix::identity(n, n))
+}
+
+/// Builds the D–K plant `P_D` or the D,G–K plant `P_DG` (see the module documentation).
+///
+/// * `p`: the generalized plant; its last `n_ctrl` inputs are `u`, its last `n_meas`
+///   outputs `y`, and `blocks` covers the rest (`Σ outputs` rows, `Σ inputs` columns).
+/// * `d`: one biproper, stable, minimum-phase scalar scaling per block (normally the last
+///   block's is the constant 1).
+/// * `g`: `None` for D–K (then `beta` is not used). `Some(list)` for D,G–K, with one entry
+///   per block: `Some((G_h, G_s))` on a real block, `None` for `G = 0`.
+/// * `beta`: the fixed level `β` of the D,G–K step.
+///
+/// # Errors
+/// [`ScaleError`] for a plant that does not fit the structure, wrong list lengths, a
+/// D-scale that is not biproper, stable and minimum phase, a G pair on a non-real block,
+/// an improper or unstable G-scale, or a non-positive `beta` (when `g` is given).
+pub fn scaled_plant(
+    p: &StateSpace,
+    n_meas: usize,
+    n_ctrl: usize,
+    blocks: &BlockStructure,
+    d: &[TransferFunction],
+    g: Option<&[Option<(TransferFunction, TransferFunction)>]>,
+    beta: f64,
+) -> Result<ScaledPlant, ScaleError> {
+    let (rows, cols) = (blocks.rows(), blocks.cols());
+    if p.noutputs() != rows + n_meas || p.ninputs() != cols + n_ctrl {
+        return Err(ScaleError::PlantSize {
+            outputs: p.noutputs(),
+            inputs: p.ninputs(),
+            expected_outputs: rows + n_meas,
+            expected_inputs: cols + n_ctrl,
+        });
+    }
+    let nb = blocks.blocks.len();
+    if d.len() != nb {
+        return Err(ScaleError::Count {
+            what: "D-scales",
+            expected: nb,
+            found: d.len(),
+        });
+    }
+    // Left and right D realizations.
+    let mut left = StateSpace::gain(DMatrix::zeros(0, 0));
+    let mut right = StateSpace::gain(DMatrix::zeros(0, 0));
+    let mut d_order = 0;
+    for (i, (blk, di)) in blocks.blocks.iter().zip(d).enumerate() {
+        if di.num.len() != di.den.len() || di.num[0] == 0.0 {
+            return Err(ScaleError::NotBiproper {
+                block: i,
+                num: di.num.len() - 1,
+                den: di.den.len() - 1,
+            });
+        }
+        let inv = TransferFunction::new(&di.den, &di.num)?;
+        let dl = cascade(di, i, "D")?;
+        let dr = cascade(&inv, i, "D^-1")?;
+        d_order += dl.nstates() * blk.outputs + dr.nstates() * blk.inputs;
+        left = left.append(&repeat(&dl, blk.outputs));
+        right = right.append(&repeat(&dr, blk.inputs));
+    }
+    let left = left.append(&identity(n_meas));
+    let right = right.append(&identity(n_ctrl));
+    let mut sys = right.series(p)?.series(&left)?;
+
+    let mut g_order = 0;
+    if let Some(glist) = g {
+        if !(beta.is_finite() && beta > 0.0) {
+            return Err(ScaleError::BadBeta(beta));
+        }
+        if glist.len() != nb {
+            return Err(ScaleError::Count {
+                what: "G-scales",
+                expected: nb,
+                found: glist.len(),
+            });
+        }
+        // z rows scaled by 1/β.
+        for r in 0..rows {
+            sys.c.row_mut(r).scale_mut(1.0 / beta);
+            sys.d.row_mut(r).scale_mut(1.0 / beta);
+        }
+        // Pre-filter [w | u] → [v | u | f]: v = Ĝ_s w, f = (G_h G_s) w on real channels.
+        let row_off = blocks.row_offsets();
+        let col_off = blocks.col_offsets();
+        let mut pre = StateSpace::gain(DMatrix::zeros(0, 0));
+        let mut v_idx = Vec::with_capacity(cols);
+        let mut f_idx = Vec::new();
+        let mut f_rows = Vec::new();
+        let mut nout = 0;
+        for (i, (blk, gi)) in blocks.blocks.iter().zip(glist).enumerate() {
+            match gi {
+                Some((gh, gs)) => {
+                    if blk.kind != BlockKind::Real {
+                        return Err(ScaleError::GOnNonReal {
+                            block: i,
+                            kind: blk.kind,
+                        });
+                    }
+                    let pair = g_pair(gh, gs, i)?;
+                    for j in 0..blk.inputs {
+                        g_order += pair.nstates();
+                        pre = pre.append(&pair);
+                        v_idx.push(nout);
+                        f_idx.push(nout + 1);
+                        f_rows.push(row_off[i] + j);
+                        nout += 2;
+                    }
+                }
+                None => {
+                    pre = pre.append(&identity(blk.inputs));
+                    v_idx.extend(nout..nout + blk.inputs);
+                    nout += blk.inputs;
+                }
+            }
+            debug_assert_eq!(v_idx.len(), col_off[i] + blk.inputs);
+        }
+        pre = pre.append(&identity(n_ctrl));
+        let mut out_order = v_idx;
+        out_order.extend(nout..nout + n_ctrl);
+        out_order.extend(f_idx.iter().copied());
+        let pre = pre.select(&(0..cols + n_ctrl).collect::<Vec<_>>(), &out_order)?;
+        let nf = f_rows.len();
+        let mid = sys.append(&identity(nf));
+        let ny = rows + n_meas;
+        let mut post = DMatrix::zeros(ny, ny + nf);
+        for r in 0..ny {
+            post[(r, r)] = 1.0;
+        }
+        for (t, &r) in f_rows.iter().enumerate() {
+            post[(r, ny + t)] = -1.0;
+        }
+        sys = pre.series(&mid)?.series(&StateSpace::gain(post))?;
+    }
+    sys.input_names = p.input_names.clone();
+    sys.output_names = p.output_names.clone();
+    Ok(ScaledPlant {
+        sys,
+        d_order,
+        g_order,
+    })
+}

@@ -1,0 +1,501 @@
+//! D-scale and G-scale fits and the scaled plants of D–K / D,G–K.
+//!
+//! Independent truths: known transfer functions (the fit must recover their order and
+//! magnitude), the spectral-factor identity |G_s|²(1 + |G_h|²) = 1, and the
+//! frequency-domain identities F_l(P_D, K) = D F_l(P, K) D⁻¹ and
+//! F_l(P_DG, K) = (D F_l(P, K) D⁻¹/β − Ĝ_h) Ĝ_s for random plants and controllers.
+
+use nalgebra::DMatrix;
+use num_complex::Complex64;
+use suspmu::analysis::blocks::{Block, BlockStructure};
+use suspmu::lti::{logspace, CMatrix, StateSpace, TransferFunction};
+use suspmu::rng::SplitMix64;
+use suspmu::synth::fit::{
+    fit_g, fit_magnitude, g_spectral_factor, poly_roots, FitError, FitOptions, GFitOptions,
+};
+use suspmu::synth::scale::{scaled_plant, ScaleError};
+
+fn jw(w: f64) -> Complex64 {
+    Complex64::new(0.0, w)
+}
+
+fn all_roots_lhp(p: &[f64]) -> bool {
+    p.len() == 1 || poly_roots(p).unwrap().iter().all(|z| z.re < 0.0)
+}
+
+fn tf_from_roots(zeros: &[Complex64], poles: &[Complex64], k: f64) -> TransferFunction {
+    let num: Vec<f64> = suspmu::synth::fit::poly_from_roots(zeros)
+        .iter()
+        .map(|c| c * k)
+        .collect();
+    let den = suspmu::synth::fit::poly_from_roots(poles);
+    TransferFunction::new(&num, &den).unwrap()
+}
+
+fn c(re: f64, im: f64) -> Complex64 {
+    Complex64::new(re, im)
+}
+
+#[test]
+fn poly_roots_residuals_and_conjugate_pairs() {
+    let mut rng = SplitMix64::new(7);
+    for deg in 1..=8 {
+        let p: Vec<f64> = (0..=deg).map(|_| rng.uniform_in(-2.0, 2.0)).collect();
+        let r = poly_roots(&p).unwrap();
+        assert_eq!(r.len(), deg);
+        let scale: f64 = p.iter().map(|x| x.abs()).sum();
+        for z in &r {
+            let v = suspmu::lti::poly_eval(&p, *z);
+            let zn = z.norm().max(1.0).powi(deg as i32);
+            assert!(
+                v.norm() <= 1e-12 * scale * zn,
+                "deg {deg}: |p(z)| = {}",
+                v.norm()
+            );
+            if z.im != 0.0 {
+                assert!(r.iter().any(|w| *w == z.conj()), "conjugate of {z} missing");
+            }
+        }
+    }
+    assert_eq!(poly_roots(&[0.0, 0.0]), Err(FitError::ZeroPolynomial));
+    let r = poly_roots(&[1.0, -3.0, 2.0, 0.0]).unwrap();
+    let mut re: Vec<f64> = r.iter().map(|z| z.re).collect();
+    re.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    assert!((re[0]).abs() < 1e-15 && (re[1] - 1.0).abs() < 1e-14 && (re[2] - 2.0).abs() < 1e-14);
+}
+
+/// Known stable minimum-phase biproper D-scales of orders 0–4.
+fn known_scalings() -> Vec<TransferFunction> {
+    vec![
+        TransferFunction::constant(3.7),
+        tf_from_roots(&[c(-2.0, 0.0)], &[c(-40.0, 0.0)], 5.0),
+        // Lightly damped complex pole pair (ζ = 0.05 at 30 rad/s) over a real zero pair.
+        tf_from_roots(
+            &[c(-3.0, 0.0), c(-300.0, 0.0)],
+            &[c(-1.5, 29.96), c(-1.5, -29.96)],
+            0.2,
+        ),
+        tf_from_roots(
+            &[c(-0.5, 0.0), c(-20.0, 15.0), c(-20.0, -15.0)],
+            &[c(-4.0, 0.0), c(-200.0, 0.0), c(-2000.0, 0.0)],
+            30.0,
+        ),
+        tf_from_roots(
+            &[
+                c(-0.3, 0.0),
+                c(-8.0, 0.0),
+                c(-100.0, 80.0),
+                c(-100.0, -80.0),
+            ],
+            &[c(-1.0, 3.0), c(-1.0, -3.0), c(-50.0, 0.0), c(-3000.0, 0.0)],
+            0.01,
+        ),
+    ]
+}
+
+#[test]
+fn magnitude_fit_recovers_order_and_magnitude_of_known_scalings() {
+    let omega = logspace(0.1, 1e4, 120);
+    let dense = logspace(0.1, 1e4, 1000);
+    let opts = FitOptions {
+        tol: 0.01,
+        ..FitOptions::default()
+    };
+    for (true_order, d) in known_scalings().iter().enumerate() {
+        let mag: Vec<f64> = omega.iter().map(|&w| d.eval(jw(w)).norm()).collect();
+        let fit = fit_magnitude(&omega, &mag, None, &opts).unwrap();
+        assert_eq!(
+            fit.order, true_order,
+            "order of {d:?}: {:?}",
+            fit.errors_by_order
+        );
+        assert!(fit.met_tolerance);
+        assert!(
+            fit.max_log_error <= 1e-3,
+            "order {true_order}: {}",
+            fit.max_log_error
+        );
+        assert!(fit.rms_log_error <= fit.max_log_error);
+        assert_eq!(fit.tf.num.len(), fit.tf.den.len());
+        assert!(all_roots_lhp(&fit.tf.num) && all_roots_lhp(&fit.tf.den));
+        // Magnitude between the fitted points, too.
+        for &w in &dense {
+            let e = (fit.tf.eval(jw(w)).norm().log10() - d.eval(jw(w)).norm().log10()).abs();
+            assert!(e <= 2e-3, "order {true_order} at {w}: {e}");
+        }
+    }
+}
+
+#[test]
+fn reported_errors_are_those_of_the_returned_transfer_function() {
+    let omega = logspace(0.1, 1e4, 80);
+    let d = &known_scalings()[3];
+    let mag: Vec<f64> = omega.iter().map(|&w| d.eval(jw(w)).norm()).collect();
+    // A coarse tolerance: a lower order is accepted, with its true error.
+    let opts = FitOptions {
+        tol: 0.3,
+        ..FitOptions::default()
+    };
+    let fit = fit_magnitude(&omega, &mag, None, &opts).unwrap();
+    assert!(fit.order < 3);
+    let emax = omega
+        .iter()
+        .zip(&mag)
+        .map(|(&w, m)| (fit.tf.eval(jw(w)).norm().log10() - m.log10()).abs())
+        .fold(0.0, f64::max);
+    assert!((emax - fit.max_log_error).abs() <= 1e-12);
+    assert!(fit.max_log_error <= 0.3);
+    assert!(fit.errors_by_order[fit.order] <= 0.3 + 1e-9);
+    assert!(fit.order == 0 || fit.errors_by_order[fit.order - 1] > 0.3);
+}
+
+#[test]
+fn noisy_and_kinky_data_always_give_stable_minimum_phase_fits() {
+    let omega = logspace(0.1, 1e4, 150);
+    let mut rng = SplitMix64::new(2024);
+    for trial in 0..12 {
+        let base = &known_scalings()[1 + trial % 4];
+        let noise = 0.02 + 0.1 * (trial % 3) as f64;
+        let mag: Vec<f64> = omega
+            .iter()
+            .enumerate()
+            .map(|(i, &w)| {
+                let kink = if trial % 2 == 0 && i % 37 == 5 {
+                    3.0
+                } else {
+                    1.0
+                };
+                base.eval(jw(w)).norm() * (noise * rng.normal()).exp() * kink
+            })
+            .collect();
+        let weight: Vec<f64> = (0..omega.len()).map(|_| rng.uniform_in(0.0, 1.0)).collect();
+        let w = if trial % 3 == 0 {
+            None
+        } else {
+            Some(&weight[..])
+        };
+        let fit = fit_magnitude(&omega, &mag, w, &FitOptions::default()).unwrap();
+        assert!(fit.order <= 4);
+        assert!(fit.max_log_error.is_finite());
+        assert!(all_roots_lhp(&fit.tf.num), "trial {trial}: zeros");
+        assert!(all_roots_lhp(&fit.tf.den), "trial {trial}: poles");
+        assert_eq!(fit.tf.num.len(), fit.tf.den.len());
+        assert!(fit.errors_by_order.len() > fit.order);
+    }
+}
+
+#[test]
+fn magnitude_fit_rejects_bad_input() {
+    let o = FitOptions::default();
+    assert!(matches!(
+        fit_magnitude(&[1.0, 2.0], &[1.0], None, &o),
+        Err(FitError::Length { .. })
+    ));
+    assert!(matches!(
+        fit_magnitude(&[1.0, -2.0], &[1.0, 1.0], None, &o),
+        Err(FitError::BadFrequency { index: 1, .. })
+    ));
+    assert!(matches!(
+        fit_magnitude(&[1.0, 2.0], &[1.0, 0.0], None, &o),
+        Err(FitError::BadMagnitude { index: 1, .. })
+    ));
+    assert!(matches!(
+        fit_magnitude(&[1.0, 2.0], &[1.0, 1.0], Some(&[0.0, 0.0]), &o),
+        Err(FitError::NoData)
+    ));
+    assert!(matches!(
+        fit_magnitude(&[], &[], None, &o),
+        Err(FitError::NoData)
+    ));
+    let bad = FitOptions {
+        tol: 0.0,
+        ..FitOptions::default()
+    };
+    assert!(matches!(
+        fit_magnitude(&[1.0], &[1.0], None, &bad),
+        Err(FitError::InvalidOption(_))
+    ));
+}
+
+fn random_stable_tf(rng: &mut SplitMix64, n: usize, biproper: bool) -> TransferFunction {
+    let poles: Vec<Complex64> = {
+        let mut v = Vec::new();
+        while v.len() < n {
+            let mag = 10f64.powf(rng.uniform_in(-1.0, 3.0));
+            if n - v.len() >= 2 && rng.uniform() < 0.5 {
+                let zeta = rng.uniform_in(0.05, 0.9);
+                let (re, im) = (-zeta * mag, mag * (1.0 - zeta * zeta).sqrt());
+                v.push(c(re, im));
+                v.push(c(re, -im));
+            } else {
+                v.push(c(-mag, 0.0));
+            }
+        }
+        v
+    };
+    let nz = if biproper { n } else { n - 1 };
+    let zeros: Vec<Complex64> = (0..nz)
+        .map(|_| c(rng.uniform_in(-50.0, 50.0), 0.0))
+        .collect();
+    tf_from_roots(&zeros, &poles, rng.uniform_in(0.2, 3.0))
+}
+
+#[test]
+fn spectral_factor_identity_on_a_dense_grid() {
+    let mut rng = SplitMix64::new(99);
+    let dense = logspace(1e-3, 1e6, 2000);
+    for trial in 0..16 {
+        let n = 1 + trial % 5;
+        let gh = random_stable_tf(&mut rng, n, trial % 2 == 0);
+        let gs = g_spectral_factor(&gh).unwrap();
+        assert_eq!(gs.order(), n);
+        assert!(all_roots_lhp(&gs.den), "G_s unstable");
+        assert!(all_roots_lhp(&gs.num), "G_s not minimum phase");
+        for &w in dense.iter().chain([0.0].iter()) {
+            let h = gh.eval(jw(w)).norm_sqr();
+            let s = gs.eval(jw(w)).norm_sqr();
+            let r = s * (1.0 + h) - 1.0;
+            assert!(r.abs() <= 1e-10, "trial {trial} at {w}: {r}");
+        }
+    }
+    // Order 0.
+    let gs = g_spectral_factor(&TransferFunction::constant(0.75)).unwrap();
+    assert!((gs.eval(jw(1.0)).norm() - 0.8).abs() < 1e-15);
+}
+
+#[test]
+fn g_fit_of_an_odd_function_is_stable_and_accurate() {
+    let omega = logspace(0.1, 200.0, 100);
+    // g(ω) = Im Z(jω) for the stable Z(s) = 0.5 s (1 + s²/400) / (1 + s/10⁴)³, whose real
+    // part is small on the band: odd in ω, changes sign at 20 rad/s, grows like ω³.
+    let truth = |w: f64| -> f64 {
+        let s = jw(w);
+        let z = s * 0.5 * (s * s / 400.0 + 1.0) / (s / 1e4 + 1.0).powi(3);
+        z.im
+    };
+    let g: Vec<f64> = omega.iter().map(|&w| truth(w)).collect();
+    let opts = GFitOptions::default();
+    let fit = fit_g(&omega, &g, None, &opts).unwrap();
+    assert!(
+        fit.order >= 1 && fit.order <= opts.max_order,
+        "{:?}",
+        fit.errors_by_order
+    );
+    assert!(all_roots_lhp(&fit.gh.den) && all_roots_lhp(&fit.gs.den) && all_roots_lhp(&fit.gs.num));
+    // The error reported is the error of the returned G_h.
+    let emax = omega
+        .iter()
+        .zip(&g)
+        .map(|(&w, &gi)| (fit.gh.eval(jw(w)) - c(0.0, gi)).norm() / (1.0 + gi * gi).sqrt())
+        .fold(0.0, f64::max);
+    assert!(
+        (emax - fit.max_error).abs() <= 1e-12,
+        "{emax} vs {}",
+        fit.max_error
+    );
+    assert!(
+        fit.met_tolerance,
+        "errors by order {:?}",
+        fit.errors_by_order
+    );
+    assert!(fit.max_error <= opts.tol);
+    for &w in &omega {
+        let r = fit.gs.eval(jw(w)).norm_sqr() * (1.0 + fit.gh.eval(jw(w)).norm_sqr()) - 1.0;
+        assert!(r.abs() <= 1e-10);
+    }
+    // Zero data: order 0, G_h = 0, G_s = 1.
+    let zero = vec![0.0; omega.len()];
+    let f0 = fit_g(&omega, &zero, None, &opts).unwrap();
+    assert_eq!(f0.order, 0);
+    assert_eq!(f0.max_error, 0.0);
+    assert!((f0.gs.eval(jw(3.0)) - 1.0).norm() < 1e-15);
+}
+
+fn random_system(rng: &mut SplitMix64, n: usize, m: usize, p: usize) -> StateSpace {
+    let a = DMatrix::from_fn(n, n, |i, j| rng.normal() - if i == j { 3.0 } else { 0.0 });
+    let b = DMatrix::from_fn(n, m, |_, _| rng.normal());
+    let cm = DMatrix::from_fn(p, n, |_, _| rng.normal());
+    let d = DMatrix::from_fn(p, m, |_, _| 0.3 * rng.normal());
+    StateSpace::new(a, b, cm, d).unwrap()
+}
+
+/// Mixed-like structure: real(1), real(2), full(2x1: 2 inputs, 1 output), full(1x3).
+fn structure() -> BlockStructure {
+    BlockStructure::new(vec![
+        Block::real(1),
+        Block::real(2),
+        Block::full(2, 1),
+        Block::full(1, 3),
+    ])
+    .unwrap()
+}
+
+fn diag_c(vals: &[Complex64]) -> CMatrix {
+    CMatrix::from_fn(vals.len(), vals.len(), |i, j| {
+        if i == j {
+            vals[i]
+        } else {
+            c(0.0, 0.0)
+        }
+    })
+}
+
+fn rel_err(a: &CMatrix, b: &CMatrix) -> f64 {
+    (a - b).norm() / (1.0 + b.norm())
+}
+
+#[test]
+fn d_scaled_plant_matches_frequency_domain_identity() {
+    let mut rng = SplitMix64::new(5);
+    let blocks = structure();
+    let (rows, cols) = (blocks.rows(), blocks.cols());
+    let (n_meas, n_ctrl) = (2, 2);
+    let p = random_system(&mut rng, 6, cols + n_ctrl, rows + n_meas);
+    let k = random_system(&mut rng, 3, n_meas, n_ctrl);
+    let ds = known_scalings();
+    let d = vec![
+        ds[2].clone(),
+        ds[4].clone(),
+        ds[1].clone(),
+        TransferFunction::constant(1.0),
+    ];
+    let sp = scaled_plant(&p, n_meas, n_ctrl, &blocks, &d, None, 1.0).unwrap();
+    let orders: Vec<usize> = d.iter().map(|x| x.order()).collect();
+    let expect_d: usize = blocks
+        .blocks
+        .iter()
+        .zip(&orders)
+        .map(|(b, o)| o * (b.inputs + b.outputs))
+        .sum();
+    assert_eq!(sp.d_order, expect_d);
+    assert_eq!(sp.g_order, 0);
+    assert_eq!(sp.sys.nstates(), p.nstates() + expect_d);
+    assert_eq!(sp.sys.input_names, p.input_names);
+    let cl = p.lft_lower(&k).unwrap();
+    let cld = sp.sys.lft_lower(&k).unwrap();
+    for &w in &[0.05, 0.7, 3.0, 29.0, 30.0, 250.0, 4000.0] {
+        let m = cl.freq_response(w).unwrap();
+        let md = cld.freq_response(w).unwrap();
+        let mut dr = Vec::new();
+        let mut dc = Vec::new();
+        for (b, di) in blocks.blocks.iter().zip(&d) {
+            let v = di.eval(jw(w));
+            dr.extend(std::iter::repeat(v).take(b.outputs));
+            dc.extend(std::iter::repeat(1.0 / v).take(b.inputs));
+        }
+        let expect = diag_c(&dr) * m * diag_c(&dc);
+        let e = rel_err(&md, &expect);
+        assert!(e <= 1e-9, "omega {w}: {e}");
+    }
+}
+
+#[test]
+fn dg_scaled_plant_matches_frequency_domain_identity() {
+    let mut rng = SplitMix64::new(11);
+    let blocks = structure();
+    let (rows, cols) = (blocks.rows(), blocks.cols());
+    let (n_meas, n_ctrl) = (1, 2);
+    let p = random_system(&mut rng, 5, cols + n_ctrl, rows + n_meas);
+    let k = random_system(&mut rng, 2, n_meas, n_ctrl);
+    let ds = known_scalings();
+    let d = vec![
+        ds[1].clone(),
+        ds[3].clone(),
+        ds[2].clone(),
+        TransferFunction::constant(1.0),
+    ];
+    let gh0 = random_stable_tf(&mut rng, 2, false);
+    let gs0 = g_spectral_factor(&gh0).unwrap();
+    // A G pair that does not share its denominator (realized in series).
+    let gh1 = random_stable_tf(&mut rng, 1, true);
+    let gs1 = random_stable_tf(&mut rng, 2, true);
+    let g = vec![
+        Some((gh0.clone(), gs0.clone())),
+        Some((gh1.clone(), gs1.clone())),
+        None,
+        None,
+    ];
+    let beta = 1.7;
+    let sp = scaled_plant(&p, n_meas, n_ctrl, &blocks, &d, Some(&g), beta).unwrap();
+    // Shared realization: 2 states for block 0 (1 channel); series: 1 + 2 per channel ×2.
+    assert_eq!(sp.g_order, 2 + 2 * 3);
+    assert_eq!(sp.sys.nstates(), p.nstates() + sp.d_order + sp.g_order);
+    let cl = p.lft_lower(&k).unwrap();
+    let cldg = sp.sys.lft_lower(&k).unwrap();
+    let row_off = blocks.row_offsets();
+    let col_off = blocks.col_offsets();
+    for &w in &[0.05, 0.7, 3.0, 30.0, 250.0, 4000.0] {
+        let m = cl.freq_response(w).unwrap();
+        let mut dr = Vec::new();
+        let mut dc = Vec::new();
+        for (b, di) in blocks.blocks.iter().zip(&d) {
+            let v = di.eval(jw(w));
+            dr.extend(std::iter::repeat(v).take(b.outputs));
+            dc.extend(std::iter::repeat(1.0 / v).take(b.inputs));
+        }
+        let mut gh = CMatrix::zeros(rows, cols);
+        let mut gs = vec![c(1.0, 0.0); cols];
+        for (i, gi) in g.iter().enumerate() {
+            if let Some((h, s)) = gi {
+                for j in 0..blocks.blocks[i].inputs {
+                    gh[(row_off[i] + j, col_off[i] + j)] = h.eval(jw(w));
+                    gs[col_off[i] + j] = s.eval(jw(w));
+                }
+            }
+        }
+        let expect = (diag_c(&dr) * m * diag_c(&dc) / c(beta, 0.0) - gh) * diag_c(&gs);
+        let got = cldg.freq_response(w).unwrap();
+        let e = rel_err(&got, &expect);
+        assert!(e <= 1e-9, "omega {w}: {e}");
+    }
+}
+
+#[test]
+fn scaled_plant_rejects_bad_scalings() {
+    let mut rng = SplitMix64::new(3);
+    let blocks = structure();
+    let p = random_system(&mut rng, 3, blocks.cols() + 1, blocks.rows() + 1);
+    let one = TransferFunction::constant(1.0);
+    let ok = vec![one.clone(); 4];
+    assert!(matches!(
+        scaled_plant(&p, 1, 1, &blocks, &ok[..3], None, 1.0),
+        Err(ScaleError::Count { .. })
+    ));
+    assert!(matches!(
+        scaled_plant(&p, 2, 1, &blocks, &ok, None, 1.0),
+        Err(ScaleError::PlantSize { .. })
+    ));
+    let mut bad = ok.clone();
+    bad[1] = TransferFunction::new(&[1.0], &[1.0, 2.0]).unwrap();
+    assert!(matches!(
+        scaled_plant(&p, 1, 1, &blocks, &bad, None, 1.0),
+        Err(ScaleError::NotBiproper { block: 1, .. })
+    ));
+    bad[1] = TransferFunction::new(&[1.0, -2.0], &[1.0, 2.0]).unwrap();
+    assert!(matches!(
+        scaled_plant(&p, 1, 1, &blocks, &bad, None, 1.0),
+        Err(ScaleError::NotStable {
+            block: 1,
+            which: "D^-1"
+        })
+    ));
+    bad[1] = TransferFunction::new(&[1.0, 2.0], &[1.0, -2.0]).unwrap();
+    assert!(matches!(
+        scaled_plant(&p, 1, 1, &blocks, &bad, None, 1.0),
+        Err(ScaleError::NotStable {
+            block: 1,
+            which: "D"
+        })
+    ));
+    let pair = Some((one.clone(), one.clone()));
+    let g = vec![None, None, pair.clone(), None];
+    assert!(matches!(
+        scaled_plant(&p, 1, 1, &blocks, &ok, Some(&g), 1.0),
+        Err(ScaleError::GOnNonReal { block: 2, .. })
+    ));
+    let g = vec![pair, None, None, None];
+    assert!(matches!(
+        scaled_plant(&p, 1, 1, &blocks, &ok, Some(&g), 0.0),
+        Err(ScaleError::BadBeta(_))
+    ));
+}
