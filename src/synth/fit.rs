@@ -424,20 +424,19 @@ fn n_params(k: usize) -> usize {
     1 + 4 * (k / 2) + 2 * (k % 2)
 }
 
-/// `ln |d(jν)|` and, if `grad` is given, its gradient with respect to the parameters.
-fn log_mag(theta: &[f64], k: usize, nu: f64, grad: Option<&mut [f64]>) -> f64 {
+/// `ln |d(jν)|` and, if `grad` is given, its gradient with respect to the parameters;
+/// `ex[i] = e^{θ[i]}` is precomputed by the caller.
+fn log_mag(theta: &[f64], ex: &[f64], k: usize, nu: f64, grad: Option<&mut [f64]>) -> f64 {
     let nu2 = nu * nu;
     let mut val = theta[0];
-    let quad = |alpha: f64, beta: f64| -> (f64, f64, f64) {
-        let a1 = alpha.exp();
-        let a0 = beta.exp();
+    let quad = |a1: f64, a0: f64| -> (f64, f64, f64) {
         let re = a0 - nu2;
         let im2 = a1 * a1 * nu2;
         let q = re * re + im2;
         (0.5 * q.ln(), im2 / q, re * a0 / q)
     };
-    let lin = |gamma: f64| -> (f64, f64) {
-        let a2 = (2.0 * gamma).exp();
+    let lin = |a: f64| -> (f64, f64) {
+        let a2 = a * a;
         let q = a2 + nu2;
         (0.5 * q.ln(), a2 / q)
     };
@@ -447,8 +446,8 @@ fn log_mag(theta: &[f64], k: usize, nu: f64, grad: Option<&mut [f64]>) -> f64 {
     }
     for j in 0..k / 2 {
         let o = 1 + 4 * j;
-        let (ln_n, da_n, db_n) = quad(theta[o], theta[o + 1]);
-        let (ln_d, da_d, db_d) = quad(theta[o + 2], theta[o + 3]);
+        let (ln_n, da_n, db_n) = quad(ex[o], ex[o + 1]);
+        let (ln_d, da_d, db_d) = quad(ex[o + 2], ex[o + 3]);
         val += ln_n - ln_d;
         if let Some(g) = g.as_deref_mut() {
             g[o] = da_n;
@@ -459,8 +458,8 @@ fn log_mag(theta: &[f64], k: usize, nu: f64, grad: Option<&mut [f64]>) -> f64 {
     }
     if k % 2 == 1 {
         let o = 1 + 4 * (k / 2);
-        let (ln_n, dn) = lin(theta[o]);
-        let (ln_d, dd) = lin(theta[o + 1]);
+        let (ln_n, dn) = lin(ex[o]);
+        let (ln_d, dd) = lin(ex[o + 1]);
         val += ln_n - ln_d;
         if let Some(g) = g {
             g[o] = dn;
@@ -470,11 +469,16 @@ fn log_mag(theta: &[f64], k: usize, nu: f64, grad: Option<&mut [f64]>) -> f64 {
     val
 }
 
+fn exps(theta: &[f64]) -> Vec<f64> {
+    theta.iter().map(|t| t.exp()).collect()
+}
+
 /// Natural-log residuals `ln|d(jνᵢ)| − yᵢ`.
 fn residuals(theta: &[f64], k: usize, nu: &[f64], y: &[f64]) -> Vec<f64> {
+    let ex = exps(theta);
     nu.iter()
         .zip(y)
-        .map(|(&v, &yi)| log_mag(theta, k, v, None) - yi)
+        .map(|(&v, &yi)| log_mag(theta, &ex, k, v, None) - yi)
         .collect()
 }
 
@@ -495,11 +499,12 @@ fn clamp_params(theta: &mut [f64]) {
 fn levenberg_marquardt(theta: &mut Vec<f64>, k: usize, nu: &[f64], y: &[f64], w2l: &[f64]) -> f64 {
     let np = theta.len();
     let objective = |th: &[f64]| -> f64 {
+        let ex = exps(th);
         nu.iter()
             .zip(y)
             .zip(w2l)
             .map(|((&v, &yi), &c)| {
-                let r = log_mag(th, k, v, None) - yi;
+                let r = log_mag(th, &ex, k, v, None) - yi;
                 c * r * r
             })
             .sum()
@@ -509,22 +514,27 @@ fn levenberg_marquardt(theta: &mut Vec<f64>, k: usize, nu: &[f64], y: &[f64], w2
     let mut grad = vec![0.0; np];
     let mut stalls = 0;
     for _ in 0..LM_ITERATIONS {
-        let mut h = DMatrix::<f64>::zeros(np, np);
+        let ex = exps(theta);
+        let mut hf = vec![0.0; np * np];
         let mut g = DVector::<f64>::zeros(np);
         for ((&v, &yi), &c) in nu.iter().zip(y).zip(w2l) {
-            let r = log_mag(theta, k, v, Some(&mut grad)) - yi;
+            let r = log_mag(theta, &ex, k, v, Some(&mut grad)) - yi;
             for a in 0..np {
-                g[a] += c * grad[a] * r;
+                let ca = c * grad[a];
+                g[a] += ca * r;
+                let row = &mut hf[a * np..(a + 1) * np];
                 for b in a..np {
-                    h[(a, b)] += c * grad[a] * grad[b];
+                    row[b] += ca * grad[b];
                 }
             }
         }
-        for a in 0..np {
-            for b in 0..a {
-                h[(a, b)] = h[(b, a)];
+        let h = DMatrix::<f64>::from_fn(np, np, |a, b| {
+            if b >= a {
+                hf[a * np + b]
+            } else {
+                hf[b * np + a]
             }
-        }
+        });
         let hmax = (0..np).map(|a| h[(a, a)]).fold(0.0, f64::max).max(1e-300);
         let mut improved = false;
         for _ in 0..12 {
@@ -548,12 +558,12 @@ fn levenberg_marquardt(theta: &mut Vec<f64>, k: usize, nu: &[f64], y: &[f64], w2
                 f = fc;
                 mu = (mu / 3.0).max(1e-12);
                 improved = true;
-                stalls = if rel < 1e-10 { stalls + 1 } else { 0 };
+                stalls = if rel < 1e-7 { stalls + 1 } else { 0 };
                 break;
             }
             mu *= 4.0;
         }
-        if !improved || stalls >= 3 || f == 0.0 {
+        if !improved || stalls >= 2 || f == 0.0 {
             break;
         }
     }
@@ -562,18 +572,34 @@ fn levenberg_marquardt(theta: &mut Vec<f64>, k: usize, nu: &[f64], y: &[f64], w2
 
 /// LM followed by Lawson reweighting toward the weighted minimax fit; returns the
 /// parameters with the smallest weighted max residual and that residual (natural log).
-fn minimax_refine(theta0: Vec<f64>, k: usize, d: &Data, y: &[f64]) -> (Vec<f64>, f64) {
+fn minimax_refine(
+    theta0: Vec<f64>,
+    k: usize,
+    d: &Data,
+    y: &[f64],
+    rounds: usize,
+) -> (Vec<f64>, f64) {
     let n = d.nu.len();
     let mut lambda = vec![1.0 / n as f64; n];
     let mut theta = theta0;
     let mut best = (theta.clone(), f64::INFINITY);
-    for _ in 0..LAWSON_ROUNDS {
+    let mut since_best = 0;
+    for _ in 0..rounds {
         let w2l: Vec<f64> = d.w.iter().zip(&lambda).map(|(w, l)| w * w * l).collect();
         levenberg_marquardt(&mut theta, k, &d.nu, y, &w2l);
         let r = residuals(&theta, k, &d.nu, y);
         let e = weighted_max(&r, &d.w);
-        if e < best.1 {
+        if e < best.1 * (1.0 - 1e-3) {
             best = (theta.clone(), e);
+            since_best = 0;
+        } else {
+            if e < best.1 {
+                best = (theta.clone(), e);
+            }
+            since_best += 1;
+            if since_best >= 3 {
+                break;
+            }
         }
         let mut sum = 0.0;
         for i in 0..n {
@@ -595,9 +621,10 @@ fn minimax_refine(theta0: Vec<f64>, k: usize, d: &Data, y: &[f64]) -> (Vec<f64>,
 /// Best gain `κ` (weighted least squares) for the shape given by the other parameters.
 fn set_gain(theta: &mut [f64], k: usize, d: &Data, y: &[f64]) {
     theta[0] = 0.0;
+    let ex = exps(theta);
     let (mut num, mut den) = (0.0, 0.0);
     for ((&v, &yi), &w) in d.nu.iter().zip(y).zip(&d.w) {
-        let r = yi - log_mag(theta, k, v, None);
+        let r = yi - log_mag(theta, &ex, k, v, None);
         num += w * w * r;
         den += w * w;
     }
@@ -852,7 +879,7 @@ pub fn fit_magnitude(
     // Order 0: the weighted minimax constant.
     let mut theta0 = vec![0.0];
     set_gain(&mut theta0, 0, &data, &y);
-    fits.push(minimax_refine(theta0, 0, &data, &y));
+    fits.push(minimax_refine(theta0, 0, &data, &y, LAWSON_ROUNDS));
     for k in 1..=opts.max_order {
         if fits[k - 1].1 <= tol_ln {
             break;
@@ -871,12 +898,17 @@ pub fn fit_magnitude(
         if let Some(t) = sk_start(k, &data, &y) {
             starts.push(t);
         }
+        // Least squares from every start, then Lawson rounds from the best one.
         let mut best = (Vec::new(), f64::INFINITY);
         for s in starts {
-            let cand = minimax_refine(s, k, &data, &y);
+            let cand = minimax_refine(s, k, &data, &y, 1);
             if cand.1 < best.1 {
                 best = cand;
             }
+        }
+        let refined = minimax_refine(best.0.clone(), k, &data, &y, LAWSON_ROUNDS);
+        if refined.1 < best.1 {
+            best = refined;
         }
         // Never worse than the lower order (a cancelling pair reproduces it).
         if best.1 > fits[k - 1].1 {
@@ -1028,9 +1060,10 @@ fn numerator_for(
     scaled_lstsq(&a, &b).map(|z| z.iter().copied().collect())
 }
 
-/// Sanathanan–Koerner iteration for `G_h` of order `k ≥ 1` in normalised frequency;
-/// returns the ascending (numerator, monic denominator) with the smallest weighted
-/// max error met along the iteration, and that error.
+/// Sanathanan–Koerner iteration for `G_h` of order `k ≥ 1` in normalised frequency,
+/// wrapped in Lawson reweighting toward the weighted minimax fit: returns the ascending
+/// (numerator, monic denominator) with the smallest weighted max error
+/// `max cᵢ |G_h(jνᵢ) − targetᵢ|` met along the iteration, and that error.
 fn g_sk(
     k: usize,
     nu: &[f64],
@@ -1038,22 +1071,81 @@ fn g_sk(
     c: &[f64],
 ) -> Option<(Vec<f64>, Vec<f64>, f64)> {
     let n = nu.len();
-    let nunk = 2 * k + 1;
-    let small = nu.iter().copied().fold(f64::INFINITY, f64::min) * 1e-3;
-    let mut den_prev: Vec<f64> = {
-        // Start: poles spread log-uniformly over the band (all stable).
-        let lo = nu.iter().copied().fold(f64::INFINITY, f64::min);
-        let hi = nu.iter().copied().fold(0.0, f64::max);
-        let roots: Vec<Complex64> = (0..k)
-            .map(|j| {
-                let t = (j as f64 + 0.5) / k as f64;
-                Complex64::new(-(lo.ln() + t * (hi.ln() - lo.ln())).exp(), 0.0)
+    let lo = nu.iter().copied().fold(f64::INFINITY, f64::min);
+    let hi = nu.iter().copied().fold(0.0, f64::max);
+    // Start: poles spread log-uniformly over the band (all stable).
+    let roots: Vec<Complex64> = (0..k)
+        .map(|j| {
+            let t = (j as f64 + 0.5) / k as f64;
+            Complex64::new(-(lo.ln() + t * (hi.ln() - lo.ln())).exp(), 0.0)
+        })
+        .collect();
+    let mut den: Vec<f64> = poly_from_roots(&roots).into_iter().rev().collect();
+    let mut lambda = vec![1.0_f64; n];
+    let mut best: Option<(Vec<f64>, Vec<f64>, f64)> = None;
+    let mut since_best = 0;
+    for round in 0..LAWSON_ROUNDS {
+        let cw: Vec<f64> = c.iter().zip(&lambda).map(|(ci, l)| ci * l.sqrt()).collect();
+        let iters = if round == 0 { SK_ITERATIONS } else { 6 };
+        let (num_asc, den_asc) = g_sk_run(k, nu, target, &cw, &den, iters, lo * 1e-3)?;
+        let errs: Vec<f64> = (0..n)
+            .map(|i| {
+                let s = Complex64::new(0.0, nu[i]);
+                c[i] * (eval_asc(&num_asc, s) / eval_asc(&den_asc, s) - target[i]).norm()
             })
             .collect();
-        poly_from_roots(&roots).into_iter().rev().collect()
-    };
-    let mut best: Option<(Vec<f64>, Vec<f64>, f64)> = None;
-    for _ in 0..SK_ITERATIONS {
+        let err = errs.iter().copied().fold(0.0, f64::max);
+        if !err.is_finite() {
+            break;
+        }
+        match &best {
+            Some(b) if err >= b.2 * (1.0 - 1e-3) => {
+                if err < b.2 {
+                    best = Some((num_asc, den_asc.clone(), err));
+                }
+                since_best += 1;
+                if since_best >= 3 {
+                    break;
+                }
+            }
+            _ => {
+                best = Some((num_asc, den_asc.clone(), err));
+                since_best = 0;
+            }
+        }
+        den = den_asc;
+        let mut sum = 0.0;
+        for (l, e) in lambda.iter_mut().zip(&errs) {
+            *l *= e;
+            sum += *l;
+        }
+        if !(sum > 0.0 && sum.is_finite()) {
+            break;
+        }
+        let floor = 1e-6;
+        for l in lambda.iter_mut() {
+            *l = (*l * n as f64 / sum).max(floor);
+        }
+    }
+    best
+}
+
+/// `iters` Sanathanan–Koerner steps from the ascending monic denominator `den0`, each
+/// followed by pole reflection; returns the numerator re-solved for the last
+/// denominator, and that denominator.
+fn g_sk_run(
+    k: usize,
+    nu: &[f64],
+    target: &[Complex64],
+    c: &[f64],
+    den0: &[f64],
+    iters: usize,
+    small: f64,
+) -> Option<(Vec<f64>, Vec<f64>)> {
+    let n = nu.len();
+    let nunk = 2 * k + 1;
+    let mut den_prev = den0.to_vec();
+    for _ in 0..iters {
         let mut a = DMatrix::<f64>::zeros(2 * n, nunk);
         let mut b = DVector::<f64>::zeros(2 * n);
         for i in 0..n {
@@ -1085,27 +1177,18 @@ fn g_sk(
         let mut roots = poly_roots(&den_desc).ok()?;
         stabilize_roots(&mut roots, small);
         let den_asc: Vec<f64> = poly_from_roots(&roots).into_iter().rev().collect();
-        let num_asc = numerator_for(&den_asc, k, nu, target, c)?;
-        let err = (0..n)
-            .map(|i| {
-                let s = Complex64::new(0.0, nu[i]);
-                c[i] * (eval_asc(&num_asc, s) / eval_asc(&den_asc, s) - target[i]).norm()
-            })
-            .fold(0.0, f64::max);
         let change = den_asc
             .iter()
             .zip(&den_prev)
             .map(|(a, b)| (a - b).abs() / (1.0 + b.abs()))
             .fold(0.0, f64::max);
-        if err.is_finite() && best.as_ref().map_or(true, |bst| err < bst.2) {
-            best = Some((num_asc, den_asc.clone(), err));
-        }
         den_prev = den_asc;
         if change < 1e-12 {
             break;
         }
     }
-    best
+    let num_asc = numerator_for(&den_prev, k, nu, target, c)?;
+    Some((num_asc, den_prev))
 }
 
 /// Rescales a normalised-frequency polynomial (ascending, in `ŝ = s / wc`) to
