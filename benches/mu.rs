@@ -23,7 +23,12 @@ fn random_matrix(rng: &mut SplitMix64, p: usize, q: usize) -> CMatrix {
 
 fn random_stable(rng: &mut SplitMix64, n: usize, m: usize, p: usize) -> StateSpace {
     let mut a = nalgebra::DMatrix::from_fn(n, n, |_, _| rng.normal());
-    let shift = a.clone().complex_eigenvalues().iter().map(|z| z.re).fold(f64::MIN, f64::max);
+    let shift = a
+        .clone()
+        .complex_eigenvalues()
+        .iter()
+        .map(|z| z.re)
+        .fold(f64::MIN, f64::max);
     for i in 0..n {
         a[(i, i)] -= shift + 0.5;
     }

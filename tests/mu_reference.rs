@@ -22,7 +22,9 @@ fn load(file: &str) -> Case {
         serde_json::from_str(&std::fs::read_to_string(&path).expect("reference file")).unwrap();
     let mat = |k: &str| -> Vec<Vec<f64>> { serde_json::from_value(v[k].clone()).unwrap() };
     let (re, im) = (mat("re"), mat("im"));
-    let m = CMatrix::from_fn(re.len(), re[0].len(), |i, j| Complex64::new(re[i][j], im[i][j]));
+    let m = CMatrix::from_fn(re.len(), re[0].len(), |i, j| {
+        Complex64::new(re[i][j], im[i][j])
+    });
     let s: BlockStructure = serde_json::from_value(v["blocks"].clone()).unwrap();
     let r = &v["reference"];
     let ups: Vec<f64> = ["upper_ab13md", "upper_lmi"]

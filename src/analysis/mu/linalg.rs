@@ -29,7 +29,10 @@ pub(crate) fn herm_max_eig(a: &CMatrix) -> Result<f64, MuError> {
     let h = CMatrix::from_fn(n, n, |i, j| (a[(i, j)] + a[(j, i)].conj()) * 0.5);
     let e = nalgebra::linalg::SymmetricEigen::try_new(h, f64::EPSILON, 1000 * n.max(1))
         .ok_or(MuError::NoConvergence("Hermitian eigenvalue iteration"))?;
-    Ok(e.eigenvalues.iter().copied().fold(f64::NEG_INFINITY, f64::max))
+    Ok(e.eigenvalues
+        .iter()
+        .copied()
+        .fold(f64::NEG_INFINITY, f64::max))
 }
 
 /// Singular values of `a` (unsorted).

@@ -40,7 +40,7 @@ use num_complex::Complex64;
 /// Runs (by power-iteration gain) evaluated for structures with real blocks.
 const POLISHED_RUNS: usize = 3;
 /// Maximum number of projected ascent steps of the local search.
-const ASCENT_STEPS: usize = 16;
+const ASCENT_STEPS: usize = 6;
 
 /// A lower bound of `μ_Δ(M)` with the perturbation that proves it.
 #[derive(Debug, Clone)]
@@ -99,7 +99,10 @@ pub(crate) fn mu_lower_with_hint(
         .into_iter()
         .map(|b0| {
             let (a, b) = ctx.power(b0, opts.lower_iterations);
-            ((ctx.m * &b).norm() / b.norm().max(f64::MIN_POSITIVE), ctx.aligned_delta(&a, &b))
+            (
+                (ctx.m * &b).norm() / b.norm().max(f64::MIN_POSITIVE),
+                ctx.aligned_delta(&a, &b),
+            )
         })
         .collect();
     // With real blocks each evaluation polishes eigenvalues (several eigen-decompositions):
@@ -142,6 +145,9 @@ pub(crate) fn mu_lower_with_hint(
     }
 }
 
+/// An eigenvalue with right and left eigenvectors.
+type EigPair = (Complex64, DVector<Complex64>, DVector<Complex64>);
+
 /// A candidate: unit-scale `Δ` and the eigenvalue `λ` of `Δ M` it gives.
 #[derive(Debug, Clone)]
 struct Candidate {
@@ -170,14 +176,21 @@ impl<'a> Ctx<'a> {
             q: m.ncols(),
             row_off: s.row_offsets(),
             col_off: s.col_offsets(),
-            nreal: s.blocks.iter().filter(|b| b.kind == BlockKind::Real).count(),
+            nreal: s
+                .blocks
+                .iter()
+                .filter(|b| b.kind == BlockKind::Real)
+                .count(),
             has_complex: s.blocks.iter().any(|b| b.kind != BlockKind::Real),
         }
     }
 
     /// `D̂_c⁻¹ v` with `v` the top right singular vector of `N = D̂_r M D̂_c⁻¹`.
     fn hint_start(&self, u: &MuUpper) -> Result<Option<DVector<Complex64>>, MuError> {
-        let (mut dr, mut dci) = (CMatrix::zeros(self.p, self.p), CMatrix::zeros(self.q, self.q));
+        let (mut dr, mut dci) = (
+            CMatrix::zeros(self.p, self.p),
+            CMatrix::zeros(self.q, self.q),
+        );
         for (i, b) in self.s.blocks.iter().enumerate() {
             let d = &u.scaling.dhat[i];
             if d.nrows() == 1 {
@@ -204,7 +217,11 @@ impl<'a> Ctx<'a> {
     }
 
     /// Runs the power iteration from `b`; returns the final `(a, b)`.
-    fn power(&self, b0: DVector<Complex64>, iters: usize) -> (DVector<Complex64>, DVector<Complex64>) {
+    fn power(
+        &self,
+        b0: DVector<Complex64>,
+        iters: usize,
+    ) -> (DVector<Complex64>, DVector<Complex64>) {
         let mut b = b0;
         let mut w = b.clone();
         let mut a = self.m * &b;
@@ -354,7 +371,10 @@ impl<'a> Ctx<'a> {
         let mut nmax = 0.0f64;
         for (i, blk) in self.s.blocks.iter().enumerate() {
             let v = delta
-                .view((self.col_off[i], self.row_off[i]), (blk.inputs, blk.outputs))
+                .view(
+                    (self.col_off[i], self.row_off[i]),
+                    (blk.inputs, blk.outputs),
+                )
                 .clone_owned();
             nmax = nmax.max(match blk.kind {
                 BlockKind::Full => sigma_max(&v)?,
@@ -398,11 +418,7 @@ impl<'a> Ctx<'a> {
 
     /// Eigenvalue of `Δ M` nearest `near` with right and left eigenvectors `x`, `y`
     /// (one step of inverse iteration from the LU factors of `Δ M − σ I`, `σ ≈ λ`).
-    fn eigpair(
-        &self,
-        delta: &CMatrix,
-        near: Complex64,
-    ) -> Result<Option<(Complex64, DVector<Complex64>, DVector<Complex64>)>, MuError> {
+    fn eigpair(&self, delta: &CMatrix, near: Complex64) -> Result<Option<EigPair>, MuError> {
         let ev = self.eigs(delta)?;
         let Some(lam) = ev
             .into_iter()
@@ -424,7 +440,10 @@ impl<'a> Ctx<'a> {
             return Ok(None);
         };
         let (x, y) = (x.normalize(), y.normalize());
-        if x.iter().chain(y.iter()).any(|z| !(z.re.is_finite() && z.im.is_finite())) {
+        if x.iter()
+            .chain(y.iter())
+            .any(|z| !(z.re.is_finite() && z.im.is_finite()))
+        {
             return Ok(None);
         }
         Ok(Some((lam, x, y)))

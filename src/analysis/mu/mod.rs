@@ -10,12 +10,12 @@
 //! (`μ = 0` if no structured `Δ` makes `I − MΔ` singular). μ itself is NP-hard for mixed
 //! structures; this module computes the standard bounds `lower ≤ μ ≤ upper`:
 //!
-//! * [`mu_upper`]: the D,G-scaling bound of Fan, Tits & Doyle (1991) and Young, Newlin &
+//! * [`mu_upper`] computes the D,G-scaling bound of Fan, Tits & Doyle (1991) and Young, Newlin &
 //!   Doyle (1995) with a checked certificate ([`MuCertificate`]);
-//! * [`mu_lower`]: a power iteration (Packard & Doyle 1993; Young & Doyle 1990) that returns
+//! * [`mu_lower`] runs a power iteration (Packard & Doyle 1993; Young & Doyle 1990) that returns
 //!   an explicit destabilising `Δ`, checked;
-//! * [`mu_bounds`]: both;
-//! * [`mu_sweep`]: both on a frequency grid of a stable state-space system, in parallel.
+//! * [`mu_bounds`] computes both;
+//! * [`mu_sweep`] computes both on a frequency grid of a stable state-space system, in parallel.
 //!
 //! References:
 //! * A. Packard, J. Doyle, "The complex structured singular value", Automatica 29(1), 1993.
@@ -28,6 +28,9 @@
 //! * A. S. Lewis, M. L. Overton, "Nonsmooth optimization via quasi-Newton methods",
 //!   Math. Programming 141, 2013 (BFGS on eigenvalue functions).
 
+// Comparisons written as `!(x > 0.0)` are meant to reject NaN as well.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 mod linalg;
 pub mod lower;
 pub mod sweep;
@@ -36,19 +39,19 @@ pub mod upper;
 pub use lower::{mu_lower, MuLower};
 pub use sweep::{mu_sweep, MuSweep, SweepOptions};
 pub use upper::{
-    gamma_condition, mu_upper, mu_upper_warm, CertificateCheck, MuCertificate, MuScaling,
-    MuUpper, UpperStatus,
+    gamma_condition, mu_upper, mu_upper_warm, CertificateCheck, MuCertificate, MuScaling, MuUpper,
+    UpperStatus,
 };
 
 use crate::analysis::blocks::{BlockError, BlockStructure};
 use crate::lti::{CMatrix, LtiError};
 
 /// Default BFGS iterations per smoothing stage of the upper bound.
-pub const DEFAULT_UPPER_ITERATIONS: usize = 60;
+pub const DEFAULT_UPPER_ITERATIONS: usize = 300;
 /// Default relative stopping tolerance of the upper-bound optimisation.
 pub const DEFAULT_UPPER_RTOL: f64 = 1e-7;
 /// Default smoothing parameters (relative to the current `β²`) of the log-sum-exp stages.
-pub const DEFAULT_SMOOTHING: [f64; 4] = [1e-2, 1e-3, 1e-4, 1e-6];
+pub const DEFAULT_SMOOTHING: [f64; 3] = [1e-2, 1e-4, 1e-6];
 /// Default factor `c` of the certificate tolerance `c · ε · (p + q) · scale`.
 pub const DEFAULT_CERTIFICATE_FACTOR: f64 = 1e3;
 /// Default number of seeded restarts of the lower-bound power iteration.

@@ -200,6 +200,9 @@ pub struct MuUpper {
     pub evaluations: usize,
 }
 
+/// Maximum trial steps of one weak Wolfe line search.
+const LINE_SEARCH_TRIES: usize = 24;
+
 /// How the scaling of block `i` enters the variable vector.
 #[derive(Debug, Clone, Copy)]
 enum DVar {
@@ -438,7 +441,7 @@ impl<'a> Problem<'a> {
                 continue;
             }
             let vc = v.column(col);
-            wm += (&vc * vc.adjoint()) * c(wi);
+            wm += (vc * vc.adjoint()) * c(wi);
         }
         let z = &wm * k.adjoint();
         let nz = &n * &z;
@@ -539,7 +542,11 @@ impl<'a> Problem<'a> {
         let mut h = Vec::with_capacity(nb);
         for (i, b) in self.s.blocks.iter().enumerate() {
             let d = (0.5 * (lx[i] - last)).exp();
-            let k = if b.kind == BlockKind::Full { 1 } else { b.inputs };
+            let k = if b.kind == BlockKind::Full {
+                1
+            } else {
+                b.inputs
+            };
             dhat.push(CMatrix::identity(k, k) * c(d));
             h.push(if b.kind == BlockKind::Real {
                 CMatrix::zeros(b.inputs, b.inputs)
@@ -641,7 +648,7 @@ fn bfgs(
         let mut step = if first { (1.0 / dn).min(1.0) } else { 1.0 };
         let (mut lo, mut hi) = (0.0f64, f64::INFINITY);
         let mut accepted = None;
-        for _ in 0..40 {
+        for _ in 0..LINE_SEARCH_TRIES {
             let xt: Vec<f64> = x.iter().zip(&d).map(|(a, b)| a + step * b).collect();
             evals += 1;
             match pb.eval(&xt, t)? {
@@ -705,7 +712,12 @@ fn bfgs(
 }
 
 /// Certificate of the scalings `sc` at `beta`.
-fn certificate_of(pb: &Problem<'_>, sc: &MuScaling, beta: f64, with_g: bool) -> Option<MuCertificate> {
+fn certificate_of(
+    pb: &Problem<'_>,
+    sc: &MuScaling,
+    beta: f64,
+    with_g: bool,
+) -> Option<MuCertificate> {
     let (dr, dc, _dci) = pb.factors(sc)?;
     let d_rows = dr.adjoint() * &dr;
     let d_cols = dc.adjoint() * &dc;
@@ -766,13 +778,12 @@ pub fn mu_upper_warm(
     }
     if !lmax.is_finite() {
         x = vec![0.0; pb.nvar];
-        for (i, dv) in pb.dvar.iter().enumerate() {
+        for dv in &pb.dvar {
             if let DVar::Mat(idx, k) = *dv {
                 for a in 0..k {
                     x[idx + 2 * (a + a * k)] = 1.0;
                 }
             }
-            let _ = i;
         }
         lmax = lmax_of(&x)?;
         evals += 1;
@@ -795,7 +806,11 @@ pub fn mu_upper_warm(
     let factor = opts.certificate_factor;
     let mut candidates: Vec<(UpperStatus, Option<MuCertificate>, bool)> = Vec::new();
     if lmax.is_finite() {
-        candidates.push((UpperStatus::Certified, certificate_of(&pb, &sc, beta, true), true));
+        candidates.push((
+            UpperStatus::Certified,
+            certificate_of(&pb, &sc, beta, true),
+            true,
+        ));
         if let Some((dr, _dc, dci)) = pb.factors(&sc) {
             let bd = sigma_max(&(&dr * m * &dci))?;
             candidates.push((
@@ -825,7 +840,11 @@ pub fn mu_upper_warm(
             UpperStatus::SigmaMaxFallback => identity_scaling(s),
             _ if !with_g => MuScaling {
                 dhat: sc.dhat.clone(),
-                h: sc.h.iter().map(|h| CMatrix::zeros(h.nrows(), h.ncols())).collect(),
+                h: sc
+                    .h
+                    .iter()
+                    .map(|h| CMatrix::zeros(h.nrows(), h.ncols()))
+                    .collect(),
             },
             _ => sc.clone(),
         };
@@ -848,12 +867,15 @@ fn identity_scaling(s: &BlockStructure) -> MuScaling {
             .blocks
             .iter()
             .map(|b| {
-                let k = if b.kind == BlockKind::Full { 1 } else { b.inputs };
+                let k = if b.kind == BlockKind::Full {
+                    1
+                } else {
+                    b.inputs
+                };
                 CMatrix::identity(k, k)
             })
             .collect(),
-        h: s
-            .blocks
+        h: s.blocks
             .iter()
             .map(|b| {
                 if b.kind == BlockKind::Real {
@@ -895,7 +917,9 @@ fn build_result(
         .iter()
         .map(|d| d.clone().determinant().norm().powf(1.0 / d.nrows() as f64))
         .collect();
-    let last = *mags.last().expect("a block structure has at least one block");
+    let last = *mags
+        .last()
+        .expect("a block structure has at least one block");
     let block_d = mags.iter().map(|v| v / last).collect();
     let block_g = s
         .blocks
