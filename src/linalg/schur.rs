@@ -103,7 +103,7 @@ impl RealSchur {
         }
         let schur = nalgebra::linalg::Schur::try_new(
             m.clone(),
-            f64::EPSILON,
+            4.0 * f64::EPSILON,
             SCHUR_MAX_ITER_PER_DIM * n.max(10),
         )
         .ok_or(LinalgError::SchurNoConvergence { n })?;

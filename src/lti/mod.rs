@@ -28,6 +28,9 @@ pub use tf::{diag_tf, poly_eval, poly_mul, TransferFunction};
 use nalgebra::DMatrix;
 use num_complex::Complex64;
 
+/// Sweeps of the state balancing iteration at most.
+const BALANCE_SWEEPS: usize = 100;
+
 /// Dense complex matrix used for frequency responses.
 pub type CMatrix = DMatrix<Complex64>;
 
@@ -476,6 +479,78 @@ impl StateSpace {
         })
     }
 
+    /// Diagonal state scaling `x = T x̃` (powers of 2, so exact in floating point) that
+    /// balances, for every state `i`, the off-diagonal norm of row `i` of `[A B]`
+    /// against that of column `i` of `[A; C]` (Osborne's iteration as in LAPACK's
+    /// `gebal` and SLICOT's `TB01ID`). The transfer function is unchanged; badly scaled
+    /// realizations (scalings whose corners span decades) become well conditioned for
+    /// Riccati and eigenvalue solvers.
+    pub fn balance_states(&self) -> StateSpace {
+        let n = self.nstates();
+        let mut t = vec![1.0f64; n];
+        let mut a = self.a.clone();
+        let mut b = self.b.clone();
+        let mut c = self.c.clone();
+        for _sweep in 0..BALANCE_SWEEPS {
+            let mut changed = false;
+            for i in 0..n {
+                let col: f64 = (0..n)
+                    .filter(|&k| k != i)
+                    .map(|k| a[(k, i)].abs())
+                    .sum::<f64>()
+                    + c.column(i).iter().map(|x| x.abs()).sum::<f64>();
+                let row: f64 = (0..n)
+                    .filter(|&k| k != i)
+                    .map(|k| a[(i, k)].abs())
+                    .sum::<f64>()
+                    + b.row(i).iter().map(|x| x.abs()).sum::<f64>();
+                if col == 0.0 || row == 0.0 {
+                    continue;
+                }
+                let mut f = 1.0;
+                let (mut cc, mut rr) = (col, row);
+                while cc < rr / 2.0 {
+                    cc *= 2.0;
+                    rr /= 2.0;
+                    f *= 2.0;
+                }
+                while cc >= rr * 2.0 {
+                    cc /= 2.0;
+                    rr *= 2.0;
+                    f /= 2.0;
+                }
+                if (cc + rr) < 0.95 * (col + row) {
+                    changed = true;
+                    t[i] *= f;
+                    // x_i = f x̃_i: column i of A and C times f, row i of A and B over f.
+                    for k in 0..n {
+                        a[(k, i)] *= f;
+                    }
+                    for k in 0..c.nrows() {
+                        c[(k, i)] *= f;
+                    }
+                    for k in 0..n {
+                        a[(i, k)] /= f;
+                    }
+                    for k in 0..b.ncols() {
+                        b[(i, k)] /= f;
+                    }
+                }
+            }
+            if !changed {
+                break;
+            }
+        }
+        StateSpace {
+            a,
+            b,
+            c,
+            d: self.d.clone(),
+            input_names: self.input_names.clone(),
+            output_names: self.output_names.clone(),
+        }
+    }
+
     /// Eigenvalues of `A` (the poles of the realization), from the real Schur form.
     pub fn poles(&self) -> Vec<Complex64> {
         if self.nstates() == 0 {
@@ -608,6 +683,34 @@ mod tests {
             let dl = Complex64::new(0.4, 0.0);
             let expect = m22 + m21 * (dl / (Complex64::new(1.0, 0.0) - m11 * dl)) * m12;
             assert!(close(&cl.freq_response(w).unwrap(), &expect, 1e-10));
+        }
+    }
+
+    #[test]
+    fn balancing_keeps_the_transfer_function_and_shrinks_the_norm() {
+        let g = random_system(41, 6, 2, 3);
+        let t = DMatrix::from_fn(6, 6, |i, j| {
+            if i == j {
+                10f64.powi(i as i32 - 3)
+            } else {
+                0.0
+            }
+        });
+        let bad = g.similarity(&t).unwrap();
+        let bal = bad.balance_states();
+        let norm = |s: &StateSpace| s.a.norm() + s.b.norm() + s.c.norm();
+        assert!(
+            norm(&bal) < 0.1 * norm(&bad),
+            "{} vs {}",
+            norm(&bal),
+            norm(&bad)
+        );
+        for &w in &[0.0, 0.5, 4.0] {
+            assert!(close(
+                &bal.freq_response(w).unwrap(),
+                &g.freq_response(w).unwrap(),
+                1e-10
+            ));
         }
     }
 

@@ -73,6 +73,11 @@ const LM_ITERATIONS: usize = 80;
 const LAWSON_ROUNDS: usize = 12;
 /// Bound on the log-parameters of a section (normalised frequency e^±25).
 const LOG_PARAM_BOUND: f64 = 25.0;
+/// Smallest damping ratio of a fitted pole or zero pair (D- and G-scales).
+pub const MIN_DAMPING: f64 = 0.05;
+/// Corner frequencies of a fit stay within this factor of the data's frequency range
+/// (1: inside it — there are no data to justify corners outside).
+pub const CORNER_SPAN: f64 = 1.0;
 
 /// Invalid input or a numerical failure in a fit.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -489,14 +494,41 @@ fn weighted_max(r: &[f64], w: &[f64]) -> f64 {
         .fold(0.0, f64::max)
 }
 
-fn clamp_params(theta: &mut [f64]) {
-    for t in theta.iter_mut().skip(1) {
-        *t = t.clamp(-LOG_PARAM_BOUND, LOG_PARAM_BOUND);
+/// Log of the largest normalised corner frequency a fit may use: the data's span
+/// `max(ν_max, 1/ν_min)` widened by [`CORNER_SPAN`], at most [`LOG_PARAM_BOUND`].
+fn log_span(nu: &[f64]) -> f64 {
+    let r = nu.iter().fold(1.0f64, |acc, &v| acc.max(v).max(1.0 / v));
+    (r * CORNER_SPAN).ln().min(LOG_PARAM_BOUND)
+}
+
+/// Keeps every factor well conditioned: quadratic sections `s² + e^α s + e^β` with natural
+/// frequency `e^{β/2}` and both roots inside `[e^{−b}, e^{b}]` and damping ratio at least
+/// [`MIN_DAMPING`] (`α ≥ ln(2ζ_min) + β/2`, `α ≤ b`, `α ≤ β + b`), linear factors
+/// `s + e^γ` with `|γ| ≤ b`, where `b = span` (see [`log_span`]). Without this a fit may
+/// place a nearly undamped zero where the weights are small, and `d⁻¹` then has a mode on
+/// the imaginary axis that no controller can stabilize.
+fn clamp_params(theta: &mut [f64], k: usize, span: f64) {
+    let b = span;
+    for j in 0..k / 2 {
+        let o = 1 + 4 * j;
+        for (ia, ib) in [(o, o + 1), (o + 2, o + 3)] {
+            let beta = theta[ib].clamp(-2.0 * b, 2.0 * b);
+            let lo = (2.0 * MIN_DAMPING).ln() + 0.5 * beta;
+            let hi = b.min(beta + b);
+            theta[ib] = beta;
+            theta[ia] = theta[ia].clamp(lo, hi.max(lo));
+        }
+    }
+    if k % 2 == 1 {
+        let o = 1 + 4 * (k / 2);
+        theta[o] = theta[o].clamp(-b, b);
+        theta[o + 1] = theta[o + 1].clamp(-b, b);
     }
 }
 
 /// Levenberg–Marquardt on `Σ λᵢ wᵢ² rᵢ²`; returns the final objective.
 fn levenberg_marquardt(theta: &mut Vec<f64>, k: usize, nu: &[f64], y: &[f64], w2l: &[f64]) -> f64 {
+    let span = log_span(nu);
     let np = theta.len();
     let objective = |th: &[f64]| -> f64 {
         let ex = exps(th);
@@ -550,7 +582,7 @@ fn levenberg_marquardt(theta: &mut Vec<f64>, k: usize, nu: &[f64], y: &[f64], w2
                 }
             };
             let mut cand: Vec<f64> = theta.iter().zip(step.iter()).map(|(t, s)| t + s).collect();
-            clamp_params(&mut cand);
+            clamp_params(&mut cand, k, span);
             let fc = objective(&cand);
             if fc.is_finite() && fc < f {
                 let rel = (f - fc) / f.max(1e-300);
@@ -759,7 +791,7 @@ fn sk_start(k: usize, d: &Data, y: &[f64]) -> Option<Vec<f64>> {
         theta[o] = a;
         theta[o + 1] = b;
     }
-    clamp_params(&mut theta);
+    clamp_params(&mut theta, k, log_span(&d.nu));
     if theta.iter().any(|t| !t.is_finite()) {
         return None;
     }
@@ -797,7 +829,7 @@ fn scaled_lstsq(a: &DMatrix<f64>, b: &DVector<f64>) -> Option<DVector<f64>> {
 
 /// Order `k` start from the order `k − 1` parameters: one more nearly cancelling
 /// pole–zero pair at the normalised frequency `nu_w`.
-fn continuation_start(prev: &[f64], k: usize, nu_w: f64) -> Vec<f64> {
+fn continuation_start(prev: &[f64], k: usize, nu_w: f64, span: f64) -> Vec<f64> {
     let lw = nu_w.ln();
     let mut theta = prev.to_vec();
     if k % 2 == 1 {
@@ -818,7 +850,7 @@ fn continuation_start(prev: &[f64], k: usize, nu_w: f64) -> Vec<f64> {
         theta.push((ad + bd).ln());
         theta.push((ad * bd).ln());
     }
-    clamp_params(&mut theta);
+    clamp_params(&mut theta, k, span);
     theta
 }
 
@@ -894,7 +926,12 @@ pub fn fit_magnitude(
                     .expect("finite residuals")
             })
             .expect("at least one point");
-        let mut starts = vec![continuation_start(prev, k, data.nu[worst])];
+        let mut starts = vec![continuation_start(
+            prev,
+            k,
+            data.nu[worst],
+            log_span(&data.nu),
+        )];
         if let Some(t) = sk_start(k, &data, &y) {
             starts.push(t);
         }
@@ -912,7 +949,10 @@ pub fn fit_magnitude(
         }
         // Never worse than the lower order (a cancelling pair reproduces it).
         if best.1 > fits[k - 1].1 {
-            best = (continuation_start(prev, k, data.nu[worst]), fits[k - 1].1);
+            best = (
+                continuation_start(prev, k, data.nu[worst], log_span(&data.nu)),
+                fits[k - 1].1,
+            );
         }
         fits.push(best);
     }
@@ -1018,16 +1058,16 @@ fn eval_asc(p: &[f64], s: Complex64) -> Complex64 {
         .fold(Complex64::new(0.0, 0.0), |acc, &c| acc * s + c)
 }
 
-/// Reflects roots into the left half-plane and keeps a minimum relative distance from
-/// the imaginary axis (`Re z ≤ −10⁻³ |z|`, and `|z|` at least `small`).
+/// Reflects roots into the left half-plane and keeps them well damped
+/// (`Re z ≤ −ζ_min |z|` with [`MIN_DAMPING`], and `|z|` at least `small`).
 fn stabilize_roots(roots: &mut [Complex64], small: f64) {
     for z in roots.iter_mut() {
         if z.re > 0.0 {
             z.re = -z.re;
         }
         let m = z.norm().max(small);
-        if z.re > -1e-3 * m {
-            z.re = -1e-3 * m;
+        if z.re > -MIN_DAMPING * m {
+            z.re = -MIN_DAMPING * m;
         }
     }
 }

@@ -31,6 +31,10 @@
 use crate::analysis::{BlockKind, BlockStructure};
 use crate::lti::{CMatrix, FrequencyEvaluator, LtiError, StateSpace};
 use nalgebra::DMatrix;
+use rayon::prelude::*;
+
+/// Relative length of the bracket at which the bisection along a ray stops.
+const RAY_TOLERANCE: f64 = 1e-3;
 
 /// A controller-independent bound and where it is attained.
 #[derive(Debug, Clone, PartialEq)]
@@ -139,6 +143,9 @@ fn pointwise(pf: &CMatrix, part: &PerfPartition, n_meas: usize, n_ctrl: usize) -
     sigma_max(&left).max(sigma_max(&right))
 }
 
+/// Golden-section steps of the peak refinement (interval shrinks by 0.618 each).
+const GOLDEN_STEPS: usize = 28;
+
 /// Refines a sampled maximum by golden-section search on `log ω` around the best sample.
 fn refine_peak(f: &dyn Fn(f64) -> f64, omegas: &[f64], values: &[f64]) -> (f64, f64) {
     let (mut best_i, mut best) = (0, f64::NEG_INFINITY);
@@ -155,7 +162,7 @@ fn refine_peak(f: &dyn Fn(f64) -> f64, omegas: &[f64], values: &[f64]) -> (f64, 
     let mut c = b - g * (b - a);
     let mut d = a + g * (b - a);
     let (mut fc, mut fd) = (f(c.exp()), f(d.exp()));
-    for _ in 0..40 {
+    for _ in 0..GOLDEN_STEPS {
         if fc > fd {
             b = d;
             d = c;
@@ -243,40 +250,44 @@ pub fn mixed_floor(
     if n_real == 0 {
         return Ok(nominal);
     }
-    let mut best = nominal;
     let bound_at = |delta: &[f64]| -> Result<Floor, FloorError> {
         let closed = close_real(p, delta)?;
         nominal_floor(&closed, n_meas, n_ctrl, &rest, omegas)
     };
-    for mask in 0..(1u32 << n_real) {
-        let v: Vec<f64> = (0..n_real)
-            .map(|i| if mask & (1 << i) != 0 { 1.0 } else { -1.0 })
-            .collect();
-        // min(1/t, h(t)) with h increasing along the ray: bisect on 1/t = h(t).
-        let (mut lo, mut hi) = (0.0f64, max_t);
-        let mut ray_best: Option<Floor> = None;
-        for _ in 0..30 {
-            let t = 0.5 * (lo + hi);
-            let delta: Vec<f64> = v.iter().map(|x| x * t).collect();
-            let f = bound_at(&delta)?;
-            let value = f.value.min(1.0 / t);
-            if ray_best.as_ref().is_none_or(|b| value > b.value) {
-                ray_best = Some(Floor {
-                    value,
-                    omega: f.omega,
-                    delta: delta.clone(),
-                });
+    // One ray per vertex, in parallel; min(1/t, h(t)) with h increasing along the ray is
+    // maximal where 1/t = h(t): bisect on that crossing, keeping the best value seen.
+    let rays: Vec<Result<Option<Floor>, FloorError>> = (0..(1u32 << n_real))
+        .into_par_iter()
+        .map(|mask| {
+            let v: Vec<f64> = (0..n_real)
+                .map(|i| if mask & (1 << i) != 0 { 1.0 } else { -1.0 })
+                .collect();
+            let (mut lo, mut hi) = (0.0f64, max_t);
+            let mut ray_best: Option<Floor> = None;
+            while hi - lo > RAY_TOLERANCE * max_t {
+                let t = 0.5 * (lo + hi);
+                let delta: Vec<f64> = v.iter().map(|x| x * t).collect();
+                let f = bound_at(&delta)?;
+                let value = f.value.min(1.0 / t);
+                if ray_best.as_ref().is_none_or(|b| value > b.value) {
+                    ray_best = Some(Floor {
+                        value,
+                        omega: f.omega,
+                        delta,
+                    });
+                }
+                if f.value < 1.0 / t {
+                    lo = t;
+                } else {
+                    hi = t;
+                }
             }
-            if f.value < 1.0 / t {
-                lo = t;
-            } else {
-                hi = t;
-            }
-            if hi - lo < 1e-4 * max_t {
-                break;
-            }
-        }
-        if let Some(r) = ray_best {
+            Ok(ray_best)
+        })
+        .collect();
+    let mut best = nominal;
+    for r in rays {
+        if let Some(r) = r? {
             if r.value > best.value {
                 best = r;
             }

@@ -79,7 +79,7 @@ pub const HINF_VERIFY_SLACK: f64 = 1e-6;
 /// Relative rank tolerance for `D12`, `D21` and the PBH tests.
 const RANK_TOL: f64 = 1e-10;
 /// Modes with `Re λ ≥ −UNSTABLE_TOL·max(1, ‖A‖_F)` count as not asymptotically stable.
-const UNSTABLE_TOL: f64 = 1e-9;
+const UNSTABLE_TOL: f64 = 1e-12;
 /// Relative tolerance of the semidefiniteness tests `X ≥ 0`, `Y ≥ 0`.
 const PSD_TOL: f64 = 1e-8;
 /// Attempts at enlarging the controller margin when verification fails.

@@ -117,7 +117,8 @@ pub struct CertificateCheck {
 
 impl MuCertificate {
     /// Checks `λ_max(M* D_r M + j(G M − M* G*) − β² D_c) ≤ c ε (p+q) scale` and that
-    /// `D_r`, `D_c` are positive definite (smallest eigenvalue `> c ε (p+q) ‖D‖`), where
+    /// `D_r`, `D_c` are positive definite (after Jacobi scaling to a unit diagonal, smallest
+    /// eigenvalue `> c ε n`, so widely spread block scalings are not mistaken for indefinite), where
     /// `scale = ‖M‖²‖D_r‖ + 2‖G‖‖M‖ + β²‖D_c‖` (Frobenius norms) and `c = factor`.
     ///
     /// # Errors
@@ -160,9 +161,18 @@ impl MuCertificate {
             + self.beta * self.beta * fro(&self.d_cols);
         let tol = factor * f64::EPSILON * (p + q) as f64 * scale;
         let max_eig = herm_max_eig(&lmi)?;
+        // Positive definiteness after Jacobi scaling `S = diag(D)^-½ D diag(D)^-½`, so the
+        // test does not depend on how far apart the blocks' scalings are (a block whose
+        // scaling tends to 0 or ∞ is decoupled at this frequency, not indefinite).
         let pd = |d: &CMatrix| -> Result<bool, MuError> {
-            let min = -herm_max_eig(&(-d))?;
-            Ok(min > factor * f64::EPSILON * d.nrows() as f64 * fro(d))
+            let n = d.nrows();
+            let diag: Vec<f64> = (0..n).map(|i| d[(i, i)].re).collect();
+            if diag.iter().any(|&x| !(x > 0.0 && x.is_finite())) {
+                return Ok(false);
+            }
+            let sd = CMatrix::from_fn(n, n, |i, j| d[(i, j)] / (diag[i] * diag[j]).sqrt());
+            let min = -herm_max_eig(&(-sd))?;
+            Ok(min > factor * f64::EPSILON * n as f64)
         };
         let ok = max_eig <= tol && pd(&self.d_rows)? && pd(&self.d_cols)?;
         Ok(CertificateCheck { max_eig, tol, ok })
