@@ -181,7 +181,42 @@ fn noisy_and_kinky_data_always_give_stable_minimum_phase_fits() {
         assert!(all_roots_lhp(&fit.tf.den), "trial {trial}: poles");
         assert_eq!(fit.tf.num.len(), fit.tf.den.len());
         assert!(fit.errors_by_order.len() > fit.order);
+        // The order rule: the lowest order meeting tol, else the lowest order within
+        // (1 + rel_improvement) of the best order's error.
+        let opts = FitOptions::default();
+        let errs = &fit.errors_by_order;
+        if fit.met_tolerance {
+            assert!(errs[fit.order] <= opts.tol * (1.0 + 1e-9));
+            assert!(errs[..fit.order].iter().all(|&e| e > opts.tol));
+        } else {
+            let best = errs.iter().copied().fold(f64::INFINITY, f64::min);
+            let bound = best * (1.0 + opts.rel_improvement);
+            assert!(errs[fit.order] <= bound);
+            assert!(errs[..fit.order].iter().all(|&e| e > bound));
+        }
     }
+}
+
+#[test]
+fn zero_weight_points_do_not_influence_the_fit() {
+    let omega = logspace(0.1, 1e4, 100);
+    let d = &known_scalings()[2];
+    let mut mag: Vec<f64> = omega.iter().map(|&w| d.eval(jw(w)).norm()).collect();
+    let mut weight = vec![1.0; omega.len()];
+    for i in [10, 50, 51, 90] {
+        mag[i] *= 1e3;
+        weight[i] = 0.0;
+    }
+    let opts = FitOptions {
+        tol: 0.01,
+        ..FitOptions::default()
+    };
+    let fit = fit_magnitude(&omega, &mag, Some(&weight), &opts).unwrap();
+    assert_eq!(fit.order, 2);
+    assert!(fit.max_log_error <= 1e-3);
+    // The fit follows the true magnitude, not the corrupted samples, where they were.
+    let e50 = (fit.tf.eval(jw(omega[50])).norm() / d.eval(jw(omega[50])).norm()).log10();
+    assert!(e50.abs() <= 1e-3);
 }
 
 #[test]

@@ -648,7 +648,7 @@ fn group_roots(roots: &[Complex64]) -> (Vec<(f64, f64)>, Option<f64>) {
             reals.push(z.re.min(-1e-6 * mag).min(-tiny));
         }
     }
-    reals.sort_by(|a, b| a.partial_cmp(b).expect("finite roots"));
+    reals.sort_by(f64::total_cmp);
     let mut lin = None;
     let mut it = reals.chunks(2);
     for ch in &mut it {
@@ -890,8 +890,7 @@ pub fn fit_magnitude(
             .max_by(|&a, &b| {
                 (r[a] * data.w[a])
                     .abs()
-                    .partial_cmp(&(r[b] * data.w[b]).abs())
-                    .expect("finite residuals")
+                    .total_cmp(&(r[b] * data.w[b]).abs())
             })
             .expect("at least one point");
         let mut starts = vec![continuation_start(prev, k, data.nu[worst])];

@@ -176,7 +176,7 @@ fn real_factors(roots: &[Complex64]) -> (Vec<(f64, f64)>, Vec<f64>) {
 }
 
 /// `(c2 s² + c1 s + c0)/(s² + b1 s + b0)` with `b0 > 0`, scaled as in the module docs.
-fn quad_section(c: [f64; 3], b1: f64, b0: f64) -> StateSpace {
+fn quad_section(c: [f64; 3], b1: f64, b0: f64) -> Result<StateSpace, LtiError> {
     let wn = b0.sqrt();
     let a = DMatrix::from_row_slice(2, 2, &[0.0, wn, -wn, -b1]);
     let b = DMatrix::from_row_slice(2, 1, &[0.0, wn]);
@@ -184,18 +184,17 @@ fn quad_section(c: [f64; 3], b1: f64, b0: f64) -> StateSpace {
     let beta = c[2] - c[0] * b0;
     let cm = DMatrix::from_row_slice(1, 2, &[beta / b0, alpha / wn]);
     let d = DMatrix::from_element(1, 1, c[0]);
-    StateSpace::new(a, b, cm, d).expect("2x2 section has consistent dimensions")
+    StateSpace::new(a, b, cm, d)
 }
 
 /// `(c1 s + c0)/(s + b0)` with `b0 ≠ 0`.
-fn lin_section(c: [f64; 2], b0: f64) -> StateSpace {
+fn lin_section(c: [f64; 2], b0: f64) -> Result<StateSpace, LtiError> {
     StateSpace::new(
         DMatrix::from_element(1, 1, -b0),
         DMatrix::from_element(1, 1, b0),
         DMatrix::from_element(1, 1, (c[1] - c[0] * b0) / b0),
         DMatrix::from_element(1, 1, c[0]),
     )
-    .expect("1x1 section has consistent dimensions")
 }
 
 /// Cascade realization of a proper scalar transfer function with poles in the open left
@@ -254,10 +253,10 @@ fn cascade(
     }
     let mut sections: Vec<StateSpace> = Vec::with_capacity(pq.len() + pl.len());
     for (j, &(p, q)) in pq.iter().enumerate() {
-        sections.push(quad_section(quad_nums[j], p, q));
+        sections.push(quad_section(quad_nums[j], p, q)?);
     }
     for (j, &a) in pl.iter().enumerate() {
-        sections.push(lin_section(lin_nums[j], a));
+        sections.push(lin_section(lin_nums[j], a)?);
     }
     let mut sys = sections[0].clone();
     for s in &sections[1..] {
