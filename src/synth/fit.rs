@@ -22,28 +22,34 @@
 //!
 //! Method, per order `k` (frequencies normalised by `ω_c = √(ω_min ω_max)`):
 //!
-//! 1. *Linear start* (Sanathanan & Koerner 1963, applied to `|d|²` as in the
-//!    magnitude-fitting step of the μ-Tools D–K iteration, Balas et al. 1991): fit
-//!    `|d(jω)|² ≈ A(ω²)/B(ω²)` by iteratively reweighted linear least squares on
-//!    `(A − m² B)/(m² B_prev)`, then spectrally factor: the roots `xᵣ` of `A` and `B` in
-//!    `x = ω² = −s²` give `s = −√(−xᵣ)`, the left-half-plane root of each pair
-//!    (`polynomial roots` by the eigenvalues of a balanced companion matrix with a Newton
+//! 1. *Linear start* (Sanathanan & Koerner 1963): fit `|d(jω)|² ≈ A(ω²)/B(ω²)` by
+//!    iteratively reweighted linear least squares on `(A − m² B)/(m² B_prev)` (fitting
+//!    the squared magnitude as a rational function of `ω²`, as magnitude fits for
+//!    D-scales do, Balas et al. 1991), then spectrally factor: the roots `xᵣ` of `A` and
+//!    `B` in `x = ω² = −s²` give `s = −√(−xᵣ)`, the left-half-plane root of each pair
+//!    (polynomial roots by the eigenvalues of a balanced companion matrix with a Newton
 //!    polish, [`poly_roots`]). Roots of `A` or `B` on the positive real `x` axis (a
 //!    positivity failure) are moved to the negative axis.
 //! 2. *Continuation start*: the order `k − 1` fit with one more (nearly cancelling)
 //!    pole–zero pair placed at its worst frequency.
-//! 3. From each start: Levenberg–Marquardt on the log-magnitude residual in the
+//! 3. From each start, Levenberg–Marquardt on the weighted log-magnitude residual in the
 //!    parameters `ln a1, ln a0, ln b1, ln b0, ln a, ln b, κ` (the stable factored form
-//!    above), then Lawson's iteratively reweighted least squares (Lawson 1961) toward the
-//!    weighted minimax solution; the iterate with the smallest `E_k` is kept.
+//!    above); from the better result, Lawson's iteratively reweighted least squares
+//!    (Lawson 1961) toward the weighted minimax solution. The iterate with the smallest
+//!    `E_k` is kept, and never one worse than order `k − 1` (an exactly cancelling pair
+//!    reproduces it).
 //!
 //! **G-scales.** For a real scalar block the mixed-μ upper bound supplies a real
 //! `g(ω)`; [`fit_g`] fits a stable real-rational `G_h(s)` with `G_h(jω) ≈ j g(ω)`
 //! (complex weighted least squares by Sanathanan–Koerner iteration, unstable poles
 //! reflected into the left half-plane at every step, numerator re-solved for the final
-//! denominator) and [`g_spectral_factor`] returns the stable minimum-phase `G_s` with
+//! denominator, Lawson reweighting toward the weighted minimax fit) and
+//! [`g_spectral_factor`] returns the stable minimum-phase `G_s` with
 //! `G_s~ G_s = (1 + G_h~ G_h)⁻¹`, so `|G_s(jω)|² (1 + |G_h(jω)|²) = 1` (Young 1996,
 //! "Controller design with real parametric uncertainty", Int. J. Control 65(3)).
+//! A stable real-rational `G_h` cannot be purely imaginary on the whole axis (that would
+//! make it odd in `s`, with mirrored poles), so `j g` is approximated on the fitted band
+//! only and the error measure counts the real part of `G_h(jω)` too.
 //!
 //! References: C. K. Sanathanan & J. Koerner, "Transfer function synthesis as a ratio of
 //! two complex polynomials", IEEE TAC 8(1), 1963; C. L. Lawson, *Contributions to the
@@ -795,14 +801,15 @@ fn scaled_lstsq(a: &DMatrix<f64>, b: &DVector<f64>) -> Option<DVector<f64>> {
     }
 }
 
-/// Order `k` start from the order `k − 1` parameters: one more nearly cancelling
-/// pole–zero pair at the normalised frequency `nu_w`.
-fn continuation_start(prev: &[f64], k: usize, nu_w: f64) -> Vec<f64> {
+/// Order `k` start from the order `k − 1` parameters: one more pole–zero pair at the
+/// normalised frequency `nu_w`, split by the factor `e^{2 split}` (`split = 0`: an exact
+/// cancellation, the order `k − 1` function itself).
+fn continuation_start(prev: &[f64], k: usize, nu_w: f64, split: f64) -> Vec<f64> {
     let lw = nu_w.ln();
     let mut theta = prev.to_vec();
     if k % 2 == 1 {
-        theta.push(lw + 0.02);
-        theta.push(lw - 0.02);
+        theta.push(lw + split);
+        theta.push(lw - split);
     } else {
         // Previous order was odd: merge its linear factors with a new real root at nu_w.
         let gd = theta
@@ -812,7 +819,7 @@ fn continuation_start(prev: &[f64], k: usize, nu_w: f64) -> Vec<f64> {
             .pop()
             .expect("odd order has a linear numerator factor");
         let (an, ad) = (gn.exp(), gd.exp());
-        let (bn, bd) = (nu_w * 1.02, nu_w / 1.02);
+        let (bn, bd) = (nu_w * split.exp(), nu_w / split.exp());
         theta.push((an + bn).ln());
         theta.push((an * bn).ln());
         theta.push((ad + bd).ln());
@@ -893,7 +900,7 @@ pub fn fit_magnitude(
                     .total_cmp(&(r[b] * data.w[b]).abs())
             })
             .expect("at least one point");
-        let mut starts = vec![continuation_start(prev, k, data.nu[worst])];
+        let mut starts = vec![continuation_start(prev, k, data.nu[worst], 0.02)];
         if let Some(t) = sk_start(k, &data, &y) {
             starts.push(t);
         }
@@ -911,7 +918,10 @@ pub fn fit_magnitude(
         }
         // Never worse than the lower order (a cancelling pair reproduces it).
         if best.1 > fits[k - 1].1 {
-            best = (continuation_start(prev, k, data.nu[worst]), fits[k - 1].1);
+            best = (
+                continuation_start(prev, k, data.nu[worst], 0.0),
+                fits[k - 1].1,
+            );
         }
         fits.push(best);
     }
