@@ -13,7 +13,7 @@ use suspmu::rng::SplitMix64;
 use suspmu::synth::fit::{
     fit_g, fit_magnitude, g_spectral_factor, poly_roots, FitError, FitOptions, GFitOptions,
 };
-use suspmu::synth::scale::{scaled_plant, ScaleError};
+use suspmu::synth::scale::{fit_block_scalings, scaled_plant, ScaleError};
 
 fn jw(w: f64) -> Complex64 {
     Complex64::new(0.0, w)
@@ -532,5 +532,81 @@ fn scaled_plant_rejects_bad_scalings() {
     assert!(matches!(
         scaled_plant(&p, 1, 1, &blocks, &ok, Some(&g), 0.0),
         Err(ScaleError::BadBeta(_))
+    ));
+}
+
+#[test]
+fn block_scalings_are_normalised_by_the_last_block_and_fitted() {
+    let omega = logspace(0.1, 1e4, 100);
+    let blocks = structure();
+    let ds = known_scalings();
+    // A common positive factor c(ω) on every block: it must cancel.
+    let common: Vec<f64> = omega.iter().map(|&w| 2.0 + (w / 7.0).sin()).collect();
+    let d_data: Vec<Vec<f64>> = (0..4)
+        .map(|i| {
+            omega
+                .iter()
+                .zip(&common)
+                .map(|(&w, cw)| {
+                    let v = if i < 3 {
+                        ds[i + 1].eval(jw(w)).norm()
+                    } else {
+                        1.0
+                    };
+                    v * cw
+                })
+                .collect()
+        })
+        .collect();
+    let g0: Vec<f64> = omega.iter().map(|&w| 0.01 * w / (1.0 + w / 1e5)).collect();
+    let g_data = vec![Some(g0), None, None, None];
+    let d_opts = FitOptions {
+        tol: 0.01,
+        ..FitOptions::default()
+    };
+    let fits = fit_block_scalings(
+        &omega,
+        &blocks,
+        &d_data,
+        Some(&g_data),
+        None,
+        &d_opts,
+        &GFitOptions::default(),
+    )
+    .unwrap();
+    let orders: Vec<usize> = fits.d.iter().map(|d| d.order()).collect();
+    assert_eq!(orders, vec![1, 2, 3, 0]);
+    assert_eq!(fits.d[3], TransferFunction::constant(1.0));
+    assert!(fits.d_fits[3].is_none());
+    assert!(fits.d_fits[..3]
+        .iter()
+        .all(|f| f.as_ref().unwrap().max_log_error <= 1e-3));
+    // Orders 1, 2, 3 on blocks with 2, 4 and 3 scaled channels.
+    assert_eq!(fits.d_order(&blocks), 2 + 2 * 4 + 3 * 3);
+    let g = fits.g.as_ref().unwrap();
+    assert!(g[0].is_some() && g[1..].iter().all(Option::is_none));
+    let gfit = fits.g_fits[0].as_ref().unwrap();
+    assert!(gfit.met_tolerance && gfit.order >= 1);
+
+    let mut rng = SplitMix64::new(17);
+    let p = random_system(&mut rng, 4, blocks.cols() + 1, blocks.rows() + 1);
+    let sp = scaled_plant(&p, 1, 1, &blocks, &fits.d, Some(g), 1.3).unwrap();
+    assert_eq!(sp.d_order, fits.d_order(&blocks));
+    assert_eq!(sp.g_order, gfit.order);
+    assert_eq!(sp.sys.nstates(), 4 + sp.d_order + sp.g_order);
+
+    // G data on a complex block is refused.
+    let bad = vec![None, None, Some(vec![0.0; omega.len()]), None];
+    assert!(matches!(
+        fit_block_scalings(
+            &omega,
+            &blocks,
+            &d_data,
+            Some(&bad),
+            None,
+            &d_opts,
+            &GFitOptions::default()
+        ),
+        Err(ScaleError::GOnNonReal { block: 2, .. })
     ));
 }

@@ -51,11 +51,14 @@
 //! span decades; `[G_s; G_h G_s]` in controllable canonical form in a normalised
 //! frequency.
 
-use super::fit::{poly_roots, FitError};
+use super::fit::{
+    fit_g, fit_magnitude, poly_roots, FitError, FitOptions, GFit, GFitOptions, MagnitudeFit,
+};
 use crate::analysis::blocks::{BlockKind, BlockStructure};
 use crate::lti::{LtiError, StateSpace, TransferFunction};
 use nalgebra::DMatrix;
 use num_complex::Complex64;
+use rayon::prelude::*;
 
 /// A scaled plant and the states its scalings add.
 #[derive(Debug, Clone, PartialEq)]
@@ -135,6 +138,17 @@ pub enum ScaleError {
     /// Root finding for a realization failed.
     #[error(transparent)]
     Fit(#[from] FitError),
+    /// Fitting one block's scaling data failed.
+    #[error("block {block}: {source}")]
+    BlockFit {
+        /// Block index.
+        block: usize,
+        /// The fit error.
+        source: FitError,
+    },
+    /// Scaling data of the wrong shape.
+    #[error("scaling data: {0}")]
+    Data(String),
     /// An interconnection failed.
     #[error(transparent)]
     Lti(#[from] LtiError),
@@ -493,5 +507,152 @@ pub fn scaled_plant(
         sys,
         d_order,
         g_order,
+    })
+}
+
+/// Rational fits of one D–K (or D,G–K) step's frequency-wise scalings, ready for
+/// [`scaled_plant`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct BlockScalings {
+    /// One D-scale per block; the last block's is the constant 1.
+    pub d: Vec<TransferFunction>,
+    /// `(G_h, G_s)` per block where G data were given, `None` elsewhere; `None` overall
+    /// when no G data were given.
+    pub g: Option<Vec<Option<(TransferFunction, TransferFunction)>>>,
+    /// The D fits with their diagnostics (`None` for the last, normalising block).
+    pub d_fits: Vec<Option<MagnitudeFit>>,
+    /// The G fits with their diagnostics.
+    pub g_fits: Vec<Option<GFit>>,
+}
+
+impl BlockScalings {
+    /// States the D-scales will add to the plant: `Σ kᵢ (outputsᵢ + inputsᵢ)`.
+    pub fn d_order(&self, blocks: &BlockStructure) -> usize {
+        blocks
+            .blocks
+            .iter()
+            .zip(&self.d)
+            .map(|(b, d)| d.order() * (b.inputs + b.outputs))
+            .sum()
+    }
+}
+
+/// Fits every block's D-scale magnitude and, for real blocks with G data, its G-scale.
+///
+/// `d_data[i][k]` is block `i`'s scaling `dᵢ(ωₖ) > 0` in the `Γ(ω)` form of the module
+/// documentation (convert a symmetric-form bound with [`young_to_gamma_form`] first);
+/// every block is divided by the last block's value at each frequency (μ is invariant
+/// under `D → c D`), so the last block's D-scale is 1. `g_data[i]` is `Some(g(ω))` for a
+/// real block whose G-scale is to be fitted. `weight` applies to every fit. Blocks are
+/// fitted in parallel.
+///
+/// # Errors
+/// [`ScaleError::Data`] for data of the wrong shape or G data on a non-real block,
+/// [`ScaleError::BlockFit`] (with the block index) if a fit rejects its data.
+pub fn fit_block_scalings(
+    omega: &[f64],
+    blocks: &BlockStructure,
+    d_data: &[Vec<f64>],
+    g_data: Option<&[Option<Vec<f64>>]>,
+    weight: Option<&[f64]>,
+    d_opts: &FitOptions,
+    g_opts: &GFitOptions,
+) -> Result<BlockScalings, ScaleError> {
+    let nb = blocks.blocks.len();
+    if d_data.len() != nb {
+        return Err(ScaleError::Data(format!(
+            "{} D-scale series for {nb} blocks",
+            d_data.len()
+        )));
+    }
+    if let Some((i, _)) = d_data
+        .iter()
+        .enumerate()
+        .find(|(_, v)| v.len() != omega.len())
+    {
+        return Err(ScaleError::Data(format!(
+            "block {i}: {} D values for {} frequencies",
+            d_data[i].len(),
+            omega.len()
+        )));
+    }
+    if let Some(gd) = g_data {
+        if gd.len() != nb {
+            return Err(ScaleError::Data(format!(
+                "{} G-scale entries for {nb} blocks",
+                gd.len()
+            )));
+        }
+        for (i, gi) in gd.iter().enumerate() {
+            if let Some(v) = gi {
+                if blocks.blocks[i].kind != BlockKind::Real {
+                    return Err(ScaleError::GOnNonReal {
+                        block: i,
+                        kind: blocks.blocks[i].kind,
+                    });
+                }
+                if v.len() != omega.len() {
+                    return Err(ScaleError::Data(format!(
+                        "block {i}: {} G values for {} frequencies",
+                        v.len(),
+                        omega.len()
+                    )));
+                }
+            }
+        }
+    }
+    let last = &d_data[nb - 1];
+    if let Some(k) = last.iter().position(|&x| !(x.is_finite() && x > 0.0)) {
+        return Err(ScaleError::BlockFit {
+            block: nb - 1,
+            source: FitError::BadMagnitude {
+                index: k,
+                value: last[k],
+            },
+        });
+    }
+    let d_fits: Vec<Option<MagnitudeFit>> = (0..nb)
+        .into_par_iter()
+        .map(|i| {
+            if i + 1 == nb {
+                return Ok(None);
+            }
+            let mag: Vec<f64> = d_data[i].iter().zip(last).map(|(a, b)| a / b).collect();
+            fit_magnitude(omega, &mag, weight, d_opts)
+                .map(Some)
+                .map_err(|source| ScaleError::BlockFit { block: i, source })
+        })
+        .collect::<Result<_, _>>()?;
+    let g_fits: Vec<Option<GFit>> = match g_data {
+        None => vec![None; nb],
+        Some(gd) => gd
+            .par_iter()
+            .enumerate()
+            .map(|(i, gi)| match gi {
+                None => Ok(None),
+                Some(v) => fit_g(omega, v, weight, g_opts)
+                    .map(Some)
+                    .map_err(|source| ScaleError::BlockFit { block: i, source }),
+            })
+            .collect::<Result<_, _>>()?,
+    };
+    let d = d_fits
+        .iter()
+        .map(|f| {
+            f.as_ref()
+                .map_or_else(|| TransferFunction::constant(1.0), |f| f.tf.clone())
+        })
+        .collect();
+    let g = g_data.map(|_| {
+        g_fits
+            .iter()
+            .map(|f| f.as_ref().map(|f| (f.gh.clone(), f.gs.clone())))
+            .collect()
+    });
+    Ok(BlockScalings {
+        d,
+        g,
+        d_fits,
+        g_fits,
     })
 }
