@@ -610,3 +610,60 @@ fn block_scalings_are_normalised_by_the_last_block_and_fitted() {
         Err(ScaleError::GOnNonReal { block: 2, .. })
     ));
 }
+
+/// The documented equivalence behind the placement of `G_s` (a right factor): with
+/// `L = M* D_r M + j(G M − M* Gᵀ) − β² D_c` (the mixed upper-bound LMI, `G` on the real
+/// blocks placed columns × rows), `d̂ = √d` and `g̃ = G / (d β)`,
+/// `L = β² D̂_c S (Γ*Γ − I) S D̂_c` with `Γ = (D̂_r M D̂_c⁻¹/β − j Ĝ) S⁻¹`,
+/// `S = (I + g̃²)^½` on the columns. So `L ≤ 0` exactly when `σ̄(Γ) ≤ 1`.
+#[test]
+fn lmi_and_gamma_forms_of_the_mixed_bound_agree() {
+    let blocks = structure();
+    let (rows, cols) = (blocks.rows(), blocks.cols());
+    let (ro, co) = (blocks.row_offsets(), blocks.col_offsets());
+    let mut rng = SplitMix64::new(31);
+    for _ in 0..5 {
+        let m = CMatrix::from_fn(rows, cols, |_, _| c(rng.normal(), rng.normal()));
+        let d: Vec<f64> = (0..4).map(|_| rng.uniform_in(0.2, 5.0)).collect();
+        let gl = [rng.normal(), rng.normal()];
+        let beta = rng.uniform_in(0.5, 3.0);
+        let mut dr = Vec::new();
+        let mut dc = Vec::new();
+        for (b, di) in blocks.blocks.iter().zip(&d) {
+            dr.extend(std::iter::repeat(c(*di, 0.0)).take(b.outputs));
+            dc.extend(std::iter::repeat(c(*di, 0.0)).take(b.inputs));
+        }
+        let mut g_cr = CMatrix::zeros(cols, rows);
+        let mut g_hat = CMatrix::zeros(rows, cols);
+        let mut s = vec![c(1.0, 0.0); cols];
+        for i in 0..2 {
+            let gt = gl[i] / (d[i] * beta);
+            for j in 0..blocks.blocks[i].inputs {
+                g_cr[(co[i] + j, ro[i] + j)] = c(gl[i], 0.0);
+                g_hat[(ro[i] + j, co[i] + j)] = c(gt, 0.0);
+                s[co[i] + j] = c((1.0 + gt * gt).sqrt(), 0.0);
+            }
+        }
+        let mh = m.adjoint();
+        let jc = c(0.0, 1.0);
+        let lmi = &mh * diag_c(&dr) * &m + (&g_cr * &m - &mh * g_cr.transpose()) * jc
+            - diag_c(&dc) * c(beta * beta, 0.0);
+        let sq = |v: &[Complex64]| v.iter().map(|x| x.sqrt()).collect::<Vec<_>>();
+        let inv = |v: &[Complex64]| v.iter().map(|x| 1.0 / x).collect::<Vec<_>>();
+        let dr_h = sq(&dr);
+        let dc_h = sq(&dc);
+        let gamma = (diag_c(&dr_h) * &m * diag_c(&inv(&dc_h)) / c(beta, 0.0) - &g_hat * jc)
+            * diag_c(&inv(&s));
+        let rebuilt = diag_c(&dc_h)
+            * diag_c(&s)
+            * (gamma.adjoint() * &gamma - CMatrix::identity(cols, cols))
+            * diag_c(&s)
+            * diag_c(&dc_h)
+            * c(beta * beta, 0.0);
+        assert!(
+            rel_err(&rebuilt, &lmi) <= 1e-13,
+            "{}",
+            rel_err(&rebuilt, &lmi)
+        );
+    }
+}

@@ -25,18 +25,23 @@
 //!
 //! *Why this placement.* The mixed upper bound (Fan, Tits & Doyle 1991; Young 1996) at
 //! one frequency is: `μ(M) ≤ β` if there are `D > 0` commuting with Δ and a Hermitian `G`
-//! on the real blocks with `M* D_r M + j(G M − M* G*) − β² D_c ≤ 0`. With
-//! `M̃ = D_r^½ M D_c^−½ / β` and `g = D^−½ G D^−½ / β` this is
-//! `M̃*M̃ + j(g M̃ − M̃* g) ≤ I`, i.e. `(M̃ − j g)*(M̃ − j g) ≤ I + g²`, i.e.
-//! `σ̄((M̃ − j g)(I + g²)^−½) ≤ 1` — the paper's `Γ(ω)`, with the factor `(I + g²)^−½`
-//! acting on the **columns** (a right factor). Replacing `jg` by a stable `G_h(jω)` and
-//! `(I + g²)^−½` by `G_s(jω)` with `|G_s|²(1 + |G_h|²) = 1` gives the dynamic version
-//! whose H∞ norm is the synthesis bound (Young 1996, §4; the μ-Tools mixed D,G–K code
-//! forms `D P D⁻¹ G_s − β G_h G_s` the same way, with the symmetric
-//! `(I + G²)^−¼ (·) (I + G²)^−¼` bound of the analysis step converted by `D ← (I + G²)^−¼ D`,
-//! see [`young_to_gamma_form`]). The bound is exact when `Re G_h(jω) = 0`; a stable
-//! real-rational `G_h` can only approach the purely imaginary `jg` on the fitted band,
-//! so the D,G–K step must re-analyse the closed loop with the true mixed bound.
+//! on the real blocks with `L = M* D_r M + j(G M − M* G*) − β² D_c ≤ 0`. With
+//! `M̃ = D_r^½ M D_c^−½ / β` and `g = D^−½ G D^−½ / β` (for scalar blocks `g = G/(d β)`)
+//! this is `M̃*M̃ + j(g M̃ − M̃* g) ≤ I`, i.e. `(M̃ − j g)*(M̃ − j g) ≤ I + g²`, i.e.
+//! `σ̄((M̃ − j g)(I + g²)^−½) ≤ 1`: the paper's `Γ(ω)`, with the factor `(I + g²)^−½`
+//! acting on the **columns** (a right factor). The identity
+//! `L = β² D_c^½ S (Γ*Γ − I) S D_c^½`, `S = (I + g²)^½`, is checked in `tests/fit.rs`.
+//! Sign convention: `+j(G M − M* G*)` in the LMI gives `− j g` in `Γ`.
+//!
+//! Replacing `j g` by a stable `G_h(jω)` and `(I + g²)^−½` by `G_s(jω)` with
+//! `|G_s|²(1 + |G_h|²) = 1` gives the dynamic version whose H∞ norm is the synthesis
+//! bound (Young 1996). The μ-Tools routine `gmsfbtch` (P. M. Young, 1997) forms
+//! `D P D⁻¹ G_s − β G_h G_s` the same way, after converting the symmetric bound
+//! `σ̄((I + G²)^−¼ (D M D⁻¹/β − j G)(I + G²)^−¼) ≤ 1` of the analysis step by
+//! `D ← (I + G²)^−¼ D` (see [`young_to_gamma_form`]). The bound is exact only when
+//! `Re G_h(jω) = 0`; a stable real-rational `G_h` can approach the purely imaginary `j g`
+//! on the fitted band only, so the D,G–K step must re-analyse the closed loop with the
+//! true mixed bound.
 //!
 //! *States.* A biproper `dᵢ` of order `kᵢ` adds `kᵢ` states per scaled row and per
 //! scaled column (`D` and `D⁻¹`): `d_order = Σ kᵢ (outputsᵢ + inputsᵢ)` (the "D-scale
