@@ -667,3 +667,39 @@ fn lmi_and_gamma_forms_of_the_mixed_bound_agree() {
         );
     }
 }
+
+/// Wild data (log-magnitude random walks spanning tens of decades, random weights, few
+/// or many points): the fits never fail and stay stable and minimum phase.
+#[test]
+fn random_walk_data_never_break_the_fits() {
+    let mut rng = SplitMix64::new(3);
+    for trial in 0..12 {
+        let n = 5 + (trial * 37) % 196;
+        let omega = logspace(0.1, 1e4, n);
+        let step = [0.05, 0.3, 1.0, 3.0][trial % 4];
+        let mut y = 5.0 * rng.normal();
+        let mag: Vec<f64> = (0..n)
+            .map(|_| {
+                y += step * rng.normal();
+                y.exp()
+            })
+            .collect();
+        let w: Vec<f64> = (0..n).map(|_| rng.uniform()).collect();
+        let weight = if trial % 2 == 0 { Some(&w[..]) } else { None };
+        let f = fit_magnitude(&omega, &mag, weight, &FitOptions::default()).unwrap();
+        assert_eq!(f.tf.num.len(), f.tf.den.len());
+        assert!(
+            all_roots_lhp(&f.tf.num) && all_roots_lhp(&f.tf.den),
+            "trial {trial}"
+        );
+        assert!(f.max_log_error.is_finite());
+        let g: Vec<f64> = mag.iter().map(|m| 0.1 * m.ln()).collect();
+        let gf = fit_g(&omega, &g, weight, &GFitOptions::default()).unwrap();
+        assert!(all_roots_lhp(&gf.gh.den), "trial {trial}");
+        assert!(
+            all_roots_lhp(&gf.gs.den) && all_roots_lhp(&gf.gs.num),
+            "trial {trial}"
+        );
+        assert!(gf.max_error.is_finite());
+    }
+}

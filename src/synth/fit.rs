@@ -339,6 +339,9 @@ pub fn poly_roots(p: &[f64]) -> Result<Vec<Complex64>, FitError> {
     for i in 1..n {
         comp[(i, i - 1)] = 1.0;
     }
+    if !comp.iter().all(|v| v.is_finite()) {
+        return Err(FitError::RootsNotConverged { degree: n });
+    }
     nalgebra::linalg::balancing::balance_parlett_reinsch(&mut comp);
     let schur = nalgebra::linalg::Schur::try_new(comp, f64::EPSILON, 1000 * n)
         .ok_or(FitError::RootsNotConverged { degree: n })?;
@@ -775,6 +778,9 @@ fn sk_start(k: usize, d: &Data, y: &[f64]) -> Option<Vec<f64>> {
 
 /// Least squares `min ‖A z − b‖` with column equilibration and a truncated SVD.
 fn scaled_lstsq(a: &DMatrix<f64>, b: &DVector<f64>) -> Option<DVector<f64>> {
+    if !(a.iter().all(|v| v.is_finite()) && b.iter().all(|v| v.is_finite())) {
+        return None;
+    }
     let nc = a.ncols();
     let scales: Vec<f64> = (0..nc)
         .map(|j| {
@@ -790,7 +796,7 @@ fn scaled_lstsq(a: &DMatrix<f64>, b: &DVector<f64>) -> Option<DVector<f64>> {
     for (j, s) in scales.iter().enumerate() {
         a2.column_mut(j).scale_mut(*s);
     }
-    let svd = a2.svd(true, true);
+    let svd = a2.try_svd(true, true, f64::EPSILON, 1000 * (nc + 1))?;
     let smax = svd.singular_values.iter().copied().fold(0.0, f64::max);
     let z = svd.solve(b, 1e-13 * smax).ok()?;
     let out = DVector::from_fn(nc, |j, _| z[j] * scales[j]);
