@@ -59,7 +59,7 @@
 //! "Factorization of the covariance generating function of a pure moving average
 //! process", SIAM J. Numer. Anal. 6(1), 1969 (Newton refinement of spectral factors).
 
-use crate::lti::{poly_eval, poly_mul, TransferFunction};
+use crate::lti::{poly_mul, TransferFunction};
 use nalgebra::{DMatrix, DVector};
 use num_complex::Complex64;
 
@@ -1441,9 +1441,4 @@ fn wilson_refine(e: &mut Vec<f64>, q: &[f64]) {
             break;
         }
     }
-}
-
-/// Value of a transfer function at `jω` (convenience for tests and diagnostics).
-pub fn eval_jw(tf: &TransferFunction, omega: f64) -> Complex64 {
-    poly_eval(&tf.num, Complex64::new(0.0, omega)) / poly_eval(&tf.den, Complex64::new(0.0, omega))
 }

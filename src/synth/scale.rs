@@ -118,7 +118,8 @@ pub enum ScaleError {
     NotStable {
         /// Block index.
         block: usize,
-        /// Which scaling (`"D"`, `"D^-1"`, `"G_h"`, `"G_s"`).
+        /// Which scaling: `"D"`, `"D^-1"` (a zero of D in the closed right half-plane,
+        /// i.e. D is not minimum phase), `"G_h"`, `"G_s"`.
         which: &'static str,
     },
     /// A G-scale is given for a block that is not real.
@@ -386,8 +387,9 @@ fn identity(n: usize) -> StateSpace {
 ///
 /// # Errors
 /// [`ScaleError`] for a plant that does not fit the structure, wrong list lengths, a
-/// D-scale that is not biproper, stable and minimum phase, a G pair on a non-real block,
-/// an improper or unstable G-scale, or a non-positive `beta` (when `g` is given).
+/// D-scale that is not biproper ([`ScaleError::NotBiproper`]), stable and minimum phase
+/// ([`ScaleError::NotStable`] with `"D"` or `"D^-1"`), a G pair on a non-real block, an
+/// improper or unstable G-scale, or a non-positive `beta` (when `g` is given).
 pub fn scaled_plant(
     p: &StateSpace,
     n_meas: usize,
