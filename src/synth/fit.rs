@@ -942,12 +942,21 @@ pub fn fit_magnitude(
             false,
         ),
     };
-    let tf = theta_to_tf(&fits[order].0, order, data.wc)?;
-    if !(is_hurwitz(&tf.num)? && is_hurwitz(&tf.den)?) {
-        return Err(FitError::Numerical(
-            "fitted D-scale lost stability or minimum phase in rounding".into(),
-        ));
+    // Certify stability and minimum phase of the polynomials actually returned; should
+    // rounding push a root onto the axis (only conceivable for extremely lightly damped
+    // factors), fall back to the next lower order and report the tolerance as not met.
+    let mut chosen = None;
+    for k in (0..=order).rev() {
+        let tf = theta_to_tf(&fits[k].0, k, data.wc)?;
+        let ok = k == 0
+            || (is_hurwitz(&tf.num).unwrap_or(false) && is_hurwitz(&tf.den).unwrap_or(false));
+        if ok {
+            chosen = Some((k, tf));
+            break;
+        }
     }
+    let (order, tf) = chosen.expect("order 0 is a positive constant");
+    let met = met && errs[order] <= tol_ln;
     // Report errors of the transfer function itself, at the kept frequencies.
     let mut emax: f64 = 0.0;
     let (mut s2, mut sw) = (0.0, 0.0);
@@ -1274,14 +1283,31 @@ pub fn fit_g(
             false,
         ),
     };
-    let (num_asc, den_asc, _) = &fits[order];
-    let num = denormalize(num_asc, order, data.wc);
-    let den = denormalize(den_asc, order, data.wc);
-    let gh = TransferFunction::new(&num, &den).map_err(|e| FitError::Numerical(e.to_string()))?;
-    if order > 0 && !is_hurwitz(&gh.den)? {
-        return Err(FitError::Numerical("fitted G_h is not stable".into()));
+    // Certify the returned G_h and factor it; on a numerical failure fall back to the
+    // next lower order (order 0, G_h = 0 and G_s = 1, always succeeds).
+    let mut chosen = None;
+    for k in (0..=order).rev() {
+        let (num_asc, den_asc, err) = &fits[k];
+        if k > 0 && !err.is_finite() {
+            continue;
+        }
+        let num = denormalize(num_asc, k, data.wc);
+        let den = denormalize(den_asc, k, data.wc);
+        let Ok(gh) = TransferFunction::new(&num, &den) else {
+            continue;
+        };
+        if k > 0 && !is_hurwitz(&gh.den).unwrap_or(false) {
+            continue;
+        }
+        if let Ok(gs) = g_spectral_factor(&gh) {
+            chosen = Some((k, gh, gs));
+            break;
+        }
     }
-    let gs = g_spectral_factor(&gh)?;
+    let (order, gh, gs) = chosen.ok_or_else(|| {
+        FitError::Numerical("G-scale spectral factorization failed at every order".into())
+    })?;
+    let met = met && errs[order] <= opts.tol;
     let mut emax: f64 = 0.0;
     for (idx, &i) in keep.iter().enumerate() {
         let v = gh.eval(Complex64::new(0.0, omega[i]));
