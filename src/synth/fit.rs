@@ -214,7 +214,8 @@ pub struct MagnitudeFit {
     pub max_log_error: f64,
     /// `√(Σ ŵᵢ eᵢ² / Σ ŵᵢ)` with `eᵢ` the log10 errors.
     pub rms_log_error: f64,
-    /// Whether `max_log_error ≤ tol`; `false` means the fallback rule chose the order.
+    /// Whether `max_log_error ≤ tol`; `false` means the fallback rule chose the order
+    /// (or a higher order failed its stability certificate and a lower one is returned).
     pub met_tolerance: bool,
     /// Weighted max log10 error of the best fit found at each order `0..=max_order`
     /// (orders above the chosen one may be absent when the search stopped early).
