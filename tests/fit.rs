@@ -11,7 +11,8 @@ use suspmu::analysis::blocks::{Block, BlockStructure};
 use suspmu::lti::{logspace, CMatrix, StateSpace, TransferFunction};
 use suspmu::rng::SplitMix64;
 use suspmu::synth::fit::{
-    fit_g, fit_magnitude, g_spectral_factor, poly_roots, FitError, FitOptions, GFitOptions,
+    even_spectral_factor, fit_g, fit_magnitude, g_spectral_factor, is_para_skew, poly_roots,
+    FitError, FitOptions, GFitOptions, GMethod,
 };
 use suspmu::synth::scale::{fit_block_scalings, scaled_plant, ScaleError};
 
@@ -293,6 +294,39 @@ fn spectral_factor_identity_on_a_dense_grid() {
             assert!(r.abs() <= 1e-10, "trial {trial} at {w}: {r}");
         }
     }
+    // Para-skew G_h = n/(d d~), n odd: G_s = d²/e is stable and minimum phase too.
+    for trial in 0..8 {
+        let kd = 1 + trial % 4;
+        let d = random_stable_tf(&mut rng, kd, false).den;
+        let dpara: Vec<f64> = d
+            .iter()
+            .enumerate()
+            .map(|(i, &x)| if (kd - i) % 2 == 1 { -x } else { x })
+            .collect();
+        // d(s) d(−s) is even; clear the rounding residue of its odd coefficients.
+        let mut den = suspmu::lti::poly_mul(&d, &dpara);
+        for (i, v) in den.iter_mut().enumerate() {
+            if i % 2 == 1 {
+                *v = 0.0;
+            }
+        }
+        let scale = d[kd].abs().powf(1.0 / kd as f64);
+        let mut num = vec![0.0; 2 * kd];
+        for (i, v) in num.iter_mut().enumerate() {
+            if (2 * kd - 1 - i) % 2 == 1 {
+                *v = rng.uniform_in(-3.0, 3.0) * scale.powi(i as i32 + 1);
+            }
+        }
+        let gh = TransferFunction::new(&num, &den).unwrap();
+        assert!(is_para_skew(&gh));
+        let gs = g_spectral_factor(&gh).unwrap();
+        assert_eq!(gs.order(), 2 * kd);
+        assert!(all_roots_lhp(&gs.den) && all_roots_lhp(&gs.num));
+        for &w in &dense {
+            let r = gs.eval(jw(w)).norm_sqr() * (1.0 + gh.eval(jw(w)).norm_sqr()) - 1.0;
+            assert!(r.abs() <= 1e-10, "para-skew trial {trial} at {w}: {r}");
+        }
+    }
     // Order 0.
     let gs = g_spectral_factor(&TransferFunction::constant(0.75)).unwrap();
     assert!((gs.eval(jw(1.0)).norm() - 0.8).abs() < 1e-15);
@@ -309,41 +343,78 @@ fn g_fit_of_an_odd_function_is_stable_and_accurate() {
         z.im
     };
     let g: Vec<f64> = omega.iter().map(|&w| truth(w)).collect();
-    let opts = GFitOptions::default();
-    let fit = fit_g(&omega, &g, None, &opts).unwrap();
-    assert!(
-        fit.order >= 1 && fit.order <= opts.max_order,
-        "{:?}",
-        fit.errors_by_order
-    );
-    assert!(all_roots_lhp(&fit.gh.den) && all_roots_lhp(&fit.gs.den) && all_roots_lhp(&fit.gs.num));
-    // The error reported is the error of the returned G_h.
-    let emax = omega
-        .iter()
-        .zip(&g)
-        .map(|(&w, &gi)| (fit.gh.eval(jw(w)) - c(0.0, gi)).norm() / (1.0 + gi * gi).sqrt())
-        .fold(0.0, f64::max);
-    assert!(
-        (emax - fit.max_error).abs() <= 1e-12,
-        "{emax} vs {}",
-        fit.max_error
-    );
-    assert!(
-        fit.met_tolerance,
-        "errors by order {:?}",
-        fit.errors_by_order
-    );
-    assert!(fit.max_error <= opts.tol);
-    for &w in &omega {
-        let r = fit.gs.eval(jw(w)).norm_sqr() * (1.0 + fit.gh.eval(jw(w)).norm_sqr()) - 1.0;
-        assert!(r.abs() <= 1e-10);
+    for method in [GMethod::ParaSkew, GMethod::Stable] {
+        let opts = GFitOptions {
+            method,
+            ..GFitOptions::default()
+        };
+        let fit = fit_g(&omega, &g, None, &opts).unwrap();
+        let k = fit.gh.order();
+        match method {
+            GMethod::Stable => {
+                assert!(k >= 1 && k <= opts.max_order);
+                assert_eq!(fit.order, k);
+                assert!(all_roots_lhp(&fit.gh.den));
+            }
+            GMethod::ParaSkew => {
+                assert!(is_para_skew(&fit.gh));
+                assert!(k >= 2 && k <= 2 * opts.max_order);
+                assert_eq!(fit.order, 3 * k / 2);
+                // Purely imaginary on the axis.
+                for &w in &omega {
+                    assert!(fit.gh.eval(jw(w)).re.abs() <= 1e-12 * fit.gh.eval(jw(w)).norm());
+                }
+            }
+        }
+        assert!(
+            all_roots_lhp(&fit.gs.den) && all_roots_lhp(&fit.gs.num),
+            "{method:?}"
+        );
+        // The error reported is the error of the returned G_h.
+        let emax = omega
+            .iter()
+            .zip(&g)
+            .map(|(&w, &gi)| (fit.gh.eval(jw(w)) - c(0.0, gi)).norm() / (1.0 + gi * gi).sqrt())
+            .fold(0.0, f64::max);
+        assert!(
+            (emax - fit.max_error).abs() <= 1e-12,
+            "{emax} vs {}",
+            fit.max_error
+        );
+        assert!(fit.met_tolerance, "{method:?}: {:?}", fit.errors_by_order);
+        assert!(fit.max_error <= opts.tol);
+        for &w in &omega {
+            let r = fit.gs.eval(jw(w)).norm_sqr() * (1.0 + fit.gh.eval(jw(w)).norm_sqr()) - 1.0;
+            assert!(r.abs() <= 1e-10);
+        }
+        // Zero data: order 0, G_h = 0, G_s = 1.
+        let zero = vec![0.0; omega.len()];
+        let f0 = fit_g(&omega, &zero, None, &opts).unwrap();
+        assert_eq!(f0.order, 0);
+        assert_eq!(f0.max_error, 0.0);
+        assert!((f0.gs.eval(jw(3.0)) - 1.0).norm() < 1e-15);
     }
-    // Zero data: order 0, G_h = 0, G_s = 1.
-    let zero = vec![0.0; omega.len()];
-    let f0 = fit_g(&omega, &zero, None, &opts).unwrap();
-    assert_eq!(f0.order, 0);
-    assert_eq!(f0.max_error, 0.0);
-    assert!((f0.gs.eval(jw(3.0)) - 1.0).norm() < 1e-15);
+}
+
+/// A bump-shaped g (imaginary part of a function with an equally large real part) is
+/// out of reach of a stable G_h but an exact odd rational function of ω for the
+/// para-skew form, which recovers it to rounding.
+#[test]
+fn para_skew_g_fit_recovers_an_odd_rational_function() {
+    let omega = logspace(0.1, 1e3, 100);
+    let g: Vec<f64> = omega
+        .iter()
+        .map(|&w| 3.0 * (w / 10.0) / (1.0 + (w / 10.0).powi(2)))
+        .collect();
+    let fit = fit_g(&omega, &g, None, &GFitOptions::default()).unwrap();
+    assert_eq!(fit.gh.order(), 2);
+    assert!(fit.max_error <= 1e-10, "{}", fit.max_error);
+    let stable = GFitOptions {
+        method: GMethod::Stable,
+        ..GFitOptions::default()
+    };
+    let fs = fit_g(&omega, &g, None, &stable).unwrap();
+    assert!(fs.max_error > 0.1, "{}", fs.max_error);
 }
 
 fn random_system(rng: &mut SplitMix64, n: usize, m: usize, p: usize) -> StateSpace {
@@ -694,12 +765,130 @@ fn random_walk_data_never_break_the_fits() {
         );
         assert!(f.max_log_error.is_finite());
         let g: Vec<f64> = mag.iter().map(|m| 0.1 * m.ln()).collect();
-        let gf = fit_g(&omega, &g, weight, &GFitOptions::default()).unwrap();
-        assert!(all_roots_lhp(&gf.gh.den), "trial {trial}");
-        assert!(
-            all_roots_lhp(&gf.gs.den) && all_roots_lhp(&gf.gs.num),
-            "trial {trial}"
-        );
-        assert!(gf.max_error.is_finite());
+        for method in [GMethod::ParaSkew, GMethod::Stable] {
+            let opts = GFitOptions {
+                method,
+                ..GFitOptions::default()
+            };
+            let gf = fit_g(&omega, &g, weight, &opts).unwrap();
+            if gf.gh.order() > 0 {
+                match method {
+                    GMethod::Stable => assert!(all_roots_lhp(&gf.gh.den), "trial {trial}"),
+                    GMethod::ParaSkew => {
+                        assert!(is_para_skew(&gf.gh), "trial {trial}");
+                        let sign = if gf.gh.den[gf.gh.den.len() - 1] > 0.0 {
+                            1.0
+                        } else {
+                            -1.0
+                        };
+                        let pos: Vec<f64> = gf.gh.den.iter().map(|x| x * sign).collect();
+                        assert!(even_spectral_factor(&pos).is_ok(), "trial {trial}");
+                    }
+                }
+            }
+            assert!(
+                all_roots_lhp(&gf.gs.den) && all_roots_lhp(&gf.gs.num),
+                "trial {trial}"
+            );
+            assert!(gf.max_error.is_finite());
+        }
+    }
+}
+
+/// D,G–K plant with para-skew G-scales: the closed loop is
+/// `U (D F_l(P, K) D⁻¹/β − Ĝ_h) Ĝ_s` with the all-pass `U = diag(d~/d)` on the real
+/// blocks' rows (`G_h = n/(d d~)`), a unitary factor on the axis that makes every part
+/// stable.
+#[test]
+fn para_skew_dg_scaled_plant_matches_frequency_domain_identity() {
+    let mut rng = SplitMix64::new(23);
+    let blocks = structure();
+    let (rows, cols) = (blocks.rows(), blocks.cols());
+    let (n_meas, n_ctrl) = (2, 1);
+    let p = random_system(&mut rng, 4, cols + n_ctrl, rows + n_meas);
+    let k = random_system(&mut rng, 2, n_meas, n_ctrl);
+    let ds = known_scalings();
+    let d = vec![
+        ds[2].clone(),
+        ds[1].clone(),
+        ds[3].clone(),
+        TransferFunction::constant(1.0),
+    ];
+    let omega = logspace(0.1, 1e3, 80);
+    let g0: Vec<f64> = omega
+        .iter()
+        .map(|&w| {
+            2.0 * (w / 5.0) / (1.0 + (w / 5.0).powi(2))
+                - 0.5 * (w / 80.0) / (1.0 + (w / 80.0).powi(4))
+        })
+        .collect();
+    let g1: Vec<f64> = omega
+        .iter()
+        .map(|&w| -0.7 * (w / 30.0) / (1.0 + (w / 30.0).powi(2)))
+        .collect();
+    let f0 = fit_g(&omega, &g0, None, &GFitOptions::default()).unwrap();
+    let f1 = fit_g(&omega, &g1, None, &GFitOptions::default()).unwrap();
+    assert!(is_para_skew(&f0.gh) && is_para_skew(&f1.gh));
+    let g = vec![
+        Some((f0.gh.clone(), f0.gs.clone())),
+        Some((f1.gh.clone(), f1.gs.clone())),
+        None,
+        None,
+    ];
+    let beta = 0.8;
+    let sp = scaled_plant(&p, n_meas, n_ctrl, &blocks, &d, Some(&g), beta).unwrap();
+    // Block 0: one channel, block 1: two channels, 3 deg d states each.
+    assert_eq!(sp.g_order, f0.order + 2 * f1.order);
+    assert_eq!(sp.sys.nstates(), p.nstates() + sp.d_order + sp.g_order);
+    // The Hurwitz factors d of the para-skew denominators, checked.
+    let factor = |gh: &TransferFunction| -> Vec<f64> {
+        let sign = if gh.den[gh.den.len() - 1] > 0.0 {
+            1.0
+        } else {
+            -1.0
+        };
+        let pos: Vec<f64> = gh.den.iter().map(|x| x * sign).collect();
+        let dd = even_spectral_factor(&pos).unwrap();
+        assert!(all_roots_lhp(&dd));
+        for &w in &[0.3, 3.0, 30.0, 300.0] {
+            let lhs = suspmu::lti::poly_eval(&dd, jw(w)) * suspmu::lti::poly_eval(&dd, jw(-w));
+            let rhs = suspmu::lti::poly_eval(&pos, jw(w));
+            assert!((lhs - rhs).norm() <= 1e-10 * rhs.norm());
+        }
+        dd
+    };
+    let dfac = [factor(&f0.gh), factor(&f1.gh)];
+    let cl = p.lft_lower(&k).unwrap();
+    let cldg = sp.sys.lft_lower(&k).unwrap();
+    let row_off = blocks.row_offsets();
+    let col_off = blocks.col_offsets();
+    for &w in &[0.05, 0.7, 3.0, 30.0, 250.0, 4000.0] {
+        let m = cl.freq_response(w).unwrap();
+        let mut dr = Vec::new();
+        let mut dc = Vec::new();
+        for (b, di) in blocks.blocks.iter().zip(&d) {
+            let v = di.eval(jw(w));
+            dr.extend(std::iter::repeat(v).take(b.outputs));
+            dc.extend(std::iter::repeat(1.0 / v).take(b.inputs));
+        }
+        let mut gh = CMatrix::zeros(rows, cols);
+        let mut gs = vec![c(1.0, 0.0); cols];
+        let mut u = vec![c(1.0, 0.0); rows];
+        for (i, gi) in g.iter().enumerate() {
+            if let Some((h, s)) = gi {
+                let dd = &dfac[i];
+                let ui = suspmu::lti::poly_eval(dd, jw(-w)) / suspmu::lti::poly_eval(dd, jw(w));
+                for j in 0..blocks.blocks[i].inputs {
+                    gh[(row_off[i] + j, col_off[i] + j)] = h.eval(jw(w));
+                    gs[col_off[i] + j] = s.eval(jw(w));
+                    u[row_off[i] + j] = ui;
+                }
+            }
+        }
+        let expect =
+            diag_c(&u) * ((diag_c(&dr) * m * diag_c(&dc) / c(beta, 0.0) - gh) * diag_c(&gs));
+        let got = cldg.freq_response(w).unwrap();
+        let e = rel_err(&got, &expect);
+        assert!(e <= 1e-9, "omega {w}: {e}");
     }
 }

@@ -986,10 +986,28 @@ pub fn fit_magnitude(
 // G-scales
 // ---------------------------------------------------------------------------------
 
+/// How [`fit_g`] represents `j g(ω)`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum GMethod {
+    /// Exact: `G_h = n/(d d~)` para-skew (`G_h(−s) = −G_h(s)`, purely imaginary on the
+    /// axis, poles mirrored), fitted as the odd real-rational `g(ω) = ω P(ω²)/Q(ω²)` with
+    /// `Q = |d|² > 0`; `G_s = d²/e`. The scaled plant then carries the all-pass
+    /// `U = d~/d` on the real block's rows, and `U G_h G_s = n/e` is stable, so the
+    /// K-step bounds `Γ(ω)` exactly for the fitted `g`. States per real channel: `3 deg d`.
+    #[default]
+    ParaSkew,
+    /// Approximate: a stable `G_h` with `G_h(jω) ≈ j g(ω)` (its real part on the axis
+    /// cannot vanish and counts as error); `G_s = d_h/e`. States per channel: `deg G_h`.
+    Stable,
+}
+
 /// Settings of [`fit_g`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct GFitOptions {
-    /// Highest order of `G_h` tried (default [`DEFAULT_MAX_ORDER`]).
+    /// Representation of the fit (default [`GMethod::ParaSkew`]).
+    pub method: GMethod,
+    /// Highest order tried: `deg G_h` for [`GMethod::Stable`], `deg d` (half the degree
+    /// of `G_h`) for [`GMethod::ParaSkew`] (default [`DEFAULT_MAX_ORDER`]).
     pub max_order: usize,
     /// Accept the lowest order whose weighted max of `|G_h(jω) − j g| / √(1 + g²)` is at
     /// most this (default [`DEFAULT_G_TOL`]).
@@ -1001,6 +1019,7 @@ pub struct GFitOptions {
 impl Default for GFitOptions {
     fn default() -> Self {
         Self {
+            method: GMethod::default(),
             max_order: DEFAULT_MAX_ORDER,
             tol: DEFAULT_G_TOL,
             rel_improvement: DEFAULT_REL_IMPROVEMENT,
@@ -1021,12 +1040,13 @@ impl GFitOptions {
 /// Result of [`fit_g`]: `G_h(jω) ≈ j g(ω)` and its spectral factor `G_s`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct GFit {
-    /// Stable, proper `G_h = n_h / d_h`.
+    /// [`GMethod::ParaSkew`]: `G_h = n/(d d~)` with `n` odd, `d` Hurwitz.
+    /// [`GMethod::Stable`]: stable, proper `G_h = n_h / d_h`.
     pub gh: TransferFunction,
-    /// Stable, minimum-phase `G_s = d_h / e` with `e~e = d_h~d_h + n_h~n_h`.
+    /// Stable, minimum-phase spectral factor with `|G_s|² (1 + |G_h|²) = 1` on the axis
+    /// ([`g_spectral_factor`]).
     pub gs: TransferFunction,
-    /// McMillan degree of `G_h` (and of `G_s`, which shares its denominator `e` with
-    /// `G_h G_s = n_h / e`): the states the pair adds per real channel.
+    /// States the pair adds per real channel in the scaled plant ([`g_states`]).
     pub order: usize,
     /// Weighted max of `|G_h(jωᵢ) − j gᵢ| / √(1 + gᵢ²)` of the chosen fit.
     pub max_error: f64,
@@ -1216,6 +1236,209 @@ fn g_sk_run(
     Some((num_asc, den_prev))
 }
 
+/// Para-skew G fit of order `k ≥ 1` in normalised frequency: `g(ν) ≈ ν P(ν²)/Q(ν²)`,
+/// `deg P ≤ k − 1`, `deg Q = k`, `Q(0) = 1`, `Q > 0` on `[0, ∞)`, by Sanathanan–Koerner
+/// iteration (positive real roots of `Q` reflected to the negative axis at every step,
+/// `P` re-solved for the final `Q`) inside Lawson reweighting. Returns ascending `P`,
+/// `Q` and the weighted max error `max cᵢ |νᵢ P/Q − gᵢ|`.
+fn g_para_skew(k: usize, nu: &[f64], g: &[f64], c: &[f64]) -> Option<(Vec<f64>, Vec<f64>, f64)> {
+    let n = nu.len();
+    let lo = nu.iter().copied().fold(f64::INFINITY, f64::min);
+    let hi = nu.iter().copied().fold(0.0, f64::max);
+    let x: Vec<f64> = nu.iter().map(|v| v * v).collect();
+    // Start: Q = Π (1 + x/x_j) with corners spread log-uniformly over the band.
+    let mut q: Vec<f64> = vec![1.0];
+    for j in 0..k {
+        let t = (j as f64 + 0.5) / k as f64;
+        let wj = (lo.ln() + t * (hi.ln() - lo.ln())).exp();
+        q = poly_mul_asc(&q, &[1.0, 1.0 / (wj * wj)]);
+    }
+    let eval = |p: &[f64], xi: f64| p.iter().rev().fold(0.0, |acc, &cf| acc * xi + cf);
+    let mut lambda = vec![1.0_f64; n];
+    let mut best: Option<(Vec<f64>, Vec<f64>, f64)> = None;
+    let mut since_best = 0;
+    for round in 0..LAWSON_ROUNDS {
+        let cw: Vec<f64> = c.iter().zip(&lambda).map(|(ci, l)| ci * l.sqrt()).collect();
+        let iters = if round == 0 { SK_ITERATIONS } else { 6 };
+        for _ in 0..iters {
+            let mut a = DMatrix::<f64>::zeros(n, 2 * k);
+            let mut b = DVector::<f64>::zeros(n);
+            for i in 0..n {
+                let wgt = cw[i] / eval(&q, x[i]).abs().max(1e-300);
+                let mut p = 1.0;
+                for j in 0..k {
+                    a[(i, j)] = wgt * nu[i] * p;
+                    a[(i, k + j)] = -wgt * g[i] * p * x[i];
+                    p *= x[i];
+                }
+                b[i] = wgt * g[i];
+            }
+            let z = scaled_lstsq(&a, &b)?;
+            let mut q_new = vec![1.0];
+            q_new.extend((0..k).map(|j| z[k + j]));
+            let q_new = positive_q(&q_new, k, lo, hi)?;
+            let change = q_new
+                .iter()
+                .zip(&q)
+                .map(|(u, v)| (u - v).abs() / (1.0 + v.abs()))
+                .fold(0.0, f64::max);
+            q = q_new;
+            if change < 1e-12 {
+                break;
+            }
+        }
+        // P for the final Q.
+        let mut a = DMatrix::<f64>::zeros(n, k);
+        let mut b = DVector::<f64>::zeros(n);
+        for i in 0..n {
+            let wgt = cw[i] / eval(&q, x[i]);
+            let mut p = 1.0;
+            for j in 0..k {
+                a[(i, j)] = wgt * nu[i] * p;
+                p *= x[i];
+            }
+            b[i] = cw[i] * g[i];
+        }
+        let pz = scaled_lstsq(&a, &b)?;
+        let p_asc: Vec<f64> = pz.iter().copied().collect();
+        let errs: Vec<f64> = (0..n)
+            .map(|i| c[i] * (nu[i] * eval(&p_asc, x[i]) / eval(&q, x[i]) - g[i]).abs())
+            .collect();
+        let err = errs.iter().copied().fold(0.0, f64::max);
+        if !err.is_finite() {
+            break;
+        }
+        match &best {
+            Some(bst) if err >= bst.2 * (1.0 - 1e-3) => {
+                if err < bst.2 {
+                    best = Some((p_asc, q.clone(), err));
+                }
+                since_best += 1;
+                if since_best >= 3 {
+                    break;
+                }
+            }
+            _ => {
+                best = Some((p_asc, q.clone(), err));
+                since_best = 0;
+            }
+        }
+        let mut sum = 0.0;
+        for (l, e) in lambda.iter_mut().zip(&errs) {
+            *l *= e;
+            sum += *l;
+        }
+        if !(sum > 0.0 && sum.is_finite()) {
+            break;
+        }
+        for l in lambda.iter_mut() {
+            *l = (*l * n as f64 / sum).max(1e-6);
+        }
+    }
+    best
+}
+
+fn poly_mul_asc(a: &[f64], b: &[f64]) -> Vec<f64> {
+    // Ascending and descending products have the same coefficient sequence.
+    poly_mul(a, b)
+}
+
+/// Makes an ascending `Q(x)` with `Q(0) = 1` positive on `x ≥ 0` and of degree `k`:
+/// its roots on the non-negative real axis are reflected to the negative axis (roots at
+/// zero moved to `−(10⁻³ lo)²`), a lost degree is restored by roots at `−(10³ hi)²`.
+fn positive_q(q_asc: &[f64], k: usize, lo: f64, hi: f64) -> Option<Vec<f64>> {
+    let desc: Vec<f64> = q_asc.iter().rev().copied().collect();
+    let mut roots = poly_roots(&desc).ok()?;
+    let small = (1e-3 * lo).powi(2);
+    for r in roots.iter_mut() {
+        if r.im.abs() <= 1e-12 * r.norm() && r.re >= -small {
+            *r = Complex64::new(-r.re.abs().max(small), 0.0);
+        } else if r.norm() < small {
+            *r = Complex64::new(-small, 0.0);
+        }
+    }
+    while roots.len() < k {
+        roots.push(Complex64::new(-(1e3 * hi).powi(2), 0.0));
+    }
+    // Q(x) = Π (1 − x/r), Q(0) = 1.
+    let mut acc = vec![Complex64::new(1.0, 0.0)];
+    for r in &roots {
+        let mut next = vec![Complex64::new(0.0, 0.0); acc.len() + 1];
+        for (i, &a) in acc.iter().enumerate() {
+            next[i] += a;
+            next[i + 1] -= a / r;
+        }
+        acc = next;
+    }
+    let out: Vec<f64> = acc.iter().map(|z| z.re).collect();
+    out.iter().all(|v| v.is_finite()).then_some(out)
+}
+
+/// `true` if `tf = n/m` is para-skew with `m` even and `n` odd (so `tf(−s) = −tf(s)` and
+/// `tf(jω)` is purely imaginary), of positive order. The coefficients of the other
+/// parity must be exactly zero, as [`fit_g`] builds them.
+pub fn is_para_skew(tf: &TransferFunction) -> bool {
+    let parity = |p: &[f64], odd: bool| {
+        let deg = p.len() - 1;
+        p.iter()
+            .enumerate()
+            .all(|(i, &c)| ((deg - i) % 2 == 1) == odd || c == 0.0)
+    };
+    tf.order() >= 2
+        && tf.order() % 2 == 0
+        && parity(&tf.den, false)
+        && tf.num.iter().any(|&c| c != 0.0)
+        && parity(&tf.num, true)
+}
+
+/// States a G pair `(G_h, G_s)` adds per real channel in the scaled plant: `deg G_h`
+/// for a stable `G_h`, `3 deg d` for a para-skew `G_h = n/(d d~)` (the all-pass
+/// `U = d~/d` on the row, `[G_s; U G_h G_s]` of degree `2 deg d` on the column).
+pub fn g_states(gh: &TransferFunction) -> usize {
+    if is_para_skew(gh) {
+        3 * gh.order() / 2
+    } else {
+        gh.order()
+    }
+}
+
+/// The Hurwitz factor `d` (descending) of an even polynomial `p(s) = d(s) d(−s)` that is
+/// positive on the imaginary axis.
+///
+/// # Errors
+/// [`FitError::InvalidTransferFunction`] if `p` has odd powers, is not positive on the
+/// axis or has a root on it; root-finding errors.
+pub fn even_spectral_factor(p: &[f64]) -> Result<Vec<f64>, FitError> {
+    let first = p
+        .iter()
+        .position(|&x| x != 0.0)
+        .ok_or(FitError::ZeroPolynomial)?;
+    let p = &p[first..];
+    let deg = p.len() - 1;
+    if deg % 2 == 1 || p.iter().skip(1).step_by(2).any(|&c| c != 0.0) {
+        return Err(FitError::InvalidTransferFunction(
+            "polynomial is not even".into(),
+        ));
+    }
+    let k = deg / 2;
+    let sign = if k % 2 == 0 { 1.0 } else { -1.0 };
+    if p[0] * sign <= 0.0 || p[deg] <= 0.0 {
+        return Err(FitError::InvalidTransferFunction(
+            "even polynomial is not positive on the imaginary axis".into(),
+        ));
+    }
+    let py: Vec<f64> = p.iter().step_by(2).copied().collect();
+    let yroots = poly_roots(&py)?;
+    let sroots: Vec<Complex64> = yroots.iter().map(|&y| -y.sqrt()).collect();
+    if sroots.len() != k || sroots.iter().any(|z| z.re >= 0.0) {
+        return Err(FitError::InvalidTransferFunction(
+            "even polynomial has a root on the imaginary axis".into(),
+        ));
+    }
+    let c = (p[0] * sign).sqrt();
+    Ok(poly_from_roots(&sroots).iter().map(|x| x * c).collect())
+}
+
 /// Rescales a normalised-frequency polynomial (ascending, in `ŝ = s / wc`) to
 /// descending coefficients in `s` multiplied by `wc^deg`.
 fn denormalize(p_asc: &[f64], deg: usize, wc: f64) -> Vec<f64> {
@@ -1265,7 +1488,25 @@ pub fn fit_g(
         if fits[k - 1].2 <= opts.tol {
             break;
         }
-        match g_sk(k, &data.nu, &target, &c) {
+        let fit = match opts.method {
+            GMethod::Stable => g_sk(k, &data.nu, &target, &c),
+            GMethod::ParaSkew => {
+                let gk: Vec<f64> = keep.iter().map(|&i| g[i]).collect();
+                g_para_skew(k, &data.nu, &gk, &c).map(|(p, q, e)| {
+                    // n(ŝ) = ŝ P(−ŝ²), m(ŝ) = Q(−ŝ²), ascending, degree 2k.
+                    let mut num = vec![0.0; 2 * k + 1];
+                    let mut den = vec![0.0; 2 * k + 1];
+                    for (j, &pj) in p.iter().enumerate() {
+                        num[2 * j + 1] = if j % 2 == 0 { pj } else { -pj };
+                    }
+                    for (j, &qj) in q.iter().enumerate() {
+                        den[2 * j] = if j % 2 == 0 { qj } else { -qj };
+                    }
+                    (num, den, e)
+                })
+            }
+        };
+        match fit {
             Some(f) => fits.push(f),
             None => {
                 let prev = fits[k - 1].clone();
@@ -1292,12 +1533,13 @@ pub fn fit_g(
         if k > 0 && !err.is_finite() {
             continue;
         }
-        let num = denormalize(num_asc, k, data.wc);
-        let den = denormalize(den_asc, k, data.wc);
+        let deg = den_asc.len() - 1;
+        let num = denormalize(num_asc, deg, data.wc);
+        let den = denormalize(den_asc, deg, data.wc);
         let Ok(gh) = TransferFunction::new(&num, &den) else {
             continue;
         };
-        if k > 0 && !is_hurwitz(&gh.den).unwrap_or(false) {
+        if k > 0 && !is_para_skew(&gh) && !is_hurwitz(&gh.den).unwrap_or(false) {
             continue;
         }
         if let Ok(gs) = g_spectral_factor(&gh) {
@@ -1315,7 +1557,7 @@ pub fn fit_g(
         emax = emax.max(c[idx] * (v - target[idx]).norm());
     }
     Ok(GFit {
-        order: gh.order(),
+        order: g_states(&gh),
         gh,
         gs,
         max_error: emax,
@@ -1375,9 +1617,10 @@ pub fn g_spectral_factor(gh: &TransferFunction) -> Result<TransferFunction, FitE
         return TransferFunction::new(&[1.0 / (1.0 + c * c).sqrt()], &[1.0])
             .map_err(|e| FitError::Numerical(e.to_string()));
     }
-    if !is_hurwitz(&gh.den)? {
+    let skew = is_para_skew(gh);
+    if !skew && !is_hurwitz(&gh.den)? {
         return Err(FitError::InvalidTransferFunction(
-            "G_h is not stable".into(),
+            "G_h is neither stable nor para-skew".into(),
         ));
     }
     // Normalise: den monic, frequency scale wc = |d(0)|^(1/k).
@@ -1417,14 +1660,24 @@ pub fn g_spectral_factor(gh: &TransferFunction) -> Result<TransferFunction, FitE
     if !is_hurwitz(&e)? {
         return Err(FitError::Numerical("spectral factor is not stable".into()));
     }
-    // Back to physical frequency: G_s = dn(ŝ)/e(ŝ) with ŝ = s/wc; multiply by wc^k.
+    // Numerator: dn itself for a stable G_h; for a para-skew G_h = n/(d d~) the
+    // minimum-phase d² (|d(jω)|⁴ = dn(jω)², dn = ± d d~ after normalisation).
+    let gs_num = if skew {
+        let sign = if dn[k] > 0.0 { 1.0 } else { -1.0 };
+        let pos: Vec<f64> = dn.iter().map(|x| x * sign).collect();
+        let d = even_spectral_factor(&pos)?;
+        poly_mul(&d, &d)
+    } else {
+        dn
+    };
+    // Back to physical frequency: G_s = num(ŝ)/e(ŝ) with ŝ = s/wc; multiply by wc^k.
     let unscale = |p: &[f64]| -> Vec<f64> {
         p.iter()
             .enumerate()
             .map(|(i, &c)| c * wc.powi(i as i32))
             .collect()
     };
-    TransferFunction::new(&unscale(&dn), &unscale(&e))
+    TransferFunction::new(&unscale(&gs_num), &unscale(&e))
         .map_err(|err| FitError::Numerical(err.to_string()))
 }
 

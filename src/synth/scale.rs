@@ -57,10 +57,11 @@
 //! frequency.
 
 use super::fit::{
-    fit_g, fit_magnitude, poly_roots, FitError, FitOptions, GFit, GFitOptions, MagnitudeFit,
+    even_spectral_factor, fit_g, fit_magnitude, is_para_skew, poly_roots, FitError, FitOptions,
+    GFit, GFitOptions, MagnitudeFit,
 };
 use crate::analysis::blocks::{BlockKind, BlockStructure};
-use crate::lti::{LtiError, StateSpace, TransferFunction};
+use crate::lti::{poly_mul, LtiError, StateSpace, TransferFunction};
 use nalgebra::DMatrix;
 use num_complex::Complex64;
 use rayon::prelude::*;
@@ -287,12 +288,15 @@ fn cascade(
     Ok(sys)
 }
 
-/// `[G_s; G_h G_s]` as one single-input, two-output system.
+/// Realizations of one real block's G pair: `[G_s; W]` for each of its columns (one
+/// input, two outputs) and, for a para-skew `G_h = n/(d d~)`, the all-pass `U = d~/d`
+/// for each of its rows. `W = G_h G_s` for a stable `G_h`; `W = U G_h G_s` for a
+/// para-skew one, computed as `X G_s` with the stable `X = U G_h = ± n/d²`.
 fn g_pair(
     gh: &TransferFunction,
     gs: &TransferFunction,
     block: usize,
-) -> Result<StateSpace, ScaleError> {
+) -> Result<(StateSpace, Option<StateSpace>), ScaleError> {
     if gh.num.len() > gh.den.len() {
         return Err(ScaleError::Improper {
             block,
@@ -305,34 +309,69 @@ fn g_pair(
             which: "G_s",
         });
     }
-    for (tf, which) in [(gh, "G_h"), (gs, "G_s")] {
-        if tf.order() > 0 && poly_roots(&tf.den)?.iter().any(|p| p.re >= 0.0) {
-            return Err(ScaleError::NotStable { block, which });
-        }
+    if gs.order() > 0 && poly_roots(&gs.den)?.iter().any(|p| p.re >= 0.0) {
+        return Err(ScaleError::NotStable {
+            block,
+            which: "G_s",
+        });
     }
-    // Shared denominator: G_s = d_h / e and G_h = n_h / d_h, so G_h G_s = n_h / e.
-    let monic = |p: &[f64]| -> Vec<f64> { p.iter().map(|x| x / p[0]).collect() };
-    let shared = gs.num.len() == gh.den.len() && {
+    let (x, u) = if is_para_skew(gh) {
+        // den = sign · d d~ with d Hurwitz; U G_h = (d~/d) · sign · n/(d d~) = sign · n/d².
+        let last = gh.den[gh.den.len() - 1];
+        let sign = if last > 0.0 { 1.0 } else { -1.0 };
+        let pos: Vec<f64> = gh.den.iter().map(|c| c * sign).collect();
+        let d = even_spectral_factor(&pos)?;
+        let deg = d.len() - 1;
+        let d_para: Vec<f64> = d
+            .iter()
+            .enumerate()
+            .map(|(i, &c)| if (deg - i) % 2 == 1 { -c } else { c })
+            .collect();
+        let u = cascade(&TransferFunction::new(&d_para, &d)?, block, "U")?;
+        let num: Vec<f64> = gh.num.iter().map(|c| c * sign).collect();
+        (TransferFunction::new(&num, &poly_mul(&d, &d))?, Some(u))
+    } else {
+        if gh.order() > 0 && poly_roots(&gh.den)?.iter().any(|p| p.re >= 0.0) {
+            return Err(ScaleError::NotStable {
+                block,
+                which: "G_h",
+            });
+        }
+        (gh.clone(), None)
+    };
+    Ok((column_pair(&x, gs, block)?, u))
+}
+
+/// `[G_s; X G_s]` as one single-input, two-output system (`X` stable and proper): one
+/// shared realization of degree `deg G_s` when `G_s = m/e` and `X = n/m` share `m`
+/// (as the fits return them), otherwise `G_s` and `X` in series.
+fn column_pair(
+    x: &TransferFunction,
+    gs: &TransferFunction,
+    block: usize,
+) -> Result<StateSpace, ScaleError> {
+    let monic = |p: &[f64]| -> Vec<f64> { p.iter().map(|v| v / p[0]).collect() };
+    let shared = gs.num.len() == x.den.len() && {
         let a = monic(&gs.num);
-        let b = monic(&gh.den);
+        let b = monic(&x.den);
         a.iter()
             .zip(&b)
-            .all(|(x, y)| (x - y).abs() <= 1e-12 * (1.0 + y.abs()))
+            .all(|(p, q)| (p - q).abs() <= 1e-9 * (p.abs() + q.abs()) + 1e-300)
     };
     if shared {
         let k = gs.order();
         let lead = gs.den[0];
-        let e: Vec<f64> = gs.den.iter().map(|x| x / lead).collect();
-        let scale_num = gs.num[0] / gh.den[0];
-        // G_s numerator, and n_h · (gs.num[0]/gh.den[0]) as the G_h G_s numerator.
-        let mut nh = vec![0.0; gs.den.len() - gh.num.len()];
-        nh.extend(gh.num.iter().map(|x| x * scale_num / lead));
-        let ds: Vec<f64> = gs.num.iter().map(|x| x / lead).collect();
+        let e: Vec<f64> = gs.den.iter().map(|v| v / lead).collect();
+        // X G_s = (n/m)(c m / e) = c n / e with c = gs.num[0] / x.den[0].
+        let c = gs.num[0] / x.den[0];
+        let mut w = vec![0.0; gs.den.len() - x.num.len()];
+        w.extend(x.num.iter().map(|v| v * c / lead));
+        let ds: Vec<f64> = gs.num.iter().map(|v| v / lead).collect();
         if k == 0 {
             return Ok(StateSpace::gain(DMatrix::from_row_slice(
                 2,
                 1,
-                &[ds[0], nh[0]],
+                &[ds[0], w[0]],
             )));
         }
         // Normalised frequency ŝ = s / wc with wc = |e(0)|^(1/k).
@@ -341,26 +380,25 @@ fn g_pair(
             let off = k + 1 - p.len();
             p.iter()
                 .enumerate()
-                .map(|(i, &c)| c / wc.powi((i + off) as i32))
+                .map(|(i, &cf)| cf / wc.powi((i + off) as i32))
                 .collect()
         };
         let en = norm(&e);
         let s1 = TransferFunction::new(&norm(&ds), &en)?.to_state_space();
-        let s2 = TransferFunction::new(&norm(&nh), &en)?.to_state_space();
-        let mut c = DMatrix::zeros(2, k);
-        c.row_mut(0).copy_from(&s1.c.row(0));
-        c.row_mut(1).copy_from(&s2.c.row(0));
+        let s2 = TransferFunction::new(&norm(&w), &en)?.to_state_space();
+        let mut cm = DMatrix::zeros(2, k);
+        cm.row_mut(0).copy_from(&s1.c.row(0));
+        cm.row_mut(1).copy_from(&s2.c.row(0));
         let d = DMatrix::from_row_slice(2, 1, &[s1.d[(0, 0)], s2.d[(0, 0)]]);
-        return Ok(StateSpace::new(s1.a * wc, s1.b * wc, c, d)?);
+        return Ok(StateSpace::new(s1.a * wc, s1.b * wc, cm, d)?);
     }
-    // General case: G_s, then [1; G_h] in series.
     let s = cascade(gs, block, "G_s")?;
-    let h = cascade(gh, block, "G_h")?;
+    let h = cascade(x, block, "G_h")?;
     let nh = h.nstates();
-    let mut c = DMatrix::zeros(2, nh);
-    c.row_mut(1).copy_from(&h.c.row(0));
+    let mut cm = DMatrix::zeros(2, nh);
+    cm.row_mut(1).copy_from(&h.c.row(0));
     let d = DMatrix::from_row_slice(2, 1, &[1.0, h.d[(0, 0)]]);
-    let one_h = StateSpace::new(h.a, h.b, c, d)?;
+    let one_h = StateSpace::new(h.a, h.b, cm, d)?;
     Ok(s.series(&one_h)?)
 }
 
@@ -416,30 +454,8 @@ pub fn scaled_plant(
             found: d.len(),
         });
     }
-    // Left and right D realizations.
-    let mut left = StateSpace::gain(DMatrix::zeros(0, 0));
-    let mut right = StateSpace::gain(DMatrix::zeros(0, 0));
-    let mut d_order = 0;
-    for (i, (blk, di)) in blocks.blocks.iter().zip(d).enumerate() {
-        if di.num.len() != di.den.len() || di.num[0] == 0.0 {
-            return Err(ScaleError::NotBiproper {
-                block: i,
-                num: di.num.len() - 1,
-                den: di.den.len() - 1,
-            });
-        }
-        let inv = TransferFunction::new(&di.den, &di.num)?;
-        let dl = cascade(di, i, "D")?;
-        let dr = cascade(&inv, i, "D^-1")?;
-        d_order += dl.nstates() * blk.outputs + dr.nstates() * blk.inputs;
-        left = left.append(&repeat(&dl, blk.outputs));
-        right = right.append(&repeat(&dr, blk.inputs));
-    }
-    let left = left.append(&identity(n_meas));
-    let right = right.append(&identity(n_ctrl));
-    let mut sys = right.series(p)?.series(&left)?;
-
-    let mut g_order = 0;
+    // G realizations per block: ([G_s; W] per column, all-pass U per row if para-skew).
+    let mut g_real: Vec<Option<(StateSpace, Option<StateSpace>)>> = vec![None; nb];
     if let Some(glist) = g {
         if !(beta.is_finite() && beta > 0.0) {
             return Err(ScaleError::BadBeta(beta));
@@ -451,32 +467,65 @@ pub fn scaled_plant(
                 found: glist.len(),
             });
         }
+        for (i, (blk, gi)) in blocks.blocks.iter().zip(glist).enumerate() {
+            if let Some((gh, gs)) = gi {
+                if blk.kind != BlockKind::Real {
+                    return Err(ScaleError::GOnNonReal {
+                        block: i,
+                        kind: blk.kind,
+                    });
+                }
+                g_real[i] = Some(g_pair(gh, gs, i)?);
+            }
+        }
+    }
+    // Left and right D realizations (the all-pass U joins D on a para-skew block's rows).
+    let mut left = StateSpace::gain(DMatrix::zeros(0, 0));
+    let mut right = StateSpace::gain(DMatrix::zeros(0, 0));
+    let mut d_order = 0;
+    let mut g_order = 0;
+    for (i, (blk, di)) in blocks.blocks.iter().zip(d).enumerate() {
+        if di.num.len() != di.den.len() || di.num[0] == 0.0 {
+            return Err(ScaleError::NotBiproper {
+                block: i,
+                num: di.num.len() - 1,
+                den: di.den.len() - 1,
+            });
+        }
+        let inv = TransferFunction::new(&di.den, &di.num)?;
+        let mut dl = cascade(di, i, "D")?;
+        let dr = cascade(&inv, i, "D^-1")?;
+        d_order += dl.nstates() * blk.outputs + dr.nstates() * blk.inputs;
+        if let Some((_, Some(u))) = &g_real[i] {
+            g_order += u.nstates() * blk.outputs;
+            dl = dl.series(u)?;
+        }
+        left = left.append(&repeat(&dl, blk.outputs));
+        right = right.append(&repeat(&dr, blk.inputs));
+    }
+    let left = left.append(&identity(n_meas));
+    let right = right.append(&identity(n_ctrl));
+    let mut sys = right.series(p)?.series(&left)?;
+
+    if g.is_some() {
         // z rows scaled by 1/β.
         for r in 0..rows {
             sys.c.row_mut(r).scale_mut(1.0 / beta);
             sys.d.row_mut(r).scale_mut(1.0 / beta);
         }
-        // Pre-filter [w | u] → [v | u | f]: v = Ĝ_s w, f = (G_h G_s) w on real channels.
+        // Pre-filter [w | u] → [v | u | f]: v = Ĝ_s w, f = W w on real channels.
         let row_off = blocks.row_offsets();
-        let col_off = blocks.col_offsets();
         let mut pre = StateSpace::gain(DMatrix::zeros(0, 0));
         let mut v_idx = Vec::with_capacity(cols);
         let mut f_idx = Vec::new();
         let mut f_rows = Vec::new();
         let mut nout = 0;
-        for (i, (blk, gi)) in blocks.blocks.iter().zip(glist).enumerate() {
-            match gi {
-                Some((gh, gs)) => {
-                    if blk.kind != BlockKind::Real {
-                        return Err(ScaleError::GOnNonReal {
-                            block: i,
-                            kind: blk.kind,
-                        });
-                    }
-                    let pair = g_pair(gh, gs, i)?;
+        for (i, blk) in blocks.blocks.iter().enumerate() {
+            match &g_real[i] {
+                Some((pair, _)) => {
                     for j in 0..blk.inputs {
                         g_order += pair.nstates();
-                        pre = pre.append(&pair);
+                        pre = pre.append(pair);
                         v_idx.push(nout);
                         f_idx.push(nout + 1);
                         f_rows.push(row_off[i] + j);
@@ -489,7 +538,6 @@ pub fn scaled_plant(
                     nout += blk.inputs;
                 }
             }
-            debug_assert_eq!(v_idx.len(), col_off[i] + blk.inputs);
         }
         pre = pre.append(&identity(n_ctrl));
         let mut out_order = v_idx;
