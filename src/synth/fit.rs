@@ -40,16 +40,28 @@
 //!    reproduces it).
 //!
 //! **G-scales.** For a real scalar block the mixed-μ upper bound supplies a real
-//! `g(ω)`; [`fit_g`] fits a stable real-rational `G_h(s)` with `G_h(jω) ≈ j g(ω)`
-//! (complex weighted least squares by Sanathanan–Koerner iteration, unstable poles
-//! reflected into the left half-plane at every step, numerator re-solved for the final
-//! denominator, Lawson reweighting toward the weighted minimax fit) and
-//! [`g_spectral_factor`] returns the stable minimum-phase `G_s` with
-//! `G_s~ G_s = (1 + G_h~ G_h)⁻¹`, so `|G_s(jω)|² (1 + |G_h(jω)|²) = 1` (Young 1996,
-//! "Controller design with real parametric uncertainty", Int. J. Control 65(3)).
-//! A stable real-rational `G_h` cannot be purely imaginary on the whole axis (that would
-//! make it odd in `s`, with mirrored poles), so `j g` is approximated on the fitted band
-//! only and the error measure counts the real part of `G_h(jω)` too.
+//! `g(ω)` (odd in ω), to be represented by a real-rational `G_h(s)` with
+//! `G_h(jω) ≈ j g(ω)` and the spectral factor `G_s` with `G_s~ G_s = (1 + G_h~ G_h)⁻¹`,
+//! so `|G_s(jω)|² (1 + |G_h(jω)|²) = 1` (Young 1996, "Controller design with real
+//! parametric uncertainty", Int. J. Control 65(3); [`g_spectral_factor`]). [`fit_g`]
+//! offers two forms ([`GMethod`]):
+//!
+//! * *Para-skew* (default, exact): `g(ω) ≈ ω P(ω²)/Q(ω²)` with `Q > 0`, a real-rational
+//!   odd function of ω, fitted by Sanathanan–Koerner iteration (positive real roots of
+//!   `Q` reflected, `P` re-solved for the final `Q`, Lawson reweighting). With
+//!   `Q(ω²) = |d(jω)|²` (`d` Hurwitz, spectral factor of `Q`) and `n(s) = s P(−s²)`,
+//!   `G_h = n/(d d~)` is purely imaginary on the axis (`G_h~ = −G_h`, its poles
+//!   mirrored) and `G_s = d²/e`, `e e~ = (d d~)² − n²`. `G_h` itself is not stable, but
+//!   with the all-pass `U = d~/d` both `U` and `U G_h G_s = n/e` are, so the scaled plant
+//!   of [`scale`](super::scale) realizes `U Γ` — the bound `Γ(ω)` exactly, for the
+//!   fitted `g`.
+//! * *Stable* (approximate): a stable `G_h(jω) ≈ j g(ω)` by complex weighted least
+//!   squares (Sanathanan–Koerner iteration, unstable poles reflected into the left
+//!   half-plane at every step, numerator re-solved for the final denominator, Lawson
+//!   reweighting), `G_s = d_h/e`. A stable real-rational `G_h` cannot be purely
+//!   imaginary on the whole axis (it would be odd in `s`, with mirrored poles), so its
+//!   real part on the axis counts as fit error and the bound is only approximate; it
+//!   adds fewer states (`deg G_h` per channel instead of `3 deg d`).
 //!
 //! References: C. K. Sanathanan & J. Koerner, "Transfer function synthesis as a ratio of
 //! two complex polynomials", IEEE TAC 8(1), 1963; C. L. Lawson, *Contributions to the
@@ -1450,12 +1462,17 @@ fn denormalize(p_asc: &[f64], deg: usize, wc: f64) -> Vec<f64> {
     out
 }
 
-/// Fits a stable real-rational `G_h(s)` with `G_h(jω) ≈ j g(ω)` and returns it with its
-/// spectral factor `G_s` (see the module documentation).
+/// Fits a real-rational `G_h(s)` with `G_h(jω) ≈ j g(ω)` in the form chosen by
+/// `opts.method` and returns it with its spectral factor `G_s` (see the module
+/// documentation).
 ///
 /// The error measure is `|G_h(jωᵢ) − j gᵢ| / √(1 + gᵢ²)`, the perturbation this error
 /// causes in the scaled matrix `Γ(ω)` relative to its size; weighted by `weight`
-/// (normalised to a maximum of one). Order 0 is `G_h = 0, G_s = 1`.
+/// (normalised to a maximum of one). The order is chosen as in [`fit_magnitude`]
+/// (lowest order meeting `tol`, else within `1 + rel_improvement` of the best); orders
+/// count `deg G_h` ([`GMethod::Stable`]) or `deg d` ([`GMethod::ParaSkew`]). Order 0 is
+/// `G_h = 0, G_s = 1`. A fit that fails its certificate (stability, factorization)
+/// falls back to the next lower order.
 ///
 /// # Errors
 /// [`FitError`] for mismatched lengths, non-positive frequencies, non-finite `g`, bad
@@ -1590,13 +1607,16 @@ fn poly_add(a: &[f64], b: &[f64]) -> Vec<f64> {
 /// The stable, minimum-phase spectral factor of `1 + G_h~ G_h`, inverted:
 ///
 /// ```text
-///   G_s = d / e,    e(s) e(−s) = d(s) d(−s) + n(s) n(−s),    G_h = n / d,
+///   G_h = n / m,    e(s) e(−s) = m(s) m(−s) + n(s) n(−s),
+///   G_s = m / e          (G_h stable),
+///   G_s = d² / e         (G_h para-skew, m = ± d d~ with d Hurwitz),
 /// ```
 ///
 /// so `G_s~ G_s = (1 + G_h~ G_h)⁻¹` and `|G_s(jω)|² (1 + |G_h(jω)|²) = 1`.
 ///
-/// Assumptions: `G_h` proper and stable (then `e` has the degree of `d` and all its
-/// roots strictly in the left half-plane, since `|d(jω)|² + |n(jω)|² > 0`).
+/// Assumptions: `G_h` proper, and stable or para-skew ([`is_para_skew`]); then `e` has
+/// the degree of `m` and all its roots strictly in the left half-plane, since
+/// `|m(jω)|² + |n(jω)|² > 0`.
 ///
 /// Method: `q(s) = d d~ + n n~` is even; its roots in `y = s²` give `s = −√y` (the
 /// left-half-plane root of each pair), `e = √(d₀² + n₀²) Π (s − sᵣ)` with `d₀, n₀` the
@@ -1605,8 +1625,8 @@ fn poly_add(a: &[f64], b: &[f64]) -> Vec<f64> {
 /// `|e(0)/e₀|^{1/k}` internally.
 ///
 /// # Errors
-/// [`FitError::InvalidTransferFunction`] for an improper or unstable `G_h`,
-/// [`FitError::RootsNotConverged`] if root finding fails.
+/// [`FitError::InvalidTransferFunction`] for an improper `G_h`, or one that is neither
+/// stable nor para-skew, [`FitError::RootsNotConverged`] if root finding fails.
 pub fn g_spectral_factor(gh: &TransferFunction) -> Result<TransferFunction, FitError> {
     let k = gh.order();
     if gh.num.len() > gh.den.len() {

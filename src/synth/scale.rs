@@ -15,13 +15,17 @@
 //! **D,G–K** (`g = Some(..)`, one optional pair `(G_h, G_s)` per real block):
 //!
 //! ```text
-//!   F_l(P_DG, K) = (D_rows F_l(P, K) D_cols⁻¹ / β − Ĝ_h) Ĝ_s,
+//!   F_l(P_DG, K) = Û (D_rows F_l(P, K) D_cols⁻¹ / β − Ĝ_h) Ĝ_s,
 //! ```
 //!
 //! where `Ĝ_h` (rows × columns of `M = F_l(P, K)`) carries `G_h,ᵢ I_k` at the position of
-//! real block `i` (its output rows × its input columns) and zeros elsewhere, and the
-//! right factor `Ĝ_s` (columns × columns) is diagonal with `G_s,ᵢ I_k` on the real blocks'
-//! columns and one elsewhere.
+//! real block `i` (its output rows × its input columns) and zeros elsewhere, the right
+//! factor `Ĝ_s` (columns × columns) is diagonal with `G_s,ᵢ I_k` on the real blocks'
+//! columns and one elsewhere, and `Û` (rows × rows) is diagonal with the all-pass
+//! `Uᵢ = dᵢ~/dᵢ` on the rows of a real block whose `G_h,ᵢ = n/(d d~)` is para-skew
+//! (the exact form of [`fit_g`](super::fit::fit_g)) and one elsewhere. `|Uᵢ(jω)| = 1`,
+//! so `‖F_l(P_DG, K)(jω)‖` is `σ̄` of the bracket; `Uᵢ` makes `Uᵢ G_h,ᵢ G_s,ᵢ = n/e`
+//! stable although `G_h,ᵢ` is not. For a stable `G_h,ᵢ`, `Uᵢ = 1`.
 //!
 //! *Why this placement.* The mixed upper bound (Fan, Tits & Doyle 1991; Young 1996) at
 //! one frequency is: `μ(M) ≤ β` if there are `D > 0` commuting with Δ and a Hermitian `G`
@@ -33,27 +37,31 @@
 //! `L = β² D_c^½ S (Γ*Γ − I) S D_c^½`, `S = (I + g²)^½`, is checked in `tests/fit.rs`.
 //! Sign convention: `+j(G M − M* G*)` in the LMI gives `− j g` in `Γ`.
 //!
-//! Replacing `j g` by a stable `G_h(jω)` and `(I + g²)^−½` by `G_s(jω)` with
+//! Replacing `j g` by a real-rational `G_h(jω)` and `(I + g²)^−½` by `G_s(jω)` with
 //! `|G_s|²(1 + |G_h|²) = 1` gives the dynamic version whose H∞ norm is the synthesis
 //! bound (Young 1996). The μ-Tools routine `gmsfbtch` (P. M. Young, 1997) forms
 //! `D P D⁻¹ G_s − β G_h G_s` the same way, after converting the symmetric bound
 //! `σ̄((I + G²)^−¼ (D M D⁻¹/β − j G)(I + G²)^−¼) ≤ 1` of the analysis step by
 //! `D ← (I + G²)^−¼ D` (see [`young_to_gamma_form`]). The bound is exact only when
-//! `Re G_h(jω) = 0`; a stable real-rational `G_h` can approach the purely imaginary `j g`
-//! on the fitted band only, so the D,G–K step must re-analyse the closed loop with the
-//! true mixed bound.
+//! `Re G_h(jω) = 0`: with the para-skew form it is (so `‖F_l(P_DG, K)‖∞ < 1` certifies
+//! `μ < β` at every frequency, for the fitted D and g); a stable `G_h` approaches the
+//! purely imaginary `j g` on the fitted band only. Either way the D,G–K step re-analyses
+//! the closed loop with the true mixed bound.
 //!
 //! *States.* A biproper `dᵢ` of order `kᵢ` adds `kᵢ` states per scaled row and per
 //! scaled column (`D` and `D⁻¹`): `d_order = Σ kᵢ (outputsᵢ + inputsᵢ)` (the "D-scale
-//! order" of the paper's tables). When `G_s = d_h / e` and `G_h = n_h / d_h` (as
-//! [`fit_g`](super::fit::fit_g) returns them), `[G_s; G_h G_s] = [d_h; n_h] / e` shares
-//! one realization of order `deg e` per real channel: `g_order = Σ deg e · k`. Otherwise
-//! the two are realized in series (`deg G_s + deg G_h` per channel).
+//! order" of the paper's tables). For the G-scales (`g_order`), per real channel:
+//! a stable `G_h = n_h/m` with `G_s = m/e` (as [`fit_g`](super::fit::fit_g) returns
+//! them) shares one realization `[G_s; G_h G_s] = [m; n_h]/e` of order `deg e`; a
+//! para-skew `G_h = n/(d d~)` with `G_s = d²/e` adds `U = d~/d` (`deg d`) on the row and
+//! `[G_s; U G_h G_s] = [d²; ± n]/e` (`2 deg d`) on the column, `3 deg d` in all
+//! ([`g_states`](super::fit::g_states)). Pairs that do not share a denominator are
+//! realized in series (more states, counted as they are).
 //!
 //! *Realizations.* `d` and `d⁻¹` are realized as cascades of first- and second-order
 //! sections (poles and zeros paired by natural frequency, each section
 //! `A = [[0, ωₙ], [−ωₙ, −b₁]]`), which stays well scaled when the corner frequencies
-//! span decades; `[G_s; G_h G_s]` in controllable canonical form in a normalised
+//! span decades; the column pairs in controllable canonical form in a normalised
 //! frequency.
 
 use super::fit::{
@@ -420,7 +428,9 @@ fn identity(n: usize) -> StateSpace {
 /// * `d`: one biproper, stable, minimum-phase scalar scaling per block (normally the last
 ///   block's is the constant 1).
 /// * `g`: `None` for D–K (then `beta` is not used). `Some(list)` for D,G–K, with one entry
-///   per block: `Some((G_h, G_s))` on a real block, `None` for `G = 0`.
+///   per block: `Some((G_h, G_s))` on a real block, `None` for `G = 0`. `G_h` is stable,
+///   or para-skew ([`is_para_skew`]) with the all-pass `U` then added on the block's rows;
+///   `G_s` is stable (as [`fit_g`] returns them).
 /// * `beta`: the fixed level `β` of the D,G–K step.
 ///
 /// # Errors
