@@ -11,9 +11,10 @@ use suspmu::analysis::blocks::{Block, BlockStructure};
 use suspmu::lti::{logspace, CMatrix, StateSpace, TransferFunction};
 use suspmu::rng::SplitMix64;
 use suspmu::synth::fit::{
-    fit_g, fit_magnitude, g_spectral_factor, poly_roots, FitError, FitOptions, GFitOptions,
+    even_spectral_factor, fit_g, fit_magnitude, g_spectral_factor, is_para_skew, poly_roots,
+    FitError, FitOptions, GFitOptions, GMethod,
 };
-use suspmu::synth::scale::{scaled_plant, ScaleError};
+use suspmu::synth::scale::{fit_block_scalings, scaled_plant, ScaleError};
 
 fn jw(w: f64) -> Complex64 {
     Complex64::new(0.0, w)
@@ -181,7 +182,42 @@ fn noisy_and_kinky_data_always_give_stable_minimum_phase_fits() {
         assert!(all_roots_lhp(&fit.tf.den), "trial {trial}: poles");
         assert_eq!(fit.tf.num.len(), fit.tf.den.len());
         assert!(fit.errors_by_order.len() > fit.order);
+        // The order rule: the lowest order meeting tol, else the lowest order within
+        // (1 + rel_improvement) of the best order's error.
+        let opts = FitOptions::default();
+        let errs = &fit.errors_by_order;
+        if fit.met_tolerance {
+            assert!(errs[fit.order] <= opts.tol * (1.0 + 1e-9));
+            assert!(errs[..fit.order].iter().all(|&e| e > opts.tol));
+        } else {
+            let best = errs.iter().copied().fold(f64::INFINITY, f64::min);
+            let bound = best * (1.0 + opts.rel_improvement);
+            assert!(errs[fit.order] <= bound);
+            assert!(errs[..fit.order].iter().all(|&e| e > bound));
+        }
     }
+}
+
+#[test]
+fn zero_weight_points_do_not_influence_the_fit() {
+    let omega = logspace(0.1, 1e4, 100);
+    let d = &known_scalings()[2];
+    let mut mag: Vec<f64> = omega.iter().map(|&w| d.eval(jw(w)).norm()).collect();
+    let mut weight = vec![1.0; omega.len()];
+    for i in [10, 50, 51, 90] {
+        mag[i] *= 1e3;
+        weight[i] = 0.0;
+    }
+    let opts = FitOptions {
+        tol: 0.01,
+        ..FitOptions::default()
+    };
+    let fit = fit_magnitude(&omega, &mag, Some(&weight), &opts).unwrap();
+    assert_eq!(fit.order, 2);
+    assert!(fit.max_log_error <= 1e-3);
+    // The fit follows the true magnitude, not the corrupted samples, where they were.
+    let e50 = (fit.tf.eval(jw(omega[50])).norm() / d.eval(jw(omega[50])).norm()).log10();
+    assert!(e50.abs() <= 1e-3);
 }
 
 #[test]
@@ -258,6 +294,39 @@ fn spectral_factor_identity_on_a_dense_grid() {
             assert!(r.abs() <= 1e-10, "trial {trial} at {w}: {r}");
         }
     }
+    // Para-skew G_h = n/(d d~), n odd: G_s = d²/e is stable and minimum phase too.
+    for trial in 0..8 {
+        let kd = 1 + trial % 4;
+        let d = random_stable_tf(&mut rng, kd, false).den;
+        let dpara: Vec<f64> = d
+            .iter()
+            .enumerate()
+            .map(|(i, &x)| if (kd - i) % 2 == 1 { -x } else { x })
+            .collect();
+        // d(s) d(−s) is even; clear the rounding residue of its odd coefficients.
+        let mut den = suspmu::lti::poly_mul(&d, &dpara);
+        for (i, v) in den.iter_mut().enumerate() {
+            if i % 2 == 1 {
+                *v = 0.0;
+            }
+        }
+        let scale = d[kd].abs().powf(1.0 / kd as f64);
+        let mut num = vec![0.0; 2 * kd];
+        for (i, v) in num.iter_mut().enumerate() {
+            if (2 * kd - 1 - i) % 2 == 1 {
+                *v = rng.uniform_in(-3.0, 3.0) * scale.powi(i as i32 + 1);
+            }
+        }
+        let gh = TransferFunction::new(&num, &den).unwrap();
+        assert!(is_para_skew(&gh));
+        let gs = g_spectral_factor(&gh).unwrap();
+        assert_eq!(gs.order(), 2 * kd);
+        assert!(all_roots_lhp(&gs.den) && all_roots_lhp(&gs.num));
+        for &w in &dense {
+            let r = gs.eval(jw(w)).norm_sqr() * (1.0 + gh.eval(jw(w)).norm_sqr()) - 1.0;
+            assert!(r.abs() <= 1e-10, "para-skew trial {trial} at {w}: {r}");
+        }
+    }
     // Order 0.
     let gs = g_spectral_factor(&TransferFunction::constant(0.75)).unwrap();
     assert!((gs.eval(jw(1.0)).norm() - 0.8).abs() < 1e-15);
@@ -274,41 +343,78 @@ fn g_fit_of_an_odd_function_is_stable_and_accurate() {
         z.im
     };
     let g: Vec<f64> = omega.iter().map(|&w| truth(w)).collect();
-    let opts = GFitOptions::default();
-    let fit = fit_g(&omega, &g, None, &opts).unwrap();
-    assert!(
-        fit.order >= 1 && fit.order <= opts.max_order,
-        "{:?}",
-        fit.errors_by_order
-    );
-    assert!(all_roots_lhp(&fit.gh.den) && all_roots_lhp(&fit.gs.den) && all_roots_lhp(&fit.gs.num));
-    // The error reported is the error of the returned G_h.
-    let emax = omega
-        .iter()
-        .zip(&g)
-        .map(|(&w, &gi)| (fit.gh.eval(jw(w)) - c(0.0, gi)).norm() / (1.0 + gi * gi).sqrt())
-        .fold(0.0, f64::max);
-    assert!(
-        (emax - fit.max_error).abs() <= 1e-12,
-        "{emax} vs {}",
-        fit.max_error
-    );
-    assert!(
-        fit.met_tolerance,
-        "errors by order {:?}",
-        fit.errors_by_order
-    );
-    assert!(fit.max_error <= opts.tol);
-    for &w in &omega {
-        let r = fit.gs.eval(jw(w)).norm_sqr() * (1.0 + fit.gh.eval(jw(w)).norm_sqr()) - 1.0;
-        assert!(r.abs() <= 1e-10);
+    for method in [GMethod::ParaSkew, GMethod::Stable] {
+        let opts = GFitOptions {
+            method,
+            ..GFitOptions::default()
+        };
+        let fit = fit_g(&omega, &g, None, &opts).unwrap();
+        let k = fit.gh.order();
+        match method {
+            GMethod::Stable => {
+                assert!(k >= 1 && k <= opts.max_order);
+                assert_eq!(fit.order, k);
+                assert!(all_roots_lhp(&fit.gh.den));
+            }
+            GMethod::ParaSkew => {
+                assert!(is_para_skew(&fit.gh));
+                assert!(k >= 2 && k <= 2 * opts.max_order);
+                assert_eq!(fit.order, 3 * k / 2);
+                // Purely imaginary on the axis.
+                for &w in &omega {
+                    assert!(fit.gh.eval(jw(w)).re.abs() <= 1e-12 * fit.gh.eval(jw(w)).norm());
+                }
+            }
+        }
+        assert!(
+            all_roots_lhp(&fit.gs.den) && all_roots_lhp(&fit.gs.num),
+            "{method:?}"
+        );
+        // The error reported is the error of the returned G_h.
+        let emax = omega
+            .iter()
+            .zip(&g)
+            .map(|(&w, &gi)| (fit.gh.eval(jw(w)) - c(0.0, gi)).norm() / (1.0 + gi * gi).sqrt())
+            .fold(0.0, f64::max);
+        assert!(
+            (emax - fit.max_error).abs() <= 1e-12,
+            "{emax} vs {}",
+            fit.max_error
+        );
+        assert!(fit.met_tolerance, "{method:?}: {:?}", fit.errors_by_order);
+        assert!(fit.max_error <= opts.tol);
+        for &w in &omega {
+            let r = fit.gs.eval(jw(w)).norm_sqr() * (1.0 + fit.gh.eval(jw(w)).norm_sqr()) - 1.0;
+            assert!(r.abs() <= 1e-10);
+        }
+        // Zero data: order 0, G_h = 0, G_s = 1.
+        let zero = vec![0.0; omega.len()];
+        let f0 = fit_g(&omega, &zero, None, &opts).unwrap();
+        assert_eq!(f0.order, 0);
+        assert_eq!(f0.max_error, 0.0);
+        assert!((f0.gs.eval(jw(3.0)) - 1.0).norm() < 1e-15);
     }
-    // Zero data: order 0, G_h = 0, G_s = 1.
-    let zero = vec![0.0; omega.len()];
-    let f0 = fit_g(&omega, &zero, None, &opts).unwrap();
-    assert_eq!(f0.order, 0);
-    assert_eq!(f0.max_error, 0.0);
-    assert!((f0.gs.eval(jw(3.0)) - 1.0).norm() < 1e-15);
+}
+
+/// A bump-shaped g (imaginary part of a function with an equally large real part) is
+/// out of reach of a stable G_h but an exact odd rational function of ω for the
+/// para-skew form, which recovers it to rounding.
+#[test]
+fn para_skew_g_fit_recovers_an_odd_rational_function() {
+    let omega = logspace(0.1, 1e3, 100);
+    let g: Vec<f64> = omega
+        .iter()
+        .map(|&w| 3.0 * (w / 10.0) / (1.0 + (w / 10.0).powi(2)))
+        .collect();
+    let fit = fit_g(&omega, &g, None, &GFitOptions::default()).unwrap();
+    assert_eq!(fit.gh.order(), 2);
+    assert!(fit.max_error <= 1e-10, "{}", fit.max_error);
+    let stable = GFitOptions {
+        method: GMethod::Stable,
+        ..GFitOptions::default()
+    };
+    let fs = fit_g(&omega, &g, None, &stable).unwrap();
+    assert!(fs.max_error > 0.1, "{}", fs.max_error);
 }
 
 fn random_system(rng: &mut SplitMix64, n: usize, m: usize, p: usize) -> StateSpace {
@@ -498,4 +604,291 @@ fn scaled_plant_rejects_bad_scalings() {
         scaled_plant(&p, 1, 1, &blocks, &ok, Some(&g), 0.0),
         Err(ScaleError::BadBeta(_))
     ));
+}
+
+#[test]
+fn block_scalings_are_normalised_by_the_last_block_and_fitted() {
+    let omega = logspace(0.1, 1e4, 100);
+    let blocks = structure();
+    let ds = known_scalings();
+    // A common positive factor c(ω) on every block: it must cancel.
+    let common: Vec<f64> = omega.iter().map(|&w| 2.0 + (w / 7.0).sin()).collect();
+    let d_data: Vec<Vec<f64>> = (0..4)
+        .map(|i| {
+            omega
+                .iter()
+                .zip(&common)
+                .map(|(&w, cw)| {
+                    let v = if i < 3 {
+                        ds[i + 1].eval(jw(w)).norm()
+                    } else {
+                        1.0
+                    };
+                    v * cw
+                })
+                .collect()
+        })
+        .collect();
+    let g0: Vec<f64> = omega.iter().map(|&w| 0.01 * w / (1.0 + w / 1e5)).collect();
+    let g_data = vec![Some(g0), None, None, None];
+    let d_opts = FitOptions {
+        tol: 0.01,
+        ..FitOptions::default()
+    };
+    let fits = fit_block_scalings(
+        &omega,
+        &blocks,
+        &d_data,
+        Some(&g_data),
+        None,
+        &d_opts,
+        &GFitOptions::default(),
+    )
+    .unwrap();
+    let orders: Vec<usize> = fits.d.iter().map(|d| d.order()).collect();
+    assert_eq!(orders, vec![1, 2, 3, 0]);
+    assert_eq!(fits.d[3], TransferFunction::constant(1.0));
+    assert!(fits.d_fits[3].is_none());
+    assert!(fits.d_fits[..3]
+        .iter()
+        .all(|f| f.as_ref().unwrap().max_log_error <= 1e-3));
+    // Orders 1, 2, 3 on blocks with 2, 4 and 3 scaled channels.
+    assert_eq!(fits.d_order(&blocks), 2 + 2 * 4 + 3 * 3);
+    let g = fits.g.as_ref().unwrap();
+    assert!(g[0].is_some() && g[1..].iter().all(Option::is_none));
+    let gfit = fits.g_fits[0].as_ref().unwrap();
+    assert!(gfit.met_tolerance && gfit.order >= 1);
+
+    let mut rng = SplitMix64::new(17);
+    let p = random_system(&mut rng, 4, blocks.cols() + 1, blocks.rows() + 1);
+    let sp = scaled_plant(&p, 1, 1, &blocks, &fits.d, Some(g), 1.3).unwrap();
+    assert_eq!(sp.d_order, fits.d_order(&blocks));
+    assert_eq!(sp.g_order, gfit.order);
+    assert_eq!(sp.sys.nstates(), 4 + sp.d_order + sp.g_order);
+
+    // G data on a complex block is refused.
+    let bad = vec![None, None, Some(vec![0.0; omega.len()]), None];
+    assert!(matches!(
+        fit_block_scalings(
+            &omega,
+            &blocks,
+            &d_data,
+            Some(&bad),
+            None,
+            &d_opts,
+            &GFitOptions::default()
+        ),
+        Err(ScaleError::GOnNonReal { block: 2, .. })
+    ));
+}
+
+/// The documented equivalence behind the placement of `G_s` (a right factor): with
+/// `L = M* D_r M + j(G M − M* Gᵀ) − β² D_c` (the mixed upper-bound LMI, `G` on the real
+/// blocks placed columns × rows), `d̂ = √d` and `g̃ = G / (d β)`,
+/// `L = β² D̂_c S (Γ*Γ − I) S D̂_c` with `Γ = (D̂_r M D̂_c⁻¹/β − j Ĝ) S⁻¹`,
+/// `S = (I + g̃²)^½` on the columns. So `L ≤ 0` exactly when `σ̄(Γ) ≤ 1`.
+#[test]
+fn lmi_and_gamma_forms_of_the_mixed_bound_agree() {
+    let blocks = structure();
+    let (rows, cols) = (blocks.rows(), blocks.cols());
+    let (ro, co) = (blocks.row_offsets(), blocks.col_offsets());
+    let mut rng = SplitMix64::new(31);
+    for _ in 0..5 {
+        let m = CMatrix::from_fn(rows, cols, |_, _| c(rng.normal(), rng.normal()));
+        let d: Vec<f64> = (0..4).map(|_| rng.uniform_in(0.2, 5.0)).collect();
+        let gl = [rng.normal(), rng.normal()];
+        let beta = rng.uniform_in(0.5, 3.0);
+        let mut dr = Vec::new();
+        let mut dc = Vec::new();
+        for (b, di) in blocks.blocks.iter().zip(&d) {
+            dr.extend(std::iter::repeat(c(*di, 0.0)).take(b.outputs));
+            dc.extend(std::iter::repeat(c(*di, 0.0)).take(b.inputs));
+        }
+        let mut g_cr = CMatrix::zeros(cols, rows);
+        let mut g_hat = CMatrix::zeros(rows, cols);
+        let mut s = vec![c(1.0, 0.0); cols];
+        for i in 0..2 {
+            let gt = gl[i] / (d[i] * beta);
+            for j in 0..blocks.blocks[i].inputs {
+                g_cr[(co[i] + j, ro[i] + j)] = c(gl[i], 0.0);
+                g_hat[(ro[i] + j, co[i] + j)] = c(gt, 0.0);
+                s[co[i] + j] = c((1.0 + gt * gt).sqrt(), 0.0);
+            }
+        }
+        let mh = m.adjoint();
+        let jc = c(0.0, 1.0);
+        let lmi = &mh * diag_c(&dr) * &m + (&g_cr * &m - &mh * g_cr.transpose()) * jc
+            - diag_c(&dc) * c(beta * beta, 0.0);
+        let sq = |v: &[Complex64]| v.iter().map(|x| x.sqrt()).collect::<Vec<_>>();
+        let inv = |v: &[Complex64]| v.iter().map(|x| 1.0 / x).collect::<Vec<_>>();
+        let dr_h = sq(&dr);
+        let dc_h = sq(&dc);
+        let gamma = (diag_c(&dr_h) * &m * diag_c(&inv(&dc_h)) / c(beta, 0.0) - &g_hat * jc)
+            * diag_c(&inv(&s));
+        let rebuilt = diag_c(&dc_h)
+            * diag_c(&s)
+            * (gamma.adjoint() * &gamma - CMatrix::identity(cols, cols))
+            * diag_c(&s)
+            * diag_c(&dc_h)
+            * c(beta * beta, 0.0);
+        assert!(
+            rel_err(&rebuilt, &lmi) <= 1e-13,
+            "{}",
+            rel_err(&rebuilt, &lmi)
+        );
+    }
+}
+
+/// Wild data (log-magnitude random walks spanning tens of decades, random weights, few
+/// or many points): the fits never fail and stay stable and minimum phase.
+#[test]
+fn random_walk_data_never_break_the_fits() {
+    let mut rng = SplitMix64::new(3);
+    for trial in 0..12 {
+        let n = 5 + (trial * 37) % 196;
+        let omega = logspace(0.1, 1e4, n);
+        let step = [0.05, 0.3, 1.0, 3.0][trial % 4];
+        let mut y = 5.0 * rng.normal();
+        let mag: Vec<f64> = (0..n)
+            .map(|_| {
+                y += step * rng.normal();
+                y.exp()
+            })
+            .collect();
+        let w: Vec<f64> = (0..n).map(|_| rng.uniform()).collect();
+        let weight = if trial % 2 == 0 { Some(&w[..]) } else { None };
+        let f = fit_magnitude(&omega, &mag, weight, &FitOptions::default()).unwrap();
+        assert_eq!(f.tf.num.len(), f.tf.den.len());
+        assert!(
+            all_roots_lhp(&f.tf.num) && all_roots_lhp(&f.tf.den),
+            "trial {trial}"
+        );
+        assert!(f.max_log_error.is_finite());
+        let g: Vec<f64> = mag.iter().map(|m| 0.1 * m.ln()).collect();
+        for method in [GMethod::ParaSkew, GMethod::Stable] {
+            let opts = GFitOptions {
+                method,
+                ..GFitOptions::default()
+            };
+            let gf = fit_g(&omega, &g, weight, &opts).unwrap();
+            if gf.gh.order() > 0 {
+                match method {
+                    GMethod::Stable => assert!(all_roots_lhp(&gf.gh.den), "trial {trial}"),
+                    GMethod::ParaSkew => {
+                        assert!(is_para_skew(&gf.gh), "trial {trial}");
+                        let sign = if gf.gh.den[gf.gh.den.len() - 1] > 0.0 {
+                            1.0
+                        } else {
+                            -1.0
+                        };
+                        let pos: Vec<f64> = gf.gh.den.iter().map(|x| x * sign).collect();
+                        assert!(even_spectral_factor(&pos).is_ok(), "trial {trial}");
+                    }
+                }
+            }
+            assert!(
+                all_roots_lhp(&gf.gs.den) && all_roots_lhp(&gf.gs.num),
+                "trial {trial}"
+            );
+            assert!(gf.max_error.is_finite());
+        }
+    }
+}
+
+/// D,G–K plant with para-skew G-scales: the closed loop is
+/// `U (D F_l(P, K) D⁻¹/β − Ĝ_h) Ĝ_s` with the all-pass `U = diag(d~/d)` on the real
+/// blocks' rows (`G_h = n/(d d~)`), a unitary factor on the axis that makes every part
+/// stable.
+#[test]
+fn para_skew_dg_scaled_plant_matches_frequency_domain_identity() {
+    let mut rng = SplitMix64::new(23);
+    let blocks = structure();
+    let (rows, cols) = (blocks.rows(), blocks.cols());
+    let (n_meas, n_ctrl) = (2, 1);
+    let p = random_system(&mut rng, 4, cols + n_ctrl, rows + n_meas);
+    let k = random_system(&mut rng, 2, n_meas, n_ctrl);
+    let ds = known_scalings();
+    let d = vec![
+        ds[2].clone(),
+        ds[1].clone(),
+        ds[3].clone(),
+        TransferFunction::constant(1.0),
+    ];
+    let omega = logspace(0.1, 1e3, 80);
+    let g0: Vec<f64> = omega
+        .iter()
+        .map(|&w| {
+            2.0 * (w / 5.0) / (1.0 + (w / 5.0).powi(2))
+                - 0.5 * (w / 80.0) / (1.0 + (w / 80.0).powi(4))
+        })
+        .collect();
+    let g1: Vec<f64> = omega
+        .iter()
+        .map(|&w| -0.7 * (w / 30.0) / (1.0 + (w / 30.0).powi(2)))
+        .collect();
+    let f0 = fit_g(&omega, &g0, None, &GFitOptions::default()).unwrap();
+    let f1 = fit_g(&omega, &g1, None, &GFitOptions::default()).unwrap();
+    assert!(is_para_skew(&f0.gh) && is_para_skew(&f1.gh));
+    let g = vec![
+        Some((f0.gh.clone(), f0.gs.clone())),
+        Some((f1.gh.clone(), f1.gs.clone())),
+        None,
+        None,
+    ];
+    let beta = 0.8;
+    let sp = scaled_plant(&p, n_meas, n_ctrl, &blocks, &d, Some(&g), beta).unwrap();
+    // Block 0: one channel, block 1: two channels, 3 deg d states each.
+    assert_eq!(sp.g_order, f0.order + 2 * f1.order);
+    assert_eq!(sp.sys.nstates(), p.nstates() + sp.d_order + sp.g_order);
+    // The Hurwitz factors d of the para-skew denominators, checked.
+    let factor = |gh: &TransferFunction| -> Vec<f64> {
+        let sign = if gh.den[gh.den.len() - 1] > 0.0 {
+            1.0
+        } else {
+            -1.0
+        };
+        let pos: Vec<f64> = gh.den.iter().map(|x| x * sign).collect();
+        let dd = even_spectral_factor(&pos).unwrap();
+        assert!(all_roots_lhp(&dd));
+        for &w in &[0.3, 3.0, 30.0, 300.0] {
+            let lhs = suspmu::lti::poly_eval(&dd, jw(w)) * suspmu::lti::poly_eval(&dd, jw(-w));
+            let rhs = suspmu::lti::poly_eval(&pos, jw(w));
+            assert!((lhs - rhs).norm() <= 1e-10 * rhs.norm());
+        }
+        dd
+    };
+    let dfac = [factor(&f0.gh), factor(&f1.gh)];
+    let cl = p.lft_lower(&k).unwrap();
+    let cldg = sp.sys.lft_lower(&k).unwrap();
+    let row_off = blocks.row_offsets();
+    let col_off = blocks.col_offsets();
+    for &w in &[0.05, 0.7, 3.0, 30.0, 250.0, 4000.0] {
+        let m = cl.freq_response(w).unwrap();
+        let mut dr = Vec::new();
+        let mut dc = Vec::new();
+        for (b, di) in blocks.blocks.iter().zip(&d) {
+            let v = di.eval(jw(w));
+            dr.extend(std::iter::repeat(v).take(b.outputs));
+            dc.extend(std::iter::repeat(1.0 / v).take(b.inputs));
+        }
+        let mut gh = CMatrix::zeros(rows, cols);
+        let mut gs = vec![c(1.0, 0.0); cols];
+        let mut u = vec![c(1.0, 0.0); rows];
+        for (i, gi) in g.iter().enumerate() {
+            if let Some((h, s)) = gi {
+                let dd = &dfac[i];
+                let ui = suspmu::lti::poly_eval(dd, jw(-w)) / suspmu::lti::poly_eval(dd, jw(w));
+                for j in 0..blocks.blocks[i].inputs {
+                    gh[(row_off[i] + j, col_off[i] + j)] = h.eval(jw(w));
+                    gs[col_off[i] + j] = s.eval(jw(w));
+                    u[row_off[i] + j] = ui;
+                }
+            }
+        }
+        let expect =
+            diag_c(&u) * ((diag_c(&dr) * m * diag_c(&dc) / c(beta, 0.0) - gh) * diag_c(&gs));
+        let got = cldg.freq_response(w).unwrap();
+        let e = rel_err(&got, &expect);
+        assert!(e <= 1e-9, "omega {w}: {e}");
+    }
 }

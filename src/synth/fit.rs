@@ -22,28 +22,46 @@
 //!
 //! Method, per order `k` (frequencies normalised by `ω_c = √(ω_min ω_max)`):
 //!
-//! 1. *Linear start* (Sanathanan & Koerner 1963, applied to `|d|²` as in the
-//!    magnitude-fitting step of the μ-Tools D–K iteration, Balas et al. 1991): fit
-//!    `|d(jω)|² ≈ A(ω²)/B(ω²)` by iteratively reweighted linear least squares on
-//!    `(A − m² B)/(m² B_prev)`, then spectrally factor: the roots `xᵣ` of `A` and `B` in
-//!    `x = ω² = −s²` give `s = −√(−xᵣ)`, the left-half-plane root of each pair
-//!    (`polynomial roots` by the eigenvalues of a balanced companion matrix with a Newton
+//! 1. *Linear start* (Sanathanan & Koerner 1963): fit `|d(jω)|² ≈ A(ω²)/B(ω²)` by
+//!    iteratively reweighted linear least squares on `(A − m² B)/(m² B_prev)` (fitting
+//!    the squared magnitude as a rational function of `ω²`, as magnitude fits for
+//!    D-scales do, Balas et al. 1991), then spectrally factor: the roots `xᵣ` of `A` and
+//!    `B` in `x = ω² = −s²` give `s = −√(−xᵣ)`, the left-half-plane root of each pair
+//!    (polynomial roots by the eigenvalues of a balanced companion matrix with a Newton
 //!    polish, [`poly_roots`]). Roots of `A` or `B` on the positive real `x` axis (a
 //!    positivity failure) are moved to the negative axis.
 //! 2. *Continuation start*: the order `k − 1` fit with one more (nearly cancelling)
 //!    pole–zero pair placed at its worst frequency.
-//! 3. From each start: Levenberg–Marquardt on the log-magnitude residual in the
+//! 3. From each start, Levenberg–Marquardt on the weighted log-magnitude residual in the
 //!    parameters `ln a1, ln a0, ln b1, ln b0, ln a, ln b, κ` (the stable factored form
-//!    above), then Lawson's iteratively reweighted least squares (Lawson 1961) toward the
-//!    weighted minimax solution; the iterate with the smallest `E_k` is kept.
+//!    above); from the better result, Lawson's iteratively reweighted least squares
+//!    (Lawson 1961) toward the weighted minimax solution. The iterate with the smallest
+//!    `E_k` is kept, and never one worse than order `k − 1` (an exactly cancelling pair
+//!    reproduces it).
 //!
 //! **G-scales.** For a real scalar block the mixed-μ upper bound supplies a real
-//! `g(ω)`; [`fit_g`] fits a stable real-rational `G_h(s)` with `G_h(jω) ≈ j g(ω)`
-//! (complex weighted least squares by Sanathanan–Koerner iteration, unstable poles
-//! reflected into the left half-plane at every step, numerator re-solved for the final
-//! denominator) and [`g_spectral_factor`] returns the stable minimum-phase `G_s` with
-//! `G_s~ G_s = (1 + G_h~ G_h)⁻¹`, so `|G_s(jω)|² (1 + |G_h(jω)|²) = 1` (Young 1996,
-//! "Controller design with real parametric uncertainty", Int. J. Control 65(3)).
+//! `g(ω)` (odd in ω), to be represented by a real-rational `G_h(s)` with
+//! `G_h(jω) ≈ j g(ω)` and the spectral factor `G_s` with `G_s~ G_s = (1 + G_h~ G_h)⁻¹`,
+//! so `|G_s(jω)|² (1 + |G_h(jω)|²) = 1` (Young 1996, "Controller design with real
+//! parametric uncertainty", Int. J. Control 65(3); [`g_spectral_factor`]). [`fit_g`]
+//! offers two forms ([`GMethod`]):
+//!
+//! * *Para-skew* (default, exact): `g(ω) ≈ ω P(ω²)/Q(ω²)` with `Q > 0`, a real-rational
+//!   odd function of ω, fitted by Sanathanan–Koerner iteration (positive real roots of
+//!   `Q` reflected, `P` re-solved for the final `Q`, Lawson reweighting). With
+//!   `Q(ω²) = |d(jω)|²` (`d` Hurwitz, spectral factor of `Q`) and `n(s) = s P(−s²)`,
+//!   `G_h = n/(d d~)` is purely imaginary on the axis (`G_h~ = −G_h`, its poles
+//!   mirrored) and `G_s = d²/e`, `e e~ = (d d~)² − n²`. `G_h` itself is not stable, but
+//!   with the all-pass `U = d~/d` both `U` and `U G_h G_s = n/e` are, so the scaled plant
+//!   of [`scale`](super::scale) realizes `U Γ` — the bound `Γ(ω)` exactly, for the
+//!   fitted `g`.
+//! * *Stable* (approximate): a stable `G_h(jω) ≈ j g(ω)` by complex weighted least
+//!   squares (Sanathanan–Koerner iteration, unstable poles reflected into the left
+//!   half-plane at every step, numerator re-solved for the final denominator, Lawson
+//!   reweighting), `G_s = d_h/e`. A stable real-rational `G_h` cannot be purely
+//!   imaginary on the whole axis (it would be odd in `s`, with mirrored poles), so its
+//!   real part on the axis counts as fit error and the bound is only approximate; it
+//!   adds fewer states (`deg G_h` per channel instead of `3 deg d`).
 //!
 //! References: C. K. Sanathanan & J. Koerner, "Transfer function synthesis as a ratio of
 //! two complex polynomials", IEEE TAC 8(1), 1963; C. L. Lawson, *Contributions to the
@@ -53,7 +71,7 @@
 //! "Factorization of the covariance generating function of a pure moving average
 //! process", SIAM J. Numer. Anal. 6(1), 1969 (Newton refinement of spectral factors).
 
-use crate::lti::{poly_eval, poly_mul, TransferFunction};
+use crate::lti::{poly_mul, TransferFunction};
 use nalgebra::{DMatrix, DVector};
 use num_complex::Complex64;
 
@@ -213,7 +231,8 @@ pub struct MagnitudeFit {
     pub max_log_error: f64,
     /// `√(Σ ŵᵢ eᵢ² / Σ ŵᵢ)` with `eᵢ` the log10 errors.
     pub rms_log_error: f64,
-    /// Whether `max_log_error ≤ tol`; `false` means the fallback rule chose the order.
+    /// Whether `max_log_error ≤ tol`; `false` means the fallback rule chose the order
+    /// (or a higher order failed its stability certificate and a lower one is returned).
     pub met_tolerance: bool,
     /// Weighted max log10 error of the best fit found at each order `0..=max_order`
     /// (orders above the chosen one may be absent when the search stopped early).
@@ -337,6 +356,9 @@ pub fn poly_roots(p: &[f64]) -> Result<Vec<Complex64>, FitError> {
     }
     for i in 1..n {
         comp[(i, i - 1)] = 1.0;
+    }
+    if !comp.iter().all(|v| v.is_finite()) {
+        return Err(FitError::RootsNotConverged { degree: n });
     }
     nalgebra::linalg::balancing::balance_parlett_reinsch(&mut comp);
     let schur = nalgebra::linalg::Schur::try_new(comp, f64::EPSILON, 1000 * n)
@@ -680,7 +702,7 @@ fn group_roots(roots: &[Complex64]) -> (Vec<(f64, f64)>, Option<f64>) {
             reals.push(z.re.min(-1e-6 * mag).min(-tiny));
         }
     }
-    reals.sort_by(|a, b| a.partial_cmp(b).expect("finite roots"));
+    reals.sort_by(f64::total_cmp);
     let mut lin = None;
     let mut it = reals.chunks(2);
     for ch in &mut it {
@@ -801,6 +823,9 @@ fn sk_start(k: usize, d: &Data, y: &[f64]) -> Option<Vec<f64>> {
 
 /// Least squares `min ‖A z − b‖` with column equilibration and a truncated SVD.
 fn scaled_lstsq(a: &DMatrix<f64>, b: &DVector<f64>) -> Option<DVector<f64>> {
+    if !(a.iter().all(|v| v.is_finite()) && b.iter().all(|v| v.is_finite())) {
+        return None;
+    }
     let nc = a.ncols();
     let scales: Vec<f64> = (0..nc)
         .map(|j| {
@@ -816,7 +841,7 @@ fn scaled_lstsq(a: &DMatrix<f64>, b: &DVector<f64>) -> Option<DVector<f64>> {
     for (j, s) in scales.iter().enumerate() {
         a2.column_mut(j).scale_mut(*s);
     }
-    let svd = a2.svd(true, true);
+    let svd = a2.try_svd(true, true, f64::EPSILON, 1000 * (nc + 1))?;
     let smax = svd.singular_values.iter().copied().fold(0.0, f64::max);
     let z = svd.solve(b, 1e-13 * smax).ok()?;
     let out = DVector::from_fn(nc, |j, _| z[j] * scales[j]);
@@ -827,14 +852,15 @@ fn scaled_lstsq(a: &DMatrix<f64>, b: &DVector<f64>) -> Option<DVector<f64>> {
     }
 }
 
-/// Order `k` start from the order `k − 1` parameters: one more nearly cancelling
-/// pole–zero pair at the normalised frequency `nu_w`.
-fn continuation_start(prev: &[f64], k: usize, nu_w: f64, span: f64) -> Vec<f64> {
+/// Order `k` start from the order `k − 1` parameters: one more pole–zero pair at the
+/// normalised frequency `nu_w`, split by the factor `e^{2 split}` (`split = 0`: an exact
+/// cancellation, the order `k − 1` function itself).
+fn continuation_start(prev: &[f64], k: usize, nu_w: f64, split: f64, span: f64) -> Vec<f64> {
     let lw = nu_w.ln();
     let mut theta = prev.to_vec();
     if k % 2 == 1 {
-        theta.push(lw + 0.02);
-        theta.push(lw - 0.02);
+        theta.push(lw + split);
+        theta.push(lw - split);
     } else {
         // Previous order was odd: merge its linear factors with a new real root at nu_w.
         let gd = theta
@@ -844,7 +870,7 @@ fn continuation_start(prev: &[f64], k: usize, nu_w: f64, span: f64) -> Vec<f64> 
             .pop()
             .expect("odd order has a linear numerator factor");
         let (an, ad) = (gn.exp(), gd.exp());
-        let (bn, bd) = (nu_w * 1.02, nu_w / 1.02);
+        let (bn, bd) = (nu_w * split.exp(), nu_w / split.exp());
         theta.push((an + bn).ln());
         theta.push((an * bn).ln());
         theta.push((ad + bd).ln());
@@ -922,16 +948,10 @@ pub fn fit_magnitude(
             .max_by(|&a, &b| {
                 (r[a] * data.w[a])
                     .abs()
-                    .partial_cmp(&(r[b] * data.w[b]).abs())
-                    .expect("finite residuals")
+                    .total_cmp(&(r[b] * data.w[b]).abs())
             })
             .expect("at least one point");
-        let mut starts = vec![continuation_start(
-            prev,
-            k,
-            data.nu[worst],
-            log_span(&data.nu),
-        )];
+        let mut starts = vec![continuation_start(prev, k, data.nu[worst], 0.02, log_span(&data.nu))];
         if let Some(t) = sk_start(k, &data, &y) {
             starts.push(t);
         }
@@ -950,7 +970,7 @@ pub fn fit_magnitude(
         // Never worse than the lower order (a cancelling pair reproduces it).
         if best.1 > fits[k - 1].1 {
             best = (
-                continuation_start(prev, k, data.nu[worst], log_span(&data.nu)),
+                continuation_start(prev, k, data.nu[worst], 0.0, log_span(&data.nu)),
                 fits[k - 1].1,
             );
         }
@@ -967,12 +987,21 @@ pub fn fit_magnitude(
             false,
         ),
     };
-    let tf = theta_to_tf(&fits[order].0, order, data.wc)?;
-    if !(is_hurwitz(&tf.num)? && is_hurwitz(&tf.den)?) {
-        return Err(FitError::Numerical(
-            "fitted D-scale lost stability or minimum phase in rounding".into(),
-        ));
+    // Certify stability and minimum phase of the polynomials actually returned; should
+    // rounding push a root onto the axis (only conceivable for extremely lightly damped
+    // factors), fall back to the next lower order and report the tolerance as not met.
+    let mut chosen = None;
+    for k in (0..=order).rev() {
+        let tf = theta_to_tf(&fits[k].0, k, data.wc)?;
+        let ok = k == 0
+            || (is_hurwitz(&tf.num).unwrap_or(false) && is_hurwitz(&tf.den).unwrap_or(false));
+        if ok {
+            chosen = Some((k, tf));
+            break;
+        }
     }
+    let (order, tf) = chosen.expect("order 0 is a positive constant");
+    let met = met && errs[order] <= tol_ln;
     // Report errors of the transfer function itself, at the kept frequencies.
     let mut emax: f64 = 0.0;
     let (mut s2, mut sw) = (0.0, 0.0);
@@ -1001,10 +1030,28 @@ pub fn fit_magnitude(
 // G-scales
 // ---------------------------------------------------------------------------------
 
+/// How [`fit_g`] represents `j g(ω)`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum GMethod {
+    /// Exact: `G_h = n/(d d~)` para-skew (`G_h(−s) = −G_h(s)`, purely imaginary on the
+    /// axis, poles mirrored), fitted as the odd real-rational `g(ω) = ω P(ω²)/Q(ω²)` with
+    /// `Q = |d|² > 0`; `G_s = d²/e`. The scaled plant then carries the all-pass
+    /// `U = d~/d` on the real block's rows, and `U G_h G_s = n/e` is stable, so the
+    /// K-step bounds `Γ(ω)` exactly for the fitted `g`. States per real channel: `3 deg d`.
+    #[default]
+    ParaSkew,
+    /// Approximate: a stable `G_h` with `G_h(jω) ≈ j g(ω)` (its real part on the axis
+    /// cannot vanish and counts as error); `G_s = d_h/e`. States per channel: `deg G_h`.
+    Stable,
+}
+
 /// Settings of [`fit_g`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct GFitOptions {
-    /// Highest order of `G_h` tried (default [`DEFAULT_MAX_ORDER`]).
+    /// Representation of the fit (default [`GMethod::ParaSkew`]).
+    pub method: GMethod,
+    /// Highest order tried: `deg G_h` for [`GMethod::Stable`], `deg d` (half the degree
+    /// of `G_h`) for [`GMethod::ParaSkew`] (default [`DEFAULT_MAX_ORDER`]).
     pub max_order: usize,
     /// Accept the lowest order whose weighted max of `|G_h(jω) − j g| / √(1 + g²)` is at
     /// most this (default [`DEFAULT_G_TOL`]).
@@ -1016,6 +1063,7 @@ pub struct GFitOptions {
 impl Default for GFitOptions {
     fn default() -> Self {
         Self {
+            method: GMethod::default(),
             max_order: DEFAULT_MAX_ORDER,
             tol: DEFAULT_G_TOL,
             rel_improvement: DEFAULT_REL_IMPROVEMENT,
@@ -1036,12 +1084,13 @@ impl GFitOptions {
 /// Result of [`fit_g`]: `G_h(jω) ≈ j g(ω)` and its spectral factor `G_s`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct GFit {
-    /// Stable, proper `G_h = n_h / d_h`.
+    /// [`GMethod::ParaSkew`]: `G_h = n/(d d~)` with `n` odd, `d` Hurwitz.
+    /// [`GMethod::Stable`]: stable, proper `G_h = n_h / d_h`.
     pub gh: TransferFunction,
-    /// Stable, minimum-phase `G_s = d_h / e` with `e~e = d_h~d_h + n_h~n_h`.
+    /// Stable, minimum-phase spectral factor with `|G_s|² (1 + |G_h|²) = 1` on the axis
+    /// ([`g_spectral_factor`]).
     pub gs: TransferFunction,
-    /// McMillan degree of `G_h` (and of `G_s`, which shares its denominator `e` with
-    /// `G_h G_s = n_h / e`): the states the pair adds per real channel.
+    /// States the pair adds per real channel in the scaled plant ([`g_states`]).
     pub order: usize,
     /// Weighted max of `|G_h(jωᵢ) − j gᵢ| / √(1 + gᵢ²)` of the chosen fit.
     pub max_error: f64,
@@ -1231,6 +1280,209 @@ fn g_sk_run(
     Some((num_asc, den_prev))
 }
 
+/// Para-skew G fit of order `k ≥ 1` in normalised frequency: `g(ν) ≈ ν P(ν²)/Q(ν²)`,
+/// `deg P ≤ k − 1`, `deg Q = k`, `Q(0) = 1`, `Q > 0` on `[0, ∞)`, by Sanathanan–Koerner
+/// iteration (positive real roots of `Q` reflected to the negative axis at every step,
+/// `P` re-solved for the final `Q`) inside Lawson reweighting. Returns ascending `P`,
+/// `Q` and the weighted max error `max cᵢ |νᵢ P/Q − gᵢ|`.
+fn g_para_skew(k: usize, nu: &[f64], g: &[f64], c: &[f64]) -> Option<(Vec<f64>, Vec<f64>, f64)> {
+    let n = nu.len();
+    let lo = nu.iter().copied().fold(f64::INFINITY, f64::min);
+    let hi = nu.iter().copied().fold(0.0, f64::max);
+    let x: Vec<f64> = nu.iter().map(|v| v * v).collect();
+    // Start: Q = Π (1 + x/x_j) with corners spread log-uniformly over the band.
+    let mut q: Vec<f64> = vec![1.0];
+    for j in 0..k {
+        let t = (j as f64 + 0.5) / k as f64;
+        let wj = (lo.ln() + t * (hi.ln() - lo.ln())).exp();
+        q = poly_mul_asc(&q, &[1.0, 1.0 / (wj * wj)]);
+    }
+    let eval = |p: &[f64], xi: f64| p.iter().rev().fold(0.0, |acc, &cf| acc * xi + cf);
+    let mut lambda = vec![1.0_f64; n];
+    let mut best: Option<(Vec<f64>, Vec<f64>, f64)> = None;
+    let mut since_best = 0;
+    for round in 0..LAWSON_ROUNDS {
+        let cw: Vec<f64> = c.iter().zip(&lambda).map(|(ci, l)| ci * l.sqrt()).collect();
+        let iters = if round == 0 { SK_ITERATIONS } else { 6 };
+        for _ in 0..iters {
+            let mut a = DMatrix::<f64>::zeros(n, 2 * k);
+            let mut b = DVector::<f64>::zeros(n);
+            for i in 0..n {
+                let wgt = cw[i] / eval(&q, x[i]).abs().max(1e-300);
+                let mut p = 1.0;
+                for j in 0..k {
+                    a[(i, j)] = wgt * nu[i] * p;
+                    a[(i, k + j)] = -wgt * g[i] * p * x[i];
+                    p *= x[i];
+                }
+                b[i] = wgt * g[i];
+            }
+            let z = scaled_lstsq(&a, &b)?;
+            let mut q_new = vec![1.0];
+            q_new.extend((0..k).map(|j| z[k + j]));
+            let q_new = positive_q(&q_new, k, lo, hi)?;
+            let change = q_new
+                .iter()
+                .zip(&q)
+                .map(|(u, v)| (u - v).abs() / (1.0 + v.abs()))
+                .fold(0.0, f64::max);
+            q = q_new;
+            if change < 1e-12 {
+                break;
+            }
+        }
+        // P for the final Q.
+        let mut a = DMatrix::<f64>::zeros(n, k);
+        let mut b = DVector::<f64>::zeros(n);
+        for i in 0..n {
+            let wgt = cw[i] / eval(&q, x[i]);
+            let mut p = 1.0;
+            for j in 0..k {
+                a[(i, j)] = wgt * nu[i] * p;
+                p *= x[i];
+            }
+            b[i] = cw[i] * g[i];
+        }
+        let pz = scaled_lstsq(&a, &b)?;
+        let p_asc: Vec<f64> = pz.iter().copied().collect();
+        let errs: Vec<f64> = (0..n)
+            .map(|i| c[i] * (nu[i] * eval(&p_asc, x[i]) / eval(&q, x[i]) - g[i]).abs())
+            .collect();
+        let err = errs.iter().copied().fold(0.0, f64::max);
+        if !err.is_finite() {
+            break;
+        }
+        match &best {
+            Some(bst) if err >= bst.2 * (1.0 - 1e-3) => {
+                if err < bst.2 {
+                    best = Some((p_asc, q.clone(), err));
+                }
+                since_best += 1;
+                if since_best >= 3 {
+                    break;
+                }
+            }
+            _ => {
+                best = Some((p_asc, q.clone(), err));
+                since_best = 0;
+            }
+        }
+        let mut sum = 0.0;
+        for (l, e) in lambda.iter_mut().zip(&errs) {
+            *l *= e;
+            sum += *l;
+        }
+        if !(sum > 0.0 && sum.is_finite()) {
+            break;
+        }
+        for l in lambda.iter_mut() {
+            *l = (*l * n as f64 / sum).max(1e-6);
+        }
+    }
+    best
+}
+
+fn poly_mul_asc(a: &[f64], b: &[f64]) -> Vec<f64> {
+    // Ascending and descending products have the same coefficient sequence.
+    poly_mul(a, b)
+}
+
+/// Makes an ascending `Q(x)` with `Q(0) = 1` positive on `x ≥ 0` and of degree `k`:
+/// its roots on the non-negative real axis are reflected to the negative axis (roots at
+/// zero moved to `−(10⁻³ lo)²`), a lost degree is restored by roots at `−(10³ hi)²`.
+fn positive_q(q_asc: &[f64], k: usize, lo: f64, hi: f64) -> Option<Vec<f64>> {
+    let desc: Vec<f64> = q_asc.iter().rev().copied().collect();
+    let mut roots = poly_roots(&desc).ok()?;
+    let small = (1e-3 * lo).powi(2);
+    for r in roots.iter_mut() {
+        if r.im.abs() <= 1e-12 * r.norm() && r.re >= -small {
+            *r = Complex64::new(-r.re.abs().max(small), 0.0);
+        } else if r.norm() < small {
+            *r = Complex64::new(-small, 0.0);
+        }
+    }
+    while roots.len() < k {
+        roots.push(Complex64::new(-(1e3 * hi).powi(2), 0.0));
+    }
+    // Q(x) = Π (1 − x/r), Q(0) = 1.
+    let mut acc = vec![Complex64::new(1.0, 0.0)];
+    for r in &roots {
+        let mut next = vec![Complex64::new(0.0, 0.0); acc.len() + 1];
+        for (i, &a) in acc.iter().enumerate() {
+            next[i] += a;
+            next[i + 1] -= a / r;
+        }
+        acc = next;
+    }
+    let out: Vec<f64> = acc.iter().map(|z| z.re).collect();
+    out.iter().all(|v| v.is_finite()).then_some(out)
+}
+
+/// `true` if `tf = n/m` is para-skew with `m` even and `n` odd (so `tf(−s) = −tf(s)` and
+/// `tf(jω)` is purely imaginary), of positive order. The coefficients of the other
+/// parity must be exactly zero, as [`fit_g`] builds them.
+pub fn is_para_skew(tf: &TransferFunction) -> bool {
+    let parity = |p: &[f64], odd: bool| {
+        let deg = p.len() - 1;
+        p.iter()
+            .enumerate()
+            .all(|(i, &c)| ((deg - i) % 2 == 1) == odd || c == 0.0)
+    };
+    tf.order() >= 2
+        && tf.order() % 2 == 0
+        && parity(&tf.den, false)
+        && tf.num.iter().any(|&c| c != 0.0)
+        && parity(&tf.num, true)
+}
+
+/// States a G pair `(G_h, G_s)` adds per real channel in the scaled plant: `deg G_h`
+/// for a stable `G_h`, `3 deg d` for a para-skew `G_h = n/(d d~)` (the all-pass
+/// `U = d~/d` on the row, `[G_s; U G_h G_s]` of degree `2 deg d` on the column).
+pub fn g_states(gh: &TransferFunction) -> usize {
+    if is_para_skew(gh) {
+        3 * gh.order() / 2
+    } else {
+        gh.order()
+    }
+}
+
+/// The Hurwitz factor `d` (descending) of an even polynomial `p(s) = d(s) d(−s)` that is
+/// positive on the imaginary axis.
+///
+/// # Errors
+/// [`FitError::InvalidTransferFunction`] if `p` has odd powers, is not positive on the
+/// axis or has a root on it; root-finding errors.
+pub fn even_spectral_factor(p: &[f64]) -> Result<Vec<f64>, FitError> {
+    let first = p
+        .iter()
+        .position(|&x| x != 0.0)
+        .ok_or(FitError::ZeroPolynomial)?;
+    let p = &p[first..];
+    let deg = p.len() - 1;
+    if deg % 2 == 1 || p.iter().skip(1).step_by(2).any(|&c| c != 0.0) {
+        return Err(FitError::InvalidTransferFunction(
+            "polynomial is not even".into(),
+        ));
+    }
+    let k = deg / 2;
+    let sign = if k % 2 == 0 { 1.0 } else { -1.0 };
+    if p[0] * sign <= 0.0 || p[deg] <= 0.0 {
+        return Err(FitError::InvalidTransferFunction(
+            "even polynomial is not positive on the imaginary axis".into(),
+        ));
+    }
+    let py: Vec<f64> = p.iter().step_by(2).copied().collect();
+    let yroots = poly_roots(&py)?;
+    let sroots: Vec<Complex64> = yroots.iter().map(|&y| -y.sqrt()).collect();
+    if sroots.len() != k || sroots.iter().any(|z| z.re >= 0.0) {
+        return Err(FitError::InvalidTransferFunction(
+            "even polynomial has a root on the imaginary axis".into(),
+        ));
+    }
+    let c = (p[0] * sign).sqrt();
+    Ok(poly_from_roots(&sroots).iter().map(|x| x * c).collect())
+}
+
 /// Rescales a normalised-frequency polynomial (ascending, in `ŝ = s / wc`) to
 /// descending coefficients in `s` multiplied by `wc^deg`.
 fn denormalize(p_asc: &[f64], deg: usize, wc: f64) -> Vec<f64> {
@@ -1242,12 +1494,17 @@ fn denormalize(p_asc: &[f64], deg: usize, wc: f64) -> Vec<f64> {
     out
 }
 
-/// Fits a stable real-rational `G_h(s)` with `G_h(jω) ≈ j g(ω)` and returns it with its
-/// spectral factor `G_s` (see the module documentation).
+/// Fits a real-rational `G_h(s)` with `G_h(jω) ≈ j g(ω)` in the form chosen by
+/// `opts.method` and returns it with its spectral factor `G_s` (see the module
+/// documentation).
 ///
 /// The error measure is `|G_h(jωᵢ) − j gᵢ| / √(1 + gᵢ²)`, the perturbation this error
 /// causes in the scaled matrix `Γ(ω)` relative to its size; weighted by `weight`
-/// (normalised to a maximum of one). Order 0 is `G_h = 0, G_s = 1`.
+/// (normalised to a maximum of one). The order is chosen as in [`fit_magnitude`]
+/// (lowest order meeting `tol`, else within `1 + rel_improvement` of the best); orders
+/// count `deg G_h` ([`GMethod::Stable`]) or `deg d` ([`GMethod::ParaSkew`]). Order 0 is
+/// `G_h = 0, G_s = 1`. A fit that fails its certificate (stability, factorization)
+/// falls back to the next lower order.
 ///
 /// # Errors
 /// [`FitError`] for mismatched lengths, non-positive frequencies, non-finite `g`, bad
@@ -1280,7 +1537,25 @@ pub fn fit_g(
         if fits[k - 1].2 <= opts.tol {
             break;
         }
-        match g_sk(k, &data.nu, &target, &c) {
+        let fit = match opts.method {
+            GMethod::Stable => g_sk(k, &data.nu, &target, &c),
+            GMethod::ParaSkew => {
+                let gk: Vec<f64> = keep.iter().map(|&i| g[i]).collect();
+                g_para_skew(k, &data.nu, &gk, &c).map(|(p, q, e)| {
+                    // n(ŝ) = ŝ P(−ŝ²), m(ŝ) = Q(−ŝ²), ascending, degree 2k.
+                    let mut num = vec![0.0; 2 * k + 1];
+                    let mut den = vec![0.0; 2 * k + 1];
+                    for (j, &pj) in p.iter().enumerate() {
+                        num[2 * j + 1] = if j % 2 == 0 { pj } else { -pj };
+                    }
+                    for (j, &qj) in q.iter().enumerate() {
+                        den[2 * j] = if j % 2 == 0 { qj } else { -qj };
+                    }
+                    (num, den, e)
+                })
+            }
+        };
+        match fit {
             Some(f) => fits.push(f),
             None => {
                 let prev = fits[k - 1].clone();
@@ -1299,21 +1574,39 @@ pub fn fit_g(
             false,
         ),
     };
-    let (num_asc, den_asc, _) = &fits[order];
-    let num = denormalize(num_asc, order, data.wc);
-    let den = denormalize(den_asc, order, data.wc);
-    let gh = TransferFunction::new(&num, &den).map_err(|e| FitError::Numerical(e.to_string()))?;
-    if order > 0 && !is_hurwitz(&gh.den)? {
-        return Err(FitError::Numerical("fitted G_h is not stable".into()));
+    // Certify the returned G_h and factor it; on a numerical failure fall back to the
+    // next lower order (order 0, G_h = 0 and G_s = 1, always succeeds).
+    let mut chosen = None;
+    for k in (0..=order).rev() {
+        let (num_asc, den_asc, err) = &fits[k];
+        if k > 0 && !err.is_finite() {
+            continue;
+        }
+        let deg = den_asc.len() - 1;
+        let num = denormalize(num_asc, deg, data.wc);
+        let den = denormalize(den_asc, deg, data.wc);
+        let Ok(gh) = TransferFunction::new(&num, &den) else {
+            continue;
+        };
+        if k > 0 && !is_para_skew(&gh) && !is_hurwitz(&gh.den).unwrap_or(false) {
+            continue;
+        }
+        if let Ok(gs) = g_spectral_factor(&gh) {
+            chosen = Some((k, gh, gs));
+            break;
+        }
     }
-    let gs = g_spectral_factor(&gh)?;
+    let (order, gh, gs) = chosen.ok_or_else(|| {
+        FitError::Numerical("G-scale spectral factorization failed at every order".into())
+    })?;
+    let met = met && errs[order] <= opts.tol;
     let mut emax: f64 = 0.0;
     for (idx, &i) in keep.iter().enumerate() {
         let v = gh.eval(Complex64::new(0.0, omega[i]));
         emax = emax.max(c[idx] * (v - target[idx]).norm());
     }
     Ok(GFit {
-        order: gh.order(),
+        order: g_states(&gh),
         gh,
         gs,
         max_error: emax,
@@ -1346,13 +1639,16 @@ fn poly_add(a: &[f64], b: &[f64]) -> Vec<f64> {
 /// The stable, minimum-phase spectral factor of `1 + G_h~ G_h`, inverted:
 ///
 /// ```text
-///   G_s = d / e,    e(s) e(−s) = d(s) d(−s) + n(s) n(−s),    G_h = n / d,
+///   G_h = n / m,    e(s) e(−s) = m(s) m(−s) + n(s) n(−s),
+///   G_s = m / e          (G_h stable),
+///   G_s = d² / e         (G_h para-skew, m = ± d d~ with d Hurwitz),
 /// ```
 ///
 /// so `G_s~ G_s = (1 + G_h~ G_h)⁻¹` and `|G_s(jω)|² (1 + |G_h(jω)|²) = 1`.
 ///
-/// Assumptions: `G_h` proper and stable (then `e` has the degree of `d` and all its
-/// roots strictly in the left half-plane, since `|d(jω)|² + |n(jω)|² > 0`).
+/// Assumptions: `G_h` proper, and stable or para-skew ([`is_para_skew`]); then `e` has
+/// the degree of `m` and all its roots strictly in the left half-plane, since
+/// `|m(jω)|² + |n(jω)|² > 0`.
 ///
 /// Method: `q(s) = d d~ + n n~` is even; its roots in `y = s²` give `s = −√y` (the
 /// left-half-plane root of each pair), `e = √(d₀² + n₀²) Π (s − sᵣ)` with `d₀, n₀` the
@@ -1361,8 +1657,8 @@ fn poly_add(a: &[f64], b: &[f64]) -> Vec<f64> {
 /// `|e(0)/e₀|^{1/k}` internally.
 ///
 /// # Errors
-/// [`FitError::InvalidTransferFunction`] for an improper or unstable `G_h`,
-/// [`FitError::RootsNotConverged`] if root finding fails.
+/// [`FitError::InvalidTransferFunction`] for an improper `G_h`, or one that is neither
+/// stable nor para-skew, [`FitError::RootsNotConverged`] if root finding fails.
 pub fn g_spectral_factor(gh: &TransferFunction) -> Result<TransferFunction, FitError> {
     let k = gh.order();
     if gh.num.len() > gh.den.len() {
@@ -1373,9 +1669,10 @@ pub fn g_spectral_factor(gh: &TransferFunction) -> Result<TransferFunction, FitE
         return TransferFunction::new(&[1.0 / (1.0 + c * c).sqrt()], &[1.0])
             .map_err(|e| FitError::Numerical(e.to_string()));
     }
-    if !is_hurwitz(&gh.den)? {
+    let skew = is_para_skew(gh);
+    if !skew && !is_hurwitz(&gh.den)? {
         return Err(FitError::InvalidTransferFunction(
-            "G_h is not stable".into(),
+            "G_h is neither stable nor para-skew".into(),
         ));
     }
     // Normalise: den monic, frequency scale wc = |d(0)|^(1/k).
@@ -1415,14 +1712,24 @@ pub fn g_spectral_factor(gh: &TransferFunction) -> Result<TransferFunction, FitE
     if !is_hurwitz(&e)? {
         return Err(FitError::Numerical("spectral factor is not stable".into()));
     }
-    // Back to physical frequency: G_s = dn(ŝ)/e(ŝ) with ŝ = s/wc; multiply by wc^k.
+    // Numerator: dn itself for a stable G_h; for a para-skew G_h = n/(d d~) the
+    // minimum-phase d² (|d(jω)|⁴ = dn(jω)², dn = ± d d~ after normalisation).
+    let gs_num = if skew {
+        let sign = if dn[k] > 0.0 { 1.0 } else { -1.0 };
+        let pos: Vec<f64> = dn.iter().map(|x| x * sign).collect();
+        let d = even_spectral_factor(&pos)?;
+        poly_mul(&d, &d)
+    } else {
+        dn
+    };
+    // Back to physical frequency: G_s = num(ŝ)/e(ŝ) with ŝ = s/wc; multiply by wc^k.
     let unscale = |p: &[f64]| -> Vec<f64> {
         p.iter()
             .enumerate()
             .map(|(i, &c)| c * wc.powi(i as i32))
             .collect()
     };
-    TransferFunction::new(&unscale(&dn), &unscale(&e))
+    TransferFunction::new(&unscale(&gs_num), &unscale(&e))
         .map_err(|err| FitError::Numerical(err.to_string()))
 }
 
@@ -1466,9 +1773,4 @@ fn wilson_refine(e: &mut Vec<f64>, q: &[f64]) {
             break;
         }
     }
-}
-
-/// Value of a transfer function at `jω` (convenience for tests and diagnostics).
-pub fn eval_jw(tf: &TransferFunction, omega: f64) -> Complex64 {
-    poly_eval(&tf.num, Complex64::new(0.0, omega)) / poly_eval(&tf.den, Complex64::new(0.0, omega))
 }
