@@ -59,18 +59,21 @@ fn block_eigs(t: &DMatrix<f64>, k: usize, size: usize) -> (Complex64, Complex64)
 }
 
 /// Applies the plane rotation `[c s; -s c]` acting on coordinates `i`, `i+1` as a
-/// similarity `T ← Gᵀ T G`, `Q ← Q G`.
+/// similarity `T ← Gᵀ T G`, `Q ← Q G`, for a quasi-triangular `T` (rows `i, i+1` vanish
+/// left of column `i`, columns `i, i+1` below row `i+1`).
 fn rotate(t: &mut DMatrix<f64>, q: &mut DMatrix<f64>, i: usize, c: f64, s: f64) {
     let n = t.nrows();
-    for j in 0..n {
+    for j in i..n {
         let (x, y) = (t[(i, j)], t[(i + 1, j)]);
         t[(i, j)] = c * x - s * y;
         t[(i + 1, j)] = s * x + c * y;
     }
-    for r in 0..n {
+    for r in 0..(i + 2).min(n) {
         let (x, y) = (t[(r, i)], t[(r, i + 1)]);
         t[(r, i)] = c * x - s * y;
         t[(r, i + 1)] = s * x + c * y;
+    }
+    for r in 0..n {
         let (x, y) = (q[(r, i)], q[(r, i + 1)]);
         q[(r, i)] = c * x - s * y;
         q[(r, i + 1)] = s * x + c * y;
@@ -194,6 +197,7 @@ impl RealSchur {
             .collect();
         // Work on a list of (size, selected) and bubble selected blocks upwards.
         let mut list: Vec<(usize, bool)> = self.blocks.iter().copied().zip(sel).collect();
+        let tnorm = self.t.norm();
         let mut target = 0usize; // first block index not yet occupied by a selected block
         for idx in 0..nb {
             if !list[idx].1 {
@@ -203,7 +207,7 @@ impl RealSchur {
             while cur > target {
                 let pos: usize = list[..cur - 1].iter().map(|b| b.0).sum();
                 let (p, qs) = (list[cur - 1].0, list[cur].0);
-                self.swap(pos, p, qs)?;
+                self.swap(pos, p, qs, tnorm)?;
                 list.swap(cur - 1, cur);
                 cur -= 1;
             }
@@ -213,11 +217,23 @@ impl RealSchur {
         Ok(list.iter().filter(|b| b.1).map(|b| b.0).sum())
     }
 
-    /// Swaps the adjacent diagonal blocks of sizes `p` (at `k`) and `q` (at `k + p`).
-    fn swap(&mut self, k: usize, p: usize, q: usize) -> Result<(), LinalgError> {
+    /// Swaps the adjacent diagonal blocks of sizes `p` (at `k`) and `q` (at `k + p`);
+    /// `tnorm` is `‖T‖_F` (invariant under the orthogonal similarities).
+    fn swap(&mut self, k: usize, p: usize, q: usize, tnorm: f64) -> Result<(), LinalgError> {
         let n = self.t.nrows();
         let m = p + q;
-        let tnorm = self.t.norm();
+        if p == 1 && q == 1 {
+            // Rotate the eigenvector of t22, (t12, t22 − t11), onto e1.
+            let (t11, t12, t22) = (self.t[(k, k)], self.t[(k, k + 1)], self.t[(k + 1, k + 1)]);
+            let (v1, v2) = (t12, t22 - t11);
+            let nv = v1.hypot(v2);
+            if nv == 0.0 {
+                return Ok(());
+            }
+            rotate(&mut self.t, &mut self.q, k, v1 / nv, -v2 / nv);
+            self.t[(k + 1, k)] = 0.0;
+            return Ok(());
+        }
         let t11 = self.t.view((k, k), (p, p)).into_owned();
         let t12 = self.t.view((k, k + p), (p, q)).into_owned();
         let t22 = self.t.view((k + p, k + p), (q, q)).into_owned();
@@ -251,10 +267,13 @@ impl RealSchur {
             basis[(i, q + i)] = 1.0;
         }
         let g = basis.qr().q();
-        let rows = self.t.rows(k, m).into_owned();
-        self.t.rows_mut(k, m).copy_from(&(g.transpose() * rows));
-        let cols = self.t.columns(k, m).into_owned();
-        self.t.columns_mut(k, m).copy_from(&(cols * &g));
+        // Rows k..k+m are zero left of column k; columns k..k+m are zero below row k+m.
+        let rows = self.t.view((k, k), (m, n - k)).into_owned();
+        self.t
+            .view_mut((k, k), (m, n - k))
+            .copy_from(&(g.transpose() * rows));
+        let cols = self.t.view((0, k), (k + m, m)).into_owned();
+        self.t.view_mut((0, k), (k + m, m)).copy_from(&(cols * &g));
         let qc = self.q.columns(k, m).into_owned();
         self.q.columns_mut(k, m).copy_from(&(qc * &g));
         let e = self.t.view((k + q, k), (p, q)).norm();
@@ -262,7 +281,7 @@ impl RealSchur {
             return Err(LinalgError::SwapFailed { index: k });
         }
         self.t.view_mut((k + q, k), (p, q)).fill(0.0);
-        for j in k..(k + m).min(n) {
+        for j in k..k + m {
             for i in (j + 2)..(k + m) {
                 self.t[(i, j)] = 0.0;
             }
@@ -270,7 +289,7 @@ impl RealSchur {
         if q == 1 {
             self.t[(k + 1, k)] = 0.0;
         }
-        if p == 1 && k + q < n && k + q > 0 {
+        if p == 1 {
             self.t[(k + q, k + q - 1)] = 0.0;
         }
         Ok(())

@@ -811,6 +811,148 @@ fn h2_closed_loop_estimate(
     Some(best.max(sd))
 }
 
+/// Bracketing root finder for the γ iteration.
+///
+/// Where both Riccati solutions exist (feasible γ, or γ rejected only by the coupling
+/// condition) `φ(γ) = 1/sqrt(ρ(X Y)) − 1/γ` is known; it is positive exactly when the
+/// coupling condition holds, and continuous across the optimum when that condition binds.
+/// Candidates come from Illinois-modified regula falsi on `φ` between the largest rejected
+/// and the smallest feasible γ with known `φ`, shifted by `tol/3` towards the end not moved
+/// last (so that an accurate prediction closes the bracket in two tests), and from
+/// geometric bisection when `φ` is missing or the bracket shrinks too slowly. Every
+/// feasible γ also raises the certified lower bound to `sqrt(ρ(X Y))`.
+struct GammaSearch {
+    /// Largest known lower bound (rejected γ, certified bound or Parrott bound).
+    lo: f64,
+    /// Smallest feasible γ.
+    hi: f64,
+    /// Largest rejected γ with known φ.
+    lo_pt: Option<(f64, f64)>,
+    /// φ at `hi`.
+    phi_hi: Option<f64>,
+    tol: f64,
+    last_moved_lo: bool,
+    same_side: usize,
+    width_before: f64,
+    lo_untested: bool,
+    history: Vec<GammaTest>,
+}
+
+impl GammaSearch {
+    fn new(lo: f64, tol: f64) -> Self {
+        Self {
+            lo,
+            hi: f64::INFINITY,
+            lo_pt: None,
+            phi_hi: None,
+            tol,
+            last_moved_lo: false,
+            same_side: 0,
+            width_before: f64::INFINITY,
+            lo_untested: false,
+            history: Vec::new(),
+        }
+    }
+
+    fn converged(&self) -> bool {
+        self.hi.is_finite() && self.hi / self.lo.max(f64::MIN_POSITIVE) - 1.0 <= self.tol
+    }
+
+    fn record(&mut self, gamma: f64, res: Result<Feasible, GammaRejection>) {
+        let rho = match &res {
+            Ok(f) => Some(f.rho),
+            Err(GammaRejection::Coupling(r)) => Some(*r),
+            Err(_) => None,
+        };
+        let phi = rho
+            .filter(|&r| r > 0.0)
+            .map(|r| 1.0 / r.sqrt() - 1.0 / gamma);
+        let moved_lo = res.is_err();
+        if moved_lo == self.last_moved_lo {
+            self.same_side += 1;
+        } else {
+            self.same_side = 0;
+        }
+        self.last_moved_lo = moved_lo;
+        match &res {
+            Ok(f) => {
+                if gamma < self.hi {
+                    self.hi = gamma;
+                    self.phi_hi = phi;
+                }
+                // X, Y decrease with γ, so no γ ≤ sqrt(ρ(X Y)) can be feasible.
+                let bound = f.rho.sqrt();
+                if bound > self.lo {
+                    self.lo = bound;
+                    self.lo_untested = self.lo_pt.is_none();
+                }
+            }
+            Err(_) => {
+                self.lo_untested = false;
+                self.lo = self.lo.max(gamma);
+                if let Some(p) = phi {
+                    if self.lo_pt.is_none_or(|(g, _)| gamma > g) {
+                        self.lo_pt = Some((gamma, p));
+                    }
+                }
+            }
+        }
+        self.history.push(GammaTest {
+            gamma,
+            rejection: res.err(),
+            rho_xy: rho,
+        });
+    }
+
+    fn next_candidate(&mut self) -> f64 {
+        let (lo, hi) = (self.lo, self.hi);
+        let width = hi - lo;
+        let bisect = if lo > 0.0 { (lo * hi).sqrt() } else { 0.5 * hi };
+        let slow = width > 0.5 * self.width_before;
+        self.width_before = width;
+        if self.lo_untested {
+            // Just above the certified bound sqrt(ρ(X Y)): usually rejected by the coupling
+            // condition only, which gives φ at the lower end.
+            self.lo_untested = false;
+            return (lo * (1.0 + self.tol)).min(0.5 * (lo + hi));
+        }
+        let (Some((gl, mut fl)), Some(mut fh)) = (self.lo_pt, self.phi_hi) else {
+            return bisect;
+        };
+        if slow && self.same_side >= 2 {
+            return bisect;
+        }
+        // Illinois: halve the weight of an end kept twice in a row.
+        if self.same_side >= 1 {
+            if self.last_moved_lo {
+                fh *= 0.5;
+            } else {
+                fl *= 0.5;
+            }
+        }
+        if !(fl <= 0.0 && fh > 0.0) {
+            return bisect;
+        }
+        let c = gl + (hi - gl) * (-fl) / (fh - fl);
+        let shift = if self.last_moved_lo {
+            1.0 + self.tol / 3.0
+        } else {
+            1.0 - self.tol / 3.0
+        };
+        let c = c * shift;
+        let guard = 0.01 * self.tol * hi;
+        if !c.is_finite() {
+            bisect
+        } else if c <= lo + guard {
+            (lo * (1.0 + 0.5 * self.tol)).min(0.5 * (lo + hi))
+        } else if c >= hi - guard {
+            (hi * (1.0 - 0.5 * self.tol)).max(0.5 * (lo + hi))
+        } else {
+            c
+        }
+    }
+}
+
 /// γ-optimal H∞ synthesis: the smallest γ (to `opts.tol`) and a verified controller.
 ///
 /// # Errors
@@ -830,93 +972,31 @@ pub fn hinfsyn(
     let np = normalize(plant, n_meas, n_ctrl)?;
     let (x2, y2) = h2_riccatis(&np)?;
     let care_opts = fast_care();
-    let mut history: Vec<GammaTest> = Vec::new();
-    let mut lo = np.parrott;
-    // Feasible points (γ, ρ(XY)) found so far, and the best feasible solution.
-    let mut feasible_pts: Vec<(f64, f64)> = Vec::new();
-    let mut hi = f64::INFINITY;
-    let record =
-        |gamma: f64, res: &Result<Feasible, GammaRejection>, history: &mut Vec<GammaTest>| {
-            history.push(GammaTest {
-                gamma,
-                rejection: res.as_ref().err().cloned(),
-                rho_xy: match res {
-                    Ok(f) => Some(f.rho),
-                    Err(GammaRejection::Coupling(r)) => Some(*r),
-                    Err(_) => None,
-                },
-            });
-        };
-    // First trial: the H2 closed-loop norm estimate, then grow geometrically.
+    let mut it = GammaSearch::new(np.parrott, opts.tol);
+    // First trial: the H2 closed-loop norm estimate; grow geometrically until feasible.
     let est = h2_closed_loop_estimate(plant, &np, &x2, &y2).unwrap_or(1.0);
-    let mut g = (est * 1.05).max(lo * 1.1).max(f64::MIN_POSITIVE.sqrt());
-    while hi.is_infinite() {
-        if g > opts.gamma_max || history.len() >= opts.max_iter {
+    let mut g = (est * 1.05)
+        .max(np.parrott * 1.1)
+        .max(f64::MIN_POSITIVE.sqrt());
+    while it.hi.is_infinite() {
+        if g > opts.gamma_max || it.history.len() >= opts.max_iter {
             return Err(HinfError::Infeasible {
                 gamma_max: opts.gamma_max,
             });
         }
-        let res = np.test(g, &care_opts);
-        record(g, &res, &mut history);
-        match res {
-            Ok(f) => {
-                hi = g;
-                lo = lo.max(f.rho.sqrt());
-                feasible_pts.push((g, f.rho));
-            }
-            Err(_) => {
-                lo = lo.max(g);
-                g *= 4.0;
-            }
-        }
+        it.record(g, np.test(g, &care_opts));
+        g *= 4.0;
     }
-    let mut last_secant_failed = false;
-    while hi / lo - 1.0 > opts.tol && history.len() < opts.max_iter {
-        let mut cand = None;
-        if !last_secant_failed && feasible_pts.len() >= 2 {
-            let k = feasible_pts.len();
-            let (ga, ra) = feasible_pts[k - 2];
-            let (gb, rb) = feasible_pts[k - 1];
-            if ra > 0.0 && rb > 0.0 {
-                let qa = 1.0 / ra - 1.0 / (ga * ga);
-                let qb = 1.0 / rb - 1.0 / (gb * gb);
-                if (qb - qa).abs() > 0.0 {
-                    let gs = gb - qb * (gb - ga) / (qb - qa);
-                    if gs.is_finite() && gs > lo && gs < hi {
-                        cand = Some(if hi / gs - 1.0 <= opts.tol {
-                            hi / (1.0 + 0.9 * opts.tol)
-                        } else {
-                            gs * (1.0 + 0.25 * opts.tol)
-                        });
-                    }
-                }
-            }
-        }
-        let secant = cand.is_some();
-        let mut c = cand.unwrap_or_else(|| (lo * hi).sqrt());
-        if !(c > lo && c < hi) {
-            c = (lo * hi).sqrt();
-        }
-        let res = np.test(c, &care_opts);
-        record(c, &res, &mut history);
-        match res {
-            Ok(f) => {
-                hi = c;
-                lo = lo.max(f.rho.sqrt());
-                feasible_pts.push((c, f.rho));
-                last_secant_failed = false;
-            }
-            Err(_) => {
-                lo = c;
-                last_secant_failed = secant;
-            }
-        }
+    while !it.converged() && it.history.len() < opts.max_iter {
+        let c = it.next_candidate();
+        it.record(c, np.test(c, &care_opts));
     }
-    let status = if hi / lo - 1.0 <= opts.tol {
+    let status = if it.converged() {
         HinfStatus::Converged
     } else {
         HinfStatus::MaxIterations
     };
+    let (lo, hi, history) = (it.lo, it.hi, it.history);
     // Build at γ_high (1 + margin); enlarge the margin if verification fails.
     let mut margin = opts.controller_margin;
     let mut last_err = None;
