@@ -1,0 +1,200 @@
+//! H2-optimal output feedback (LQG) for the generalized plant.
+//!
+//! For the plant of [`super::hinf`] (last `n_ctrl` inputs `u`, last `n_meas` outputs `y`,
+//! `u = K y`) with `D11 = 0`, the stabilizing `K` minimizing `‖F_l(P, K)‖₂` is, after the
+//! normalization `D12 = [0; I]`, `D21 = [0 I]` (orthogonal rotations of `z`, `w` and
+//! rescalings of `u`, `y`, which change neither the norm nor the set of controllers),
+//!
+//! ```text
+//!   X2 = Ric[A − B2 D12ᵀ C1, B2 B2ᵀ, C1ᵀ (I − D12 D12ᵀ) C1],   F2 = −(B2ᵀ X2 + D12ᵀ C1),
+//!   Y2 = Ric[Aᵀ − C2ᵀ D21 B1ᵀ, C2ᵀ C2, B1 (I − D21ᵀ D21) B1ᵀ], L2 = −(Y2 C2ᵀ + B1 D21ᵀ),
+//!   K  = (A + B2 F2 + L2 C2, −L2, F2, 0),
+//! ```
+//!
+//! with optimal cost `‖F_l(P, K)‖₂² = trace(B1ᵀ X2 B1) + trace(F2 Y2 F2ᵀ)` (Zhou, Doyle &
+//! Glover 1996, Thm. 14.7; Doyle, Glover, Khargonekar & Francis 1989). `D22 ≠ 0` is
+//! handled as in H∞ synthesis (`K = (I + K0 D22)⁻¹ K0`). The assumptions (stabilizability,
+//! detectability, rank of `D12`/`D21`, no jω-axis zeros of `P12`/`P21`) are checked with
+//! the same named errors as [`super::hinf::hinfsyn`]. The result is verified: the closed
+//! loop must be stable, and its H2 norm from the closed-loop Gramian must agree with the
+//! Riccati formula.
+//!
+//! References: J. C. Doyle, K. Glover, P. P. Khargonekar & B. A. Francis, "State-space
+//! solutions to standard H2 and H∞ control problems", IEEE TAC 34(8), 1989; K. Zhou,
+//! J. C. Doyle & K. Glover, *Robust and Optimal Control*, 1996, ch. 14.
+
+use super::hinf::{denormalize, h2_riccatis, normalize, HinfError};
+use crate::linalg::CareSolution;
+use crate::lti::norm::{h2_norm, NormError};
+use crate::lti::StateSpace;
+use nalgebra::DMatrix;
+
+/// Relative agreement required between the Gramian and Riccati values of the H2 norm.
+const H2_AGREEMENT_TOL: f64 = 1e-6;
+
+/// Errors of H2 synthesis.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum H2Error {
+    /// A plant assumption fails (the same named errors as H∞ synthesis).
+    #[error(transparent)]
+    Plant(#[from] HinfError),
+    /// `D11 ≠ 0`: the closed-loop H2 norm is infinite for every strictly proper controller.
+    #[error("D11 is nonzero (max |d11| = {max_abs:.3e}): the closed-loop H2 norm is infinite; remove the direct feedthrough from w to z")]
+    NonzeroD11 {
+        /// Largest `|D11_ij|`.
+        max_abs: f64,
+    },
+    /// The closed loop failed verification.
+    #[error("H2 controller verification failed: {0}")]
+    Verification(String),
+    /// A norm computation failed.
+    #[error("norm computation failure: {0}")]
+    Norm(#[from] NormError),
+}
+
+/// H2-optimal (LQG) controller with its certificates.
+#[derive(Debug, Clone)]
+pub struct H2Solution {
+    /// Controller `K` (inputs `y`, outputs `u`), `u = K y`.
+    pub controller: StateSpace,
+    /// `‖F_l(P, K)‖₂` from the closed-loop controllability Gramian.
+    pub h2_norm: f64,
+    /// The optimal cost from the Riccati formula, `sqrt(trace(B1ᵀX2B1) + trace(F2Y2F2ᵀ))`.
+    pub h2_norm_formula: f64,
+    /// Spectral abscissa of the closed loop (negative).
+    pub closed_loop_abscissa: f64,
+    /// Relative residual of the control Riccati equation.
+    pub x_residual: f64,
+    /// Relative residual of the filter Riccati equation.
+    pub y_residual: f64,
+}
+
+/// H2-optimal output-feedback controller.
+///
+/// # Errors
+/// [`H2Error::Plant`] with the named assumption errors of [`super::hinf::hinfsyn`];
+/// [`H2Error::NonzeroD11`]; [`H2Error::Verification`] if the closed loop is unstable or
+/// its H2 norm disagrees with the Riccati value.
+pub fn h2syn(plant: &StateSpace, n_meas: usize, n_ctrl: usize) -> Result<H2Solution, H2Error> {
+    let np = normalize(plant, n_meas, n_ctrl)?;
+    let max_abs = np.d11.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    if max_abs > 0.0 {
+        return Err(H2Error::NonzeroD11 { max_abs });
+    }
+    let (x2, y2): (CareSolution, CareSolution) = h2_riccatis(&np)?;
+    let f2 = -(np.b2.transpose() * &x2.x + np.d12.transpose() * &np.c1);
+    let l2 = -(&y2.x * np.c2.transpose() + &np.b1 * np.d21.transpose());
+    let ak = &np.a + &np.b2 * &f2 + &l2 * &np.c2;
+    let formula = ((np.b1.transpose() * &x2.x * &np.b1).trace()
+        + (&f2 * &y2.x * f2.transpose()).trace())
+    .max(0.0)
+    .sqrt();
+    let k = denormalize(&np, ak, -l2, f2, DMatrix::zeros(np.m2, np.p2))?;
+    let k = k
+        .named(
+            &plant.output_names[plant.noutputs() - n_meas..],
+            &plant.input_names[plant.ninputs() - n_ctrl..],
+        )
+        .map_err(HinfError::from)?;
+    let cl = plant.lft_lower(&k).map_err(HinfError::from)?;
+    let abscissa = cl.spectral_abscissa();
+    if !(abscissa < 0.0) {
+        return Err(H2Error::Verification(format!(
+            "closed loop unstable (spectral abscissa {abscissa:.3e})"
+        )));
+    }
+    let norm = h2_norm(&cl)?;
+    if (norm - formula).abs() > H2_AGREEMENT_TOL * formula.max(f64::MIN_POSITIVE) {
+        return Err(H2Error::Verification(format!(
+            "closed-loop H2 norm {norm:.9e} disagrees with the Riccati value {formula:.9e}"
+        )));
+    }
+    Ok(H2Solution {
+        controller: k,
+        h2_norm: norm,
+        h2_norm_formula: formula,
+        closed_loop_abscissa: abscissa,
+        x_residual: x2.residual,
+        y_residual: y2.residual,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rng::SplitMix64;
+
+    fn random_plant(seed: u64, n: usize, d22: bool) -> StateSpace {
+        let (m1, m2, p1, p2) = (3, 2, 3, 2);
+        let mut r = SplitMix64::new(seed);
+        let mut g = |rows: usize, cols: usize| DMatrix::from_fn(rows, cols, |_, _| r.normal());
+        let a = g(n, n);
+        let b = g(n, m1 + m2);
+        let c = g(p1 + p2, n);
+        let mut d = DMatrix::zeros(p1 + p2, m1 + m2);
+        d.view_mut((0, m1), (p1, m2)).copy_from(&g(p1, m2));
+        d.view_mut((p1, 0), (p2, m1)).copy_from(&g(p2, m1));
+        if d22 {
+            d.view_mut((p1, m1), (p2, m2)).copy_from(&g(p2, m2));
+        }
+        StateSpace::new(a, b, c, d).unwrap()
+    }
+
+    #[test]
+    fn scalar_lqg_closed_form() {
+        // ẋ = x + w1 + u, z = [x; u], y = x + w2: X2 = Y2 = 1 + √2, F2 = −X2, and the
+        // optimal cost is trace(B1ᵀ X2 B1) + F2 Y2 F2ᵀ = X2 + X2³.
+        let m = |r: usize, c: usize, v: &[f64]| DMatrix::from_row_slice(r, c, v);
+        let plant = StateSpace::new(
+            m(1, 1, &[1.0]),
+            m(1, 3, &[1.0, 0.0, 1.0]),
+            m(3, 1, &[1.0, 0.0, 1.0]),
+            m(3, 3, &[0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 1.0, 0.0]),
+        )
+        .unwrap();
+        let sol = h2syn(&plant, 1, 1).unwrap();
+        let x = 1.0 + 2f64.sqrt();
+        let exact = (x + x * x * x).sqrt();
+        assert!(
+            (sol.h2_norm - exact).abs() <= 1e-12 * exact,
+            "{} vs {exact}",
+            sol.h2_norm
+        );
+    }
+
+    #[test]
+    fn random_plants_optimal_and_verified() {
+        for seed in 0..5u64 {
+            let plant = random_plant(seed, 4 + 2 * seed as usize, seed % 2 == 1);
+            let sol = h2syn(&plant, 2, 2).unwrap();
+            assert!((sol.h2_norm - sol.h2_norm_formula).abs() <= 1e-9 * sol.h2_norm);
+            assert!(sol.x_residual <= 1e-12 && sol.y_residual <= 1e-12);
+            // Optimality: stabilizing perturbations of the controller cannot do better.
+            let mut rng = SplitMix64::new(1000 + seed);
+            for _ in 0..5 {
+                let mut k = sol.controller.clone();
+                k.c += DMatrix::from_fn(k.c.nrows(), k.c.ncols(), |_, _| 1e-3 * rng.normal());
+                let cl = plant.lft_lower(&k).unwrap();
+                if cl.spectral_abscissa() < 0.0 {
+                    assert!(h2_norm(&cl).unwrap() >= sol.h2_norm * (1.0 - 1e-12));
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn d11_and_assumptions_are_errors() {
+        let mut plant = random_plant(9, 5, false);
+        plant.d[(0, 0)] = 0.1;
+        assert!(matches!(
+            h2syn(&plant, 2, 2),
+            Err(H2Error::NonzeroD11 { .. })
+        ));
+        let mut plant = random_plant(9, 5, false);
+        plant.d.view_mut((0, 3), (3, 2)).fill(0.0);
+        assert!(matches!(
+            h2syn(&plant, 2, 2),
+            Err(H2Error::Plant(HinfError::D12RankDeficient { .. }))
+        ));
+    }
+}
