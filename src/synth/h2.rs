@@ -98,7 +98,7 @@ pub fn h2syn(plant: &StateSpace, n_meas: usize, n_ctrl: usize) -> Result<H2Solut
         .map_err(HinfError::from)?;
     let cl = plant.lft_lower(&k).map_err(HinfError::from)?;
     let abscissa = cl.spectral_abscissa();
-    if !(abscissa < 0.0) {
+    if abscissa.is_nan() || abscissa >= 0.0 {
         return Err(H2Error::Verification(format!(
             "closed loop unstable (spectral abscissa {abscissa:.3e})"
         )));

@@ -408,7 +408,7 @@ pub(crate) fn normalize(
     let (theta12, r12) =
         column_compression(&d12, scale).map_err(|rank| HinfError::D12RankDeficient {
             rank,
-            n_ctrl: n_ctrl,
+            n_ctrl,
         })?;
     let (theta21, r21t) = column_compression(&d21.transpose(), scale)
         .map_err(|rank| HinfError::D21RankDeficient { rank, n_meas })?;
@@ -546,6 +546,9 @@ pub(crate) fn denormalize(
     Ok(StateSpace::new(a, b, mc, md)?)
 }
 
+/// A realization `(A, B, C, D)` as four matrices.
+type Realization = (DMatrix<f64>, DMatrix<f64>, DMatrix<f64>, DMatrix<f64>);
+
 struct Feasible {
     x: CareSolution,
     y: CareSolution,
@@ -638,7 +641,7 @@ impl NormalizedPlant {
         &self,
         gamma: f64,
         feas: &Feasible,
-    ) -> Result<(DMatrix<f64>, DMatrix<f64>, DMatrix<f64>, DMatrix<f64>), HinfError> {
+    ) -> Result<Realization, HinfError> {
         let (n, m1, m2, p1, p2) = (self.a.nrows(), self.m1, self.m2, self.p1, self.p2);
         let (r, rt) = self.r_matrices(gamma);
         let b = self.bfull();
@@ -705,7 +708,7 @@ fn build_and_verify(
     )?;
     let cl = plant.lft_lower(&k)?;
     let abscissa = cl.spectral_abscissa();
-    if !(abscissa < 0.0) {
+    if abscissa.is_nan() || abscissa >= 0.0 {
         return Err(HinfError::VerificationFailed {
             gamma,
             detail: format!("unstable (spectral abscissa {abscissa:.3e})"),
@@ -891,7 +894,7 @@ impl GammaSearch {
                 self.lo_untested = false;
                 self.lo = self.lo.max(gamma);
                 if let Some(p) = phi {
-                    if self.lo_pt.is_none_or(|(g, _)| gamma > g) {
+                    if self.lo_pt.map_or(true, |(g, _)| gamma > g) {
                         self.lo_pt = Some((gamma, p));
                     }
                 }
