@@ -17,7 +17,7 @@
 //! ```
 //!
 //! Starting from a lower bound `γ_lb` (the largest `σ̄` at `ω = 0`, `ω = ∞` and at the
-//! natural frequencies of the poles), each step takes `γ = (1 + 2 tol) γ_lb`, finds the
+//! natural and damped frequencies of the most lightly damped poles), each step takes `γ = (1 + 2 tol) γ_lb`, finds the
 //! imaginary-axis eigenvalues `jω_i` of `H(γ)` and evaluates `σ̄(G(jω))` at the midpoints of
 //! consecutive `ω_i` (and at the `ω_i` themselves); the largest becomes the new `γ_lb`.
 //! When `H(γ)` has no imaginary eigenvalue, `‖G‖∞ < γ`, so the returned value (attained at
@@ -36,6 +36,8 @@ use nalgebra::DMatrix;
 
 /// Default relative accuracy of [`hinf_norm`].
 pub const HINF_NORM_TOL: f64 = 1e-9;
+/// Number of most lightly damped poles whose frequencies seed the lower bound.
+const MAX_POLE_CANDIDATES: usize = 40;
 /// Maximum Bruinsma–Steinbuch iterations.
 const HINF_NORM_MAX_ITER: usize = 50;
 /// `|Re λ| ≤ AXIS_TOL · (‖H‖_F + |λ|)` counts as an imaginary-axis eigenvalue. Generous on
@@ -85,6 +87,8 @@ pub struct HinfNorm {
     pub upper: f64,
     /// Bruinsma–Steinbuch iterations used.
     pub iterations: usize,
+    /// Spectral abscissa of the system (negative; `−∞` without states).
+    pub abscissa: f64,
 }
 
 /// Largest singular value; an error (not a panic inside the SVD) on non-finite entries.
@@ -101,20 +105,30 @@ pub(crate) fn sigma_max(m: &CMatrix) -> Result<f64, NormError> {
     Ok(m.clone().singular_values().max())
 }
 
-fn check_stable(sys: &StateSpace) -> Result<(), NormError> {
+/// Checks finiteness and stability; returns the poles.
+fn check_stable(sys: &StateSpace) -> Result<Vec<num_complex::Complex64>, NormError> {
     if ![&sys.a, &sys.b, &sys.c, &sys.d]
         .iter()
         .all(|m| m.iter().all(|x| x.is_finite()))
     {
         return Err(NormError::NonFinite);
     }
-    if sys.nstates() > 0 {
-        let abscissa = sys.spectral_abscissa();
-        if abscissa >= 0.0 {
-            return Err(NormError::Unstable { abscissa });
-        }
+    if sys.nstates() == 0 {
+        return Ok(Vec::new());
     }
-    Ok(())
+    let n = sys.nstates();
+    let poles: Vec<num_complex::Complex64> =
+        nalgebra::linalg::Schur::try_new(sys.a.clone(), f64::EPSILON, 60 * n.max(10))
+            .ok_or(NormError::EigenNoConvergence { n })?
+            .complex_eigenvalues()
+            .iter()
+            .copied()
+            .collect();
+    let abscissa = poles.iter().map(|l| l.re).fold(f64::NEG_INFINITY, f64::max);
+    if abscissa.is_nan() || abscissa >= 0.0 {
+        return Err(NormError::Unstable { abscissa });
+    }
+    Ok(poles)
 }
 
 /// H∞ norm of a stable system to relative accuracy [`HINF_NORM_TOL`].
@@ -131,7 +145,8 @@ pub fn hinf_norm(sys: &StateSpace) -> Result<HinfNorm, NormError> {
 /// # Errors
 /// As [`hinf_norm`].
 pub fn hinf_norm_tol(sys: &StateSpace, tol: f64) -> Result<HinfNorm, NormError> {
-    check_stable(sys)?;
+    let mut poles = check_stable(sys)?;
+    let abscissa = poles.iter().map(|l| l.re).fold(f64::NEG_INFINITY, f64::max);
     let tol = if tol.is_finite() {
         tol.clamp(1e-14, 1e-2)
     } else {
@@ -147,12 +162,20 @@ pub fn hinf_norm_tol(sys: &StateSpace, tol: f64) -> Result<HinfNorm, NormError> 
             peak_omega: f64::INFINITY,
             upper: sd,
             iterations: 0,
+            abscissa,
         });
     }
     let ev = FrequencyEvaluator::new(sys);
     let (mut lb, mut peak) = (sd, f64::INFINITY);
+    // ω = 0 and the resonances of the poles; for large systems only the most lightly
+    // damped ones (Bruinsma & Steinbuch pick a single such pole).
+    poles.sort_by(|x, y| {
+        let dx = x.re.abs() / x.norm().max(f64::MIN_POSITIVE);
+        let dy = y.re.abs() / y.norm().max(f64::MIN_POSITIVE);
+        dx.total_cmp(&dy)
+    });
     let mut candidates = vec![0.0];
-    for pole in sys.poles() {
+    for pole in poles.iter().take(MAX_POLE_CANDIDATES) {
         if pole.im > 0.0 {
             candidates.push(pole.im);
             candidates.push(pole.norm());
@@ -228,6 +251,7 @@ pub fn hinf_norm_tol(sys: &StateSpace, tol: f64) -> Result<HinfNorm, NormError> 
         peak_omega: peak,
         upper,
         iterations,
+        abscissa,
     })
 }
 

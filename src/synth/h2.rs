@@ -24,7 +24,7 @@
 //! J. C. Doyle & K. Glover, *Robust and Optimal Control*, 1996, ch. 14.
 
 use super::hinf::{denormalize, h2_riccatis, normalize, HinfError};
-use crate::linalg::CareSolution;
+use crate::linalg::{CareOptions, CareSolution};
 use crate::lti::norm::{h2_norm, NormError};
 use crate::lti::StateSpace;
 use nalgebra::DMatrix;
@@ -81,7 +81,7 @@ pub fn h2syn(plant: &StateSpace, n_meas: usize, n_ctrl: usize) -> Result<H2Solut
     if max_abs > 0.0 {
         return Err(H2Error::NonzeroD11 { max_abs });
     }
-    let (x2, y2): (CareSolution, CareSolution) = h2_riccatis(&np)?;
+    let (x2, y2): (CareSolution, CareSolution) = h2_riccatis(&np, &CareOptions::default())?;
     let f2 = -(np.b2.transpose() * &x2.x + np.d12.transpose() * &np.c1);
     let l2 = -(&y2.x * np.c2.transpose() + &np.b1 * np.d21.transpose());
     let ak = &np.a + &np.b2 * &f2 + &l2 * &np.c2;

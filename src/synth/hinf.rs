@@ -312,6 +312,8 @@ pub(crate) struct NormalizedPlant {
     pub p2: usize,
     /// Parrott lower bound on γ from `D11`.
     pub parrott: f64,
+    /// Eigenvalues of `A`.
+    pub poles: Vec<Complex64>,
 }
 
 fn hstack(a: &DMatrix<f64>, b: &DMatrix<f64>) -> DMatrix<f64> {
@@ -405,16 +407,18 @@ pub(crate) fn normalize(
     let d21 = plant.d.view((p1, 0), (p2, m1)).into_owned();
     let d22 = plant.d.view((p1, m1), (p2, m2)).into_owned();
     let scale = plant.d.norm();
-    let (theta12, r12) =
-        column_compression(&d12, scale).map_err(|rank| HinfError::D12RankDeficient {
-            rank,
-            n_ctrl,
-        })?;
+    let (theta12, r12) = column_compression(&d12, scale)
+        .map_err(|rank| HinfError::D12RankDeficient { rank, n_ctrl })?;
     let (theta21, r21t) = column_compression(&d21.transpose(), scale)
         .map_err(|rank| HinfError::D21RankDeficient { rank, n_meas })?;
     let r21 = r21t.transpose();
-    check_stabilizable(&plant.a, &b2, false)?;
-    check_stabilizable(&plant.a.transpose(), &c2.transpose(), true)?;
+    let poles = if plant.nstates() == 0 {
+        Vec::new()
+    } else {
+        RealSchur::new(&plant.a)?.eigenvalues()
+    };
+    check_stabilizable(&plant.a, &b2, false, &poles)?;
+    check_stabilizable(&plant.a.transpose(), &c2.transpose(), true, &poles)?;
     let b1n = &b1 * &theta21;
     let b2n = &b2 * &r12;
     let c1n = theta12.transpose() * &c1;
@@ -448,20 +452,25 @@ pub(crate) fn normalize(
         p1,
         p2,
         parrott,
+        poles,
     })
 }
 
 /// PBH test: every eigenvalue `λ` of `A` with `Re λ ≥ −tol` must have
 /// `[A − λI, B]` of full row rank. With `dual` the error names detectability.
-fn check_stabilizable(a: &DMatrix<f64>, b: &DMatrix<f64>, dual: bool) -> Result<(), HinfError> {
+fn check_stabilizable(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    dual: bool,
+    eigs: &[Complex64],
+) -> Result<(), HinfError> {
     let n = a.nrows();
     if n == 0 {
         return Ok(());
     }
     let an = a.norm().max(1.0);
     let scale = (a.norm_squared() + b.norm_squared()).sqrt().max(1.0);
-    let eigs = RealSchur::new(a)?.eigenvalues();
-    for l in eigs {
+    for &l in eigs {
         if l.re < -UNSTABLE_TOL * an || l.im < 0.0 {
             continue;
         }
@@ -497,7 +506,10 @@ fn fast_care() -> CareOptions {
 
 /// The H2 Riccati solutions `(X2, Y2)` of the normalized plant; their failure identifies
 /// jω-axis zeros of `P12` / `P21`.
-pub(crate) fn h2_riccatis(np: &NormalizedPlant) -> Result<(CareSolution, CareSolution), HinfError> {
+pub(crate) fn h2_riccatis(
+    np: &NormalizedPlant,
+    opts: &CareOptions,
+) -> Result<(CareSolution, CareSolution), HinfError> {
     let map = |e: LinalgError, which12: bool| match e {
         LinalgError::ImaginaryAxisEigenvalues { .. }
         | LinalgError::StableSubspaceDimension { .. } => {
@@ -513,12 +525,12 @@ pub(crate) fn h2_riccatis(np: &NormalizedPlant) -> Result<(CareSolution, CareSol
     let rx = &np.b2 * np.b2.transpose();
     let proj = DMatrix::identity(np.p1, np.p1) - &np.d12 * np.d12.transpose();
     let qx = np.c1.transpose() * proj * &np.c1;
-    let x2 = care_with(&ax, &rx, &qx, &CareOptions::default()).map_err(|e| map(e, true))?;
+    let x2 = care_with(&ax, &rx, &qx, opts).map_err(|e| map(e, true))?;
     let ay = np.a.transpose() - np.c2.transpose() * &np.d21 * np.b1.transpose();
     let ry = np.c2.transpose() * &np.c2;
     let projy = DMatrix::identity(np.m1, np.m1) - np.d21.transpose() * &np.d21;
     let qy = &np.b1 * projy * np.b1.transpose();
-    let y2 = care_with(&ay, &ry, &qy, &CareOptions::default()).map_err(|e| map(e, false))?;
+    let y2 = care_with(&ay, &ry, &qy, opts).map_err(|e| map(e, false))?;
     Ok((x2, y2))
 }
 
@@ -637,11 +649,7 @@ impl NormalizedPlant {
     }
 
     /// Central controller of the normalized plant from feasible Riccati solutions.
-    fn central_controller(
-        &self,
-        gamma: f64,
-        feas: &Feasible,
-    ) -> Result<Realization, HinfError> {
+    fn central_controller(&self, gamma: f64, feas: &Feasible) -> Result<Realization, HinfError> {
         let (n, m1, m2, p1, p2) = (self.a.nrows(), self.m1, self.m2, self.p1, self.p2);
         let (r, rt) = self.r_matrices(gamma);
         let b = self.bfull();
@@ -707,14 +715,17 @@ fn build_and_verify(
         &plant.input_names[plant.ninputs() - np.m2..],
     )?;
     let cl = plant.lft_lower(&k)?;
-    let abscissa = cl.spectral_abscissa();
-    if abscissa.is_nan() || abscissa >= 0.0 {
-        return Err(HinfError::VerificationFailed {
-            gamma,
-            detail: format!("unstable (spectral abscissa {abscissa:.3e})"),
-        });
-    }
-    let hn = hinf_norm(&cl)?;
+    let hn = match hinf_norm(&cl) {
+        Ok(hn) => hn,
+        Err(NormError::Unstable { abscissa }) => {
+            return Err(HinfError::VerificationFailed {
+                gamma,
+                detail: format!("unstable (spectral abscissa {abscissa:.3e})"),
+            })
+        }
+        Err(e) => return Err(e.into()),
+    };
+    let abscissa = hn.abscissa;
     if hn.value > gamma * (1.0 + slack) {
         return Err(HinfError::VerificationFailed {
             gamma,
@@ -754,7 +765,7 @@ pub fn hinf_controller_at(
         ));
     }
     let np = normalize(plant, n_meas, n_ctrl)?;
-    h2_riccatis(&np)?;
+    h2_riccatis(&np, &fast_care())?;
     let feas = np
         .test(gamma, &CareOptions::default())
         .map_err(|r| HinfError::GammaInfeasible {
@@ -784,8 +795,9 @@ pub fn hinf_controller_at(
     })
 }
 
-/// Estimate of `‖F_l(P, K2)‖∞` for the H2 controller by a coarse frequency sweep (a lower
-/// bound on that norm, used only as the first trial γ).
+/// Estimate of `‖F_l(P, K2)‖∞` for the H2 controller by a coarse frequency sweep (a log
+/// grid and the plant's resonances; a lower bound on that norm, used only as the first
+/// trial γ).
 fn h2_closed_loop_estimate(
     plant: &StateSpace,
     np: &NormalizedPlant,
@@ -799,9 +811,9 @@ fn h2_closed_loop_estimate(
     let cl = plant.lft_lower(&k).ok()?;
     let ev = FrequencyEvaluator::new(&cl);
     let mut best = 0.0f64;
-    let mut omegas = crate::lti::logspace(1e-3, 1e4, 60);
+    let mut omegas = crate::lti::logspace(1e-3, 1e4, 30);
     omegas.push(0.0);
-    for pole in cl.poles() {
+    for pole in &np.poles {
         if pole.im > 0.0 {
             omegas.push(pole.im);
         }
@@ -817,8 +829,10 @@ fn h2_closed_loop_estimate(
 /// Bracketing root finder for the γ iteration.
 ///
 /// Where both Riccati solutions exist (feasible γ, or γ rejected only by the coupling
-/// condition) `φ(γ) = 1/sqrt(ρ(X Y)) − 1/γ` is known; it is positive exactly when the
-/// coupling condition holds, and continuous across the optimum when that condition binds.
+/// condition) `φ(γ) = γ − sqrt(ρ(X Y))` is known; it is positive exactly when the coupling
+/// condition holds, and continuous across the optimum when that condition binds. Since
+/// `sqrt(ρ(X Y))` varies slowly with γ there, regula falsi on `φ` is a secant step on the
+/// fixed point `γ = sqrt(ρ(X(γ) Y(γ)))`.
 /// Candidates come from Illinois-modified regula falsi on `φ` between the largest rejected
 /// and the smallest feasible γ with known `φ`, shifted by `tol/3` towards the end not moved
 /// last (so that an accurate prediction closes the bracket in two tests), and from
@@ -867,9 +881,7 @@ impl GammaSearch {
             Err(GammaRejection::Coupling(r)) => Some(*r),
             Err(_) => None,
         };
-        let phi = rho
-            .filter(|&r| r > 0.0)
-            .map(|r| 1.0 / r.sqrt() - 1.0 / gamma);
+        let phi = rho.map(|r| gamma - r.sqrt());
         let moved_lo = res.is_err();
         if moved_lo == self.last_moved_lo {
             self.same_side += 1;
@@ -973,7 +985,7 @@ pub fn hinfsyn(
 ) -> Result<HinfSolution, HinfError> {
     opts.validate()?;
     let np = normalize(plant, n_meas, n_ctrl)?;
-    let (x2, y2) = h2_riccatis(&np)?;
+    let (x2, y2) = h2_riccatis(&np, &fast_care())?;
     let care_opts = fast_care();
     let mut it = GammaSearch::new(np.parrott, opts.tol);
     // First trial: the H2 closed-loop norm estimate; grow geometrically until feasible.
