@@ -5,6 +5,7 @@
 use nalgebra::DMatrix;
 use std::time::Instant;
 use suspmu::lti::StateSpace;
+use suspmu::rng::SplitMix64;
 use suspmu::synth::hinf::{hinfsyn, HinfOptions};
 
 fn matrix(v: &serde_json::Value, rows_hint: usize) -> DMatrix<f64> {
@@ -14,6 +15,51 @@ fn matrix(v: &serde_json::Value, rows_hint: usize) -> DMatrix<f64> {
     }
     let c = rows[0].as_array().expect("row").len();
     DMatrix::from_fn(rows.len(), c, |i, j| rows[i][j].as_f64().expect("number"))
+}
+
+/// Seeded random plant: stable `A` (Gershgorin-like spread of time scales), 3 disturbances, 2 controls,
+/// 3 performance outputs, 2 measurements, full-rank `D12`/`D21`, nonzero `D11`.
+fn synthetic(seed: u64, n: usize) -> StateSpace {
+    let mut r = SplitMix64::new(seed);
+    let (m1, m2, p1, p2) = (3, 2, 3, 2);
+    let mut a = DMatrix::from_fn(n, n, |_, _| 0.5 * r.normal() / (n as f64).sqrt());
+    for i in 0..n {
+        a[(i, i)] -= 0.6 + 2.0 * r.uniform();
+    }
+    let b = DMatrix::from_fn(n, m1 + m2, |_, _| r.normal());
+    let c = DMatrix::from_fn(p1 + p2, n, |_, _| r.normal());
+    let mut d = DMatrix::zeros(p1 + p2, m1 + m2);
+    for i in 0..p1 {
+        for j in 0..m1 {
+            d[(i, j)] = 0.2 * r.normal();
+        }
+    }
+    for i in 0..m2 {
+        d[(p1 - m2 + i, m1 + i)] = 0.5 + r.uniform();
+    }
+    for i in 0..p2 {
+        d[(p1 + i, m1 - p2 + i)] = 0.1 + r.uniform();
+    }
+    StateSpace::new(a, b, c, d).expect("synthetic plant")
+}
+
+fn time_synthesis(
+    plant: &StateSpace,
+    n_meas: usize,
+    n_ctrl: usize,
+    reps: usize,
+) -> (f64, f64, usize) {
+    let opts = HinfOptions::default();
+    let mut times = Vec::with_capacity(reps);
+    let mut out = (0.0, 0);
+    for _ in 0..reps {
+        let t0 = Instant::now();
+        let sol = hinfsyn(plant, n_meas, n_ctrl, &opts).expect("synthesis");
+        times.push(t0.elapsed().as_secs_f64());
+        out = (sol.gamma, sol.iterations);
+    }
+    times.sort_by(f64::total_cmp);
+    (times[reps / 2], out.0, out.1)
 }
 
 fn main() {
@@ -37,30 +83,27 @@ fn main() {
         let tref = v["reference"]["seconds_sb10ad_job1"]
             .as_f64()
             .expect("seconds");
-        let opts = HinfOptions::default();
         let reps = if n <= 16 { 20 } else { 5 };
-        let mut times = Vec::with_capacity(reps);
-        let mut last = None;
-        for _ in 0..reps {
-            let t0 = Instant::now();
-            let sol = hinfsyn(&plant, n_meas, n_ctrl, &opts).expect("synthesis");
-            times.push(t0.elapsed().as_secs_f64());
-            last = Some(sol);
-        }
-        times.sort_by(f64::total_cmp);
-        let med = times[reps / 2];
-        let sol = last.expect("at least one run");
+        let (med, gamma, iterations) = time_synthesis(&plant, n_meas, n_ctrl, reps);
         println!(
             "{:<12} {:>3} {:>12.6} {:>12.6} {:>9.1e} {:>5} {:>11.5} {:>11.5} {:>8.1}",
             name,
             n,
-            sol.gamma,
+            gamma,
             gref,
-            (sol.gamma - gref).abs() / gref,
-            sol.iterations,
+            (gamma - gref).abs() / gref,
+            iterations,
             med,
             tref,
             tref / med
         );
+    }
+    println!();
+    println!("growth with the state count (seeded synthetic plants, 3/2 inputs, 3/2 outputs):");
+    println!("{:>4} {:>12} {:>5} {:>11}", "n", "gamma", "iters", "ours_s");
+    for n in [16usize, 32, 64, 128] {
+        let plant = synthetic(7 + n as u64, n);
+        let (med, gamma, iterations) = time_synthesis(&plant, 2, 2, if n <= 32 { 5 } else { 3 });
+        println!("{n:>4} {gamma:>12.6} {iterations:>5} {med:>11.5}");
     }
 }

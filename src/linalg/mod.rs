@@ -1,15 +1,18 @@
 //! Dense linear-algebra kernels: ordered Schur forms, Riccati, Lyapunov and Sylvester equations.
 //!
+//! - [`eig`]: eigenvalues only (Hessenberg + Francis double-shift QR, no Schur vectors);
 //! - [`schur`]: real Schur form with block bookkeeping and reordering by block swaps;
 //! - [`lyap`]: Sylvester `A X + X B = C` and Lyapunov `A X + X Aᵀ + Q = 0` by
 //!   Bartels–Stewart, Gramians and their square-root factors, Hankel singular values;
 //! - [`care`]: the stabilizing solution of the continuous algebraic Riccati equation.
 
 pub mod care;
+pub mod eig;
 pub mod lyap;
 pub mod schur;
 
 pub use care::{care, care_with, CareOptions, CareSolution};
+pub use eig::eigenvalues;
 pub use lyap::{
     controllability_gramian, gramian_factor, hankel_singular_values, lyapunov,
     observability_gramian, sylvester, GramianFactor,

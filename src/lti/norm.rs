@@ -22,7 +22,8 @@
 //! consecutive `ω_i` (and at the `ω_i` themselves); the largest becomes the new `γ_lb`.
 //! When `H(γ)` has no imaginary eigenvalue, `‖G‖∞ < γ`, so the returned value (attained at
 //! `peak_omega`) is within a relative `2·tol` of the norm. Convergence is quadratic.
-//! Frequency responses use the Hessenberg evaluator (`O(n²)` per frequency).
+//! Frequency responses use the Hessenberg evaluator (`O(n²)` per frequency); eigenvalues
+//! come from [`crate::linalg::eigenvalues`] (no Schur vectors).
 //!
 //! References: N. A. Bruinsma & M. Steinbuch, "A fast algorithm to compute the H∞-norm of
 //! a transfer function matrix", Systems & Control Letters 14, 1990; S. Boyd,
@@ -31,7 +32,7 @@
 //! Doyle & Glover, *Robust and Optimal Control*, 1996, §4.7.
 
 use super::{CMatrix, FrequencyEvaluator, LtiError, StateSpace};
-use crate::linalg::{controllability_gramian, LinalgError};
+use crate::linalg::{controllability_gramian, eigenvalues, LinalgError};
 use nalgebra::DMatrix;
 
 /// Default relative accuracy of [`hinf_norm`].
@@ -116,14 +117,7 @@ fn check_stable(sys: &StateSpace) -> Result<Vec<num_complex::Complex64>, NormErr
     if sys.nstates() == 0 {
         return Ok(Vec::new());
     }
-    let n = sys.nstates();
-    let poles: Vec<num_complex::Complex64> =
-        nalgebra::linalg::Schur::try_new(sys.a.clone(), f64::EPSILON, 60 * n.max(10))
-            .ok_or(NormError::EigenNoConvergence { n })?
-            .complex_eigenvalues()
-            .iter()
-            .copied()
-            .collect();
+    let poles = eigenvalues(&sys.a)?;
     let abscissa = poles.iter().map(|l| l.re).fold(f64::NEG_INFINITY, f64::max);
     if abscissa.is_nan() || abscissa >= 0.0 {
         return Err(NormError::Unstable { abscissa });
@@ -217,10 +211,8 @@ pub fn hinf_norm_tol(sys: &StateSpace, tol: f64) -> Result<HinfNorm, NormError> 
         h.view_mut((n, 0), (n, n)).copy_from(&h21);
         h.view_mut((n, n), (n, n)).copy_from(&(-a11.transpose()));
         let hn = h.norm();
-        let schur = nalgebra::linalg::Schur::try_new(h, f64::EPSILON, 60 * 2 * n.max(10))
-            .ok_or(NormError::EigenNoConvergence { n: 2 * n })?;
-        let mut omegas: Vec<f64> = schur
-            .complex_eigenvalues()
+        let mut omegas: Vec<f64> = eigenvalues(&h)
+            .map_err(|_| NormError::EigenNoConvergence { n: 2 * n })?
             .iter()
             .filter(|l| l.im >= 0.0 && l.re.abs() <= AXIS_TOL * (hn + l.norm()))
             .map(|l| l.im)

@@ -60,7 +60,7 @@
 //! K. Zhou, J. C. Doyle & K. Glover, *Robust and Optimal Control*, 1996, ch. 14–17;
 //! M. Green & D. J. N. Limebeer, *Linear Robust Control*, 1995, ch. 8.
 
-use crate::linalg::{care_with, CareOptions, CareSolution, LinalgError, RealSchur};
+use crate::linalg::{care_with, CareOptions, CareSolution, LinalgError};
 use crate::lti::norm::{hinf_norm, NormError};
 use crate::lti::{FrequencyEvaluator, LtiError, StateSpace};
 use nalgebra::{DMatrix, DVector};
@@ -415,7 +415,7 @@ pub(crate) fn normalize(
     let poles = if plant.nstates() == 0 {
         Vec::new()
     } else {
-        RealSchur::new(&plant.a)?.eigenvalues()
+        crate::linalg::eigenvalues(&plant.a)?
     };
     check_stabilizable(&plant.a, &b2, false, &poles)?;
     check_stabilizable(&plant.a.transpose(), &c2.transpose(), true, &poles)?;
