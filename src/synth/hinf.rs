@@ -849,8 +849,10 @@ struct GammaSearch {
     phi_hi: Option<f64>,
     tol: f64,
     last_moved_lo: bool,
-    same_side: usize,
-    width_before: f64,
+    /// Whether the pending candidate came from regula falsi.
+    pending_rf: bool,
+    /// Consecutive regula-falsi steps that moved the same end.
+    rf_streak: usize,
     lo_untested: bool,
     history: Vec<GammaTest>,
 }
@@ -864,8 +866,8 @@ impl GammaSearch {
             phi_hi: None,
             tol,
             last_moved_lo: false,
-            same_side: 0,
-            width_before: f64::INFINITY,
+            pending_rf: false,
+            rf_streak: 0,
             lo_untested: false,
             history: Vec::new(),
         }
@@ -883,11 +885,14 @@ impl GammaSearch {
         };
         let phi = rho.map(|r| gamma - r.sqrt());
         let moved_lo = res.is_err();
-        if moved_lo == self.last_moved_lo {
-            self.same_side += 1;
+        if !self.pending_rf {
+            self.rf_streak = 0;
+        } else if moved_lo == self.last_moved_lo {
+            self.rf_streak += 1;
         } else {
-            self.same_side = 0;
+            self.rf_streak = 1;
         }
+        self.pending_rf = false;
         self.last_moved_lo = moved_lo;
         match &res {
             Ok(f) => {
@@ -921,10 +926,7 @@ impl GammaSearch {
 
     fn next_candidate(&mut self) -> f64 {
         let (lo, hi) = (self.lo, self.hi);
-        let width = hi - lo;
         let bisect = if lo > 0.0 { (lo * hi).sqrt() } else { 0.5 * hi };
-        let slow = width > 0.5 * self.width_before;
-        self.width_before = width;
         if self.lo_untested {
             // Just above the certified bound sqrt(ρ(X Y)): usually rejected by the coupling
             // condition only, which gives φ at the lower end.
@@ -934,20 +936,22 @@ impl GammaSearch {
         let (Some((gl, mut fl)), Some(mut fh)) = (self.lo_pt, self.phi_hi) else {
             return bisect;
         };
-        if slow && self.same_side >= 2 {
+        if self.rf_streak >= 4 {
             return bisect;
         }
-        // Illinois: halve the weight of an end kept twice in a row.
-        if self.same_side >= 1 {
+        // Illinois: halve the weight of the retained end each time it is kept again.
+        if self.rf_streak >= 2 {
+            let damp = 0.5f64.powi(self.rf_streak as i32 - 1);
             if self.last_moved_lo {
-                fh *= 0.5;
+                fh *= damp;
             } else {
-                fl *= 0.5;
+                fl *= damp;
             }
         }
         if !(fl <= 0.0 && fh > 0.0) {
             return bisect;
         }
+        self.pending_rf = true;
         let c = gl + (hi - gl) * (-fl) / (fh - fl);
         let shift = if self.last_moved_lo {
             1.0 + self.tol / 3.0
