@@ -84,8 +84,12 @@ pub struct HinfNorm {
     pub value: f64,
     /// Frequency of the peak in rad/s (`f64::INFINITY` if the peak is at `ω → ∞`).
     pub peak_omega: f64,
-    /// Certified upper bound (`H(upper)` has no imaginary-axis eigenvalue).
+    /// Upper bound: `H(upper)` has no imaginary-axis eigenvalue when `certified`.
     pub upper: f64,
+    /// False if the iteration stopped without an axis-free Hamiltonian (near-axis
+    /// eigenvalues whose frequencies gave no larger `σ̄`, or the iteration limit); then
+    /// `upper` is only an estimate and `value` is accurate to the resolution reached.
+    pub certified: bool,
     /// Bruinsma–Steinbuch iterations used.
     pub iterations: usize,
     /// Spectral abscissa of the system (negative; `−∞` without states).
@@ -155,6 +159,7 @@ pub fn hinf_norm_tol(sys: &StateSpace, tol: f64) -> Result<HinfNorm, NormError> 
             value: sd,
             peak_omega: f64::INFINITY,
             upper: sd,
+            certified: true,
             iterations: 0,
             abscissa,
         });
@@ -193,6 +198,7 @@ pub fn hinf_norm_tol(sys: &StateSpace, tol: f64) -> Result<HinfNorm, NormError> 
     let dt = sys.d.transpose();
     let mut iterations = 0;
     let mut upper;
+    let mut certified = false;
     loop {
         iterations += 1;
         let gamma = (1.0 + 2.0 * tol) * lb;
@@ -217,7 +223,11 @@ pub fn hinf_norm_tol(sys: &StateSpace, tol: f64) -> Result<HinfNorm, NormError> 
             .filter(|l| l.im >= 0.0 && l.re.abs() <= AXIS_TOL * (hn + l.norm()))
             .map(|l| l.im)
             .collect();
-        if omegas.is_empty() || iterations >= HINF_NORM_MAX_ITER {
+        if omegas.is_empty() {
+            certified = true;
+            break;
+        }
+        if iterations >= HINF_NORM_MAX_ITER {
             break;
         }
         omegas.sort_by(f64::total_cmp);
@@ -242,6 +252,7 @@ pub fn hinf_norm_tol(sys: &StateSpace, tol: f64) -> Result<HinfNorm, NormError> 
         value: lb,
         peak_omega: peak,
         upper,
+        certified,
         iterations,
         abscissa,
     })
@@ -342,6 +353,7 @@ mod tests {
                 "seed {seed}: {} < sweep {sw}",
                 hn.value
             );
+            assert!(hn.certified);
             assert!(hn.value <= hn.upper && hn.upper <= hn.value * (1.0 + 3e-9));
             assert!(
                 sw >= hn.value * (1.0 - 1e-6),

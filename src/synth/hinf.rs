@@ -726,7 +726,8 @@ fn build_and_verify(
         Err(e) => return Err(e.into()),
     };
     let abscissa = hn.abscissa;
-    if hn.value > gamma * (1.0 + slack) {
+    let bound = if hn.certified { hn.upper } else { hn.value };
+    if bound > gamma * (1.0 + slack) {
         return Err(HinfError::VerificationFailed {
             gamma,
             detail: format!("norm {:.6e} exceeds gamma", hn.value),
