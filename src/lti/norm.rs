@@ -17,12 +17,13 @@
 //! ```
 //!
 //! Starting from a lower bound `γ_lb` (the largest `σ̄` at `ω = 0`, `ω = ∞` and at the
-//! natural frequencies of the poles), each step takes `γ = (1 + 2 tol) γ_lb`, finds the
+//! natural and damped frequencies of the most lightly damped poles), each step takes `γ = (1 + 2 tol) γ_lb`, finds the
 //! imaginary-axis eigenvalues `jω_i` of `H(γ)` and evaluates `σ̄(G(jω))` at the midpoints of
 //! consecutive `ω_i` (and at the `ω_i` themselves); the largest becomes the new `γ_lb`.
 //! When `H(γ)` has no imaginary eigenvalue, `‖G‖∞ < γ`, so the returned value (attained at
 //! `peak_omega`) is within a relative `2·tol` of the norm. Convergence is quadratic.
-//! Frequency responses use the Hessenberg evaluator (`O(n²)` per frequency).
+//! Frequency responses use the Hessenberg evaluator (`O(n²)` per frequency); eigenvalues
+//! come from [`crate::linalg::eigenvalues`] (no Schur vectors).
 //!
 //! References: N. A. Bruinsma & M. Steinbuch, "A fast algorithm to compute the H∞-norm of
 //! a transfer function matrix", Systems & Control Letters 14, 1990; S. Boyd,
@@ -31,11 +32,13 @@
 //! Doyle & Glover, *Robust and Optimal Control*, 1996, §4.7.
 
 use super::{CMatrix, FrequencyEvaluator, LtiError, StateSpace};
-use crate::linalg::{controllability_gramian, LinalgError};
+use crate::linalg::{controllability_gramian, eigenvalues, LinalgError};
 use nalgebra::DMatrix;
 
 /// Default relative accuracy of [`hinf_norm`].
 pub const HINF_NORM_TOL: f64 = 1e-9;
+/// Number of most lightly damped poles whose frequencies seed the lower bound.
+const MAX_POLE_CANDIDATES: usize = 40;
 /// Maximum Bruinsma–Steinbuch iterations.
 const HINF_NORM_MAX_ITER: usize = 50;
 /// `|Re λ| ≤ AXIS_TOL · (‖H‖_F + |λ|)` counts as an imaginary-axis eigenvalue. Generous on
@@ -81,10 +84,16 @@ pub struct HinfNorm {
     pub value: f64,
     /// Frequency of the peak in rad/s (`f64::INFINITY` if the peak is at `ω → ∞`).
     pub peak_omega: f64,
-    /// Certified upper bound (`H(upper)` has no imaginary-axis eigenvalue).
+    /// Upper bound: `H(upper)` has no imaginary-axis eigenvalue when `certified`.
     pub upper: f64,
+    /// False if the iteration stopped without an axis-free Hamiltonian (near-axis
+    /// eigenvalues whose frequencies gave no larger `σ̄`, or the iteration limit); then
+    /// `upper` is only an estimate and `value` is accurate to the resolution reached.
+    pub certified: bool,
     /// Bruinsma–Steinbuch iterations used.
     pub iterations: usize,
+    /// Spectral abscissa of the system (negative; `−∞` without states).
+    pub abscissa: f64,
 }
 
 /// Largest singular value; an error (not a panic inside the SVD) on non-finite entries.
@@ -101,20 +110,23 @@ pub(crate) fn sigma_max(m: &CMatrix) -> Result<f64, NormError> {
     Ok(m.clone().singular_values().max())
 }
 
-fn check_stable(sys: &StateSpace) -> Result<(), NormError> {
+/// Checks finiteness and stability; returns the poles.
+fn check_stable(sys: &StateSpace) -> Result<Vec<num_complex::Complex64>, NormError> {
     if ![&sys.a, &sys.b, &sys.c, &sys.d]
         .iter()
         .all(|m| m.iter().all(|x| x.is_finite()))
     {
         return Err(NormError::NonFinite);
     }
-    if sys.nstates() > 0 {
-        let abscissa = sys.spectral_abscissa();
-        if abscissa >= 0.0 {
-            return Err(NormError::Unstable { abscissa });
-        }
+    if sys.nstates() == 0 {
+        return Ok(Vec::new());
     }
-    Ok(())
+    let poles = eigenvalues(&sys.a)?;
+    let abscissa = poles.iter().map(|l| l.re).fold(f64::NEG_INFINITY, f64::max);
+    if abscissa.is_nan() || abscissa >= 0.0 {
+        return Err(NormError::Unstable { abscissa });
+    }
+    Ok(poles)
 }
 
 /// H∞ norm of a stable system to relative accuracy [`HINF_NORM_TOL`].
@@ -131,7 +143,8 @@ pub fn hinf_norm(sys: &StateSpace) -> Result<HinfNorm, NormError> {
 /// # Errors
 /// As [`hinf_norm`].
 pub fn hinf_norm_tol(sys: &StateSpace, tol: f64) -> Result<HinfNorm, NormError> {
-    check_stable(sys)?;
+    let mut poles = check_stable(sys)?;
+    let abscissa = poles.iter().map(|l| l.re).fold(f64::NEG_INFINITY, f64::max);
     let tol = if tol.is_finite() {
         tol.clamp(1e-14, 1e-2)
     } else {
@@ -146,13 +159,22 @@ pub fn hinf_norm_tol(sys: &StateSpace, tol: f64) -> Result<HinfNorm, NormError> 
             value: sd,
             peak_omega: f64::INFINITY,
             upper: sd,
+            certified: true,
             iterations: 0,
+            abscissa,
         });
     }
     let ev = FrequencyEvaluator::new(sys);
     let (mut lb, mut peak) = (sd, f64::INFINITY);
+    // ω = 0 and the resonances of the poles; for large systems only the most lightly
+    // damped ones (Bruinsma & Steinbuch pick a single such pole).
+    poles.sort_by(|x, y| {
+        let dx = x.re.abs() / x.norm().max(f64::MIN_POSITIVE);
+        let dy = y.re.abs() / y.norm().max(f64::MIN_POSITIVE);
+        dx.total_cmp(&dy)
+    });
     let mut candidates = vec![0.0];
-    for pole in sys.poles() {
+    for pole in poles.iter().take(MAX_POLE_CANDIDATES) {
         if pole.im > 0.0 {
             candidates.push(pole.im);
             candidates.push(pole.norm());
@@ -176,6 +198,7 @@ pub fn hinf_norm_tol(sys: &StateSpace, tol: f64) -> Result<HinfNorm, NormError> 
     let dt = sys.d.transpose();
     let mut iterations = 0;
     let mut upper;
+    let mut certified = false;
     loop {
         iterations += 1;
         let gamma = (1.0 + 2.0 * tol) * lb;
@@ -194,15 +217,17 @@ pub fn hinf_norm_tol(sys: &StateSpace, tol: f64) -> Result<HinfNorm, NormError> 
         h.view_mut((n, 0), (n, n)).copy_from(&h21);
         h.view_mut((n, n), (n, n)).copy_from(&(-a11.transpose()));
         let hn = h.norm();
-        let schur = nalgebra::linalg::Schur::try_new(h, f64::EPSILON, 60 * 2 * n.max(10))
-            .ok_or(NormError::EigenNoConvergence { n: 2 * n })?;
-        let mut omegas: Vec<f64> = schur
-            .complex_eigenvalues()
+        let mut omegas: Vec<f64> = eigenvalues(&h)
+            .map_err(|_| NormError::EigenNoConvergence { n: 2 * n })?
             .iter()
             .filter(|l| l.im >= 0.0 && l.re.abs() <= AXIS_TOL * (hn + l.norm()))
             .map(|l| l.im)
             .collect();
-        if omegas.is_empty() || iterations >= HINF_NORM_MAX_ITER {
+        if omegas.is_empty() {
+            certified = true;
+            break;
+        }
+        if iterations >= HINF_NORM_MAX_ITER {
             break;
         }
         omegas.sort_by(f64::total_cmp);
@@ -227,7 +252,9 @@ pub fn hinf_norm_tol(sys: &StateSpace, tol: f64) -> Result<HinfNorm, NormError> 
         value: lb,
         peak_omega: peak,
         upper,
+        certified,
         iterations,
+        abscissa,
     })
 }
 
@@ -326,6 +353,7 @@ mod tests {
                 "seed {seed}: {} < sweep {sw}",
                 hn.value
             );
+            assert!(hn.certified);
             assert!(hn.value <= hn.upper && hn.upper <= hn.value * (1.0 + 3e-9));
             assert!(
                 sw >= hn.value * (1.0 - 1e-6),

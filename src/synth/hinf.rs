@@ -60,7 +60,7 @@
 //! K. Zhou, J. C. Doyle & K. Glover, *Robust and Optimal Control*, 1996, ch. 14–17;
 //! M. Green & D. J. N. Limebeer, *Linear Robust Control*, 1995, ch. 8.
 
-use crate::linalg::{care_with, CareOptions, CareSolution, LinalgError, RealSchur};
+use crate::linalg::{care_with, CareOptions, CareSolution, LinalgError};
 use crate::lti::norm::{hinf_norm, NormError};
 use crate::lti::{FrequencyEvaluator, LtiError, StateSpace};
 use nalgebra::{DMatrix, DVector};
@@ -312,6 +312,8 @@ pub(crate) struct NormalizedPlant {
     pub p2: usize,
     /// Parrott lower bound on γ from `D11`.
     pub parrott: f64,
+    /// Eigenvalues of `A`.
+    pub poles: Vec<Complex64>,
 }
 
 fn hstack(a: &DMatrix<f64>, b: &DMatrix<f64>) -> DMatrix<f64> {
@@ -405,16 +407,18 @@ pub(crate) fn normalize(
     let d21 = plant.d.view((p1, 0), (p2, m1)).into_owned();
     let d22 = plant.d.view((p1, m1), (p2, m2)).into_owned();
     let scale = plant.d.norm();
-    let (theta12, r12) =
-        column_compression(&d12, scale).map_err(|rank| HinfError::D12RankDeficient {
-            rank,
-            n_ctrl: n_ctrl,
-        })?;
+    let (theta12, r12) = column_compression(&d12, scale)
+        .map_err(|rank| HinfError::D12RankDeficient { rank, n_ctrl })?;
     let (theta21, r21t) = column_compression(&d21.transpose(), scale)
         .map_err(|rank| HinfError::D21RankDeficient { rank, n_meas })?;
     let r21 = r21t.transpose();
-    check_stabilizable(&plant.a, &b2, false)?;
-    check_stabilizable(&plant.a.transpose(), &c2.transpose(), true)?;
+    let poles = if plant.nstates() == 0 {
+        Vec::new()
+    } else {
+        crate::linalg::eigenvalues(&plant.a)?
+    };
+    check_stabilizable(&plant.a, &b2, false, &poles)?;
+    check_stabilizable(&plant.a.transpose(), &c2.transpose(), true, &poles)?;
     let b1n = &b1 * &theta21;
     let b2n = &b2 * &r12;
     let c1n = theta12.transpose() * &c1;
@@ -448,20 +452,25 @@ pub(crate) fn normalize(
         p1,
         p2,
         parrott,
+        poles,
     })
 }
 
 /// PBH test: every eigenvalue `λ` of `A` with `Re λ ≥ −tol` must have
 /// `[A − λI, B]` of full row rank. With `dual` the error names detectability.
-fn check_stabilizable(a: &DMatrix<f64>, b: &DMatrix<f64>, dual: bool) -> Result<(), HinfError> {
+fn check_stabilizable(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    dual: bool,
+    eigs: &[Complex64],
+) -> Result<(), HinfError> {
     let n = a.nrows();
     if n == 0 {
         return Ok(());
     }
     let an = a.norm().max(1.0);
     let scale = (a.norm_squared() + b.norm_squared()).sqrt().max(1.0);
-    let eigs = RealSchur::new(a)?.eigenvalues();
-    for l in eigs {
+    for &l in eigs {
         if l.re < -UNSTABLE_TOL * an || l.im < 0.0 {
             continue;
         }
@@ -497,7 +506,10 @@ fn fast_care() -> CareOptions {
 
 /// The H2 Riccati solutions `(X2, Y2)` of the normalized plant; their failure identifies
 /// jω-axis zeros of `P12` / `P21`.
-pub(crate) fn h2_riccatis(np: &NormalizedPlant) -> Result<(CareSolution, CareSolution), HinfError> {
+pub(crate) fn h2_riccatis(
+    np: &NormalizedPlant,
+    opts: &CareOptions,
+) -> Result<(CareSolution, CareSolution), HinfError> {
     let map = |e: LinalgError, which12: bool| match e {
         LinalgError::ImaginaryAxisEigenvalues { .. }
         | LinalgError::StableSubspaceDimension { .. } => {
@@ -513,12 +525,12 @@ pub(crate) fn h2_riccatis(np: &NormalizedPlant) -> Result<(CareSolution, CareSol
     let rx = &np.b2 * np.b2.transpose();
     let proj = DMatrix::identity(np.p1, np.p1) - &np.d12 * np.d12.transpose();
     let qx = np.c1.transpose() * proj * &np.c1;
-    let x2 = care_with(&ax, &rx, &qx, &CareOptions::default()).map_err(|e| map(e, true))?;
+    let x2 = care_with(&ax, &rx, &qx, opts).map_err(|e| map(e, true))?;
     let ay = np.a.transpose() - np.c2.transpose() * &np.d21 * np.b1.transpose();
     let ry = np.c2.transpose() * &np.c2;
     let projy = DMatrix::identity(np.m1, np.m1) - np.d21.transpose() * &np.d21;
     let qy = &np.b1 * projy * np.b1.transpose();
-    let y2 = care_with(&ay, &ry, &qy, &CareOptions::default()).map_err(|e| map(e, false))?;
+    let y2 = care_with(&ay, &ry, &qy, opts).map_err(|e| map(e, false))?;
     Ok((x2, y2))
 }
 
@@ -545,6 +557,9 @@ pub(crate) fn denormalize(
     let b = &bk - &bk * &np.d22 * &md;
     Ok(StateSpace::new(a, b, mc, md)?)
 }
+
+/// A realization `(A, B, C, D)` as four matrices.
+type Realization = (DMatrix<f64>, DMatrix<f64>, DMatrix<f64>, DMatrix<f64>);
 
 struct Feasible {
     x: CareSolution,
@@ -634,11 +649,7 @@ impl NormalizedPlant {
     }
 
     /// Central controller of the normalized plant from feasible Riccati solutions.
-    fn central_controller(
-        &self,
-        gamma: f64,
-        feas: &Feasible,
-    ) -> Result<(DMatrix<f64>, DMatrix<f64>, DMatrix<f64>, DMatrix<f64>), HinfError> {
+    fn central_controller(&self, gamma: f64, feas: &Feasible) -> Result<Realization, HinfError> {
         let (n, m1, m2, p1, p2) = (self.a.nrows(), self.m1, self.m2, self.p1, self.p2);
         let (r, rt) = self.r_matrices(gamma);
         let b = self.bfull();
@@ -704,15 +715,19 @@ fn build_and_verify(
         &plant.input_names[plant.ninputs() - np.m2..],
     )?;
     let cl = plant.lft_lower(&k)?;
-    let abscissa = cl.spectral_abscissa();
-    if !(abscissa < 0.0) {
-        return Err(HinfError::VerificationFailed {
-            gamma,
-            detail: format!("unstable (spectral abscissa {abscissa:.3e})"),
-        });
-    }
-    let hn = hinf_norm(&cl)?;
-    if hn.value > gamma * (1.0 + slack) {
+    let hn = match hinf_norm(&cl) {
+        Ok(hn) => hn,
+        Err(NormError::Unstable { abscissa }) => {
+            return Err(HinfError::VerificationFailed {
+                gamma,
+                detail: format!("unstable (spectral abscissa {abscissa:.3e})"),
+            })
+        }
+        Err(e) => return Err(e.into()),
+    };
+    let abscissa = hn.abscissa;
+    let bound = if hn.certified { hn.upper } else { hn.value };
+    if bound > gamma * (1.0 + slack) {
         return Err(HinfError::VerificationFailed {
             gamma,
             detail: format!("norm {:.6e} exceeds gamma", hn.value),
@@ -751,7 +766,7 @@ pub fn hinf_controller_at(
         ));
     }
     let np = normalize(plant, n_meas, n_ctrl)?;
-    h2_riccatis(&np)?;
+    h2_riccatis(&np, &fast_care())?;
     let feas = np
         .test(gamma, &CareOptions::default())
         .map_err(|r| HinfError::GammaInfeasible {
@@ -781,8 +796,9 @@ pub fn hinf_controller_at(
     })
 }
 
-/// Estimate of `‖F_l(P, K2)‖∞` for the H2 controller by a coarse frequency sweep (a lower
-/// bound on that norm, used only as the first trial γ).
+/// Estimate of `‖F_l(P, K2)‖∞` for the H2 controller by a coarse frequency sweep (a log
+/// grid and the plant's resonances; a lower bound on that norm, used only as the first
+/// trial γ).
 fn h2_closed_loop_estimate(
     plant: &StateSpace,
     np: &NormalizedPlant,
@@ -796,9 +812,9 @@ fn h2_closed_loop_estimate(
     let cl = plant.lft_lower(&k).ok()?;
     let ev = FrequencyEvaluator::new(&cl);
     let mut best = 0.0f64;
-    let mut omegas = crate::lti::logspace(1e-3, 1e4, 60);
+    let mut omegas = crate::lti::logspace(1e-3, 1e4, 30);
     omegas.push(0.0);
-    for pole in cl.poles() {
+    for pole in &np.poles {
         if pole.im > 0.0 {
             omegas.push(pole.im);
         }
@@ -809,6 +825,152 @@ fn h2_closed_loop_estimate(
     }
     let sd = sigma_max_real(&cl.d);
     Some(best.max(sd))
+}
+
+/// Bracketing root finder for the γ iteration.
+///
+/// Where both Riccati solutions exist (feasible γ, or γ rejected only by the coupling
+/// condition) `φ(γ) = γ − sqrt(ρ(X Y))` is known; it is positive exactly when the coupling
+/// condition holds, and continuous across the optimum when that condition binds. Since
+/// `sqrt(ρ(X Y))` varies slowly with γ there, regula falsi on `φ` is a secant step on the
+/// fixed point `γ = sqrt(ρ(X(γ) Y(γ)))`.
+/// Candidates come from Illinois-modified regula falsi on `φ` between the largest rejected
+/// and the smallest feasible γ with known `φ`, shifted by `tol/3` towards the end not moved
+/// last (so that an accurate prediction closes the bracket in two tests), and from
+/// geometric bisection when `φ` is missing or the bracket shrinks too slowly. Every
+/// feasible γ also raises the certified lower bound to `sqrt(ρ(X Y))`.
+struct GammaSearch {
+    /// Largest known lower bound (rejected γ, certified bound or Parrott bound).
+    lo: f64,
+    /// Smallest feasible γ.
+    hi: f64,
+    /// Largest rejected γ with known φ.
+    lo_pt: Option<(f64, f64)>,
+    /// φ at `hi`.
+    phi_hi: Option<f64>,
+    tol: f64,
+    last_moved_lo: bool,
+    /// Whether the pending candidate came from regula falsi.
+    pending_rf: bool,
+    /// Consecutive regula-falsi steps that moved the same end.
+    rf_streak: usize,
+    lo_untested: bool,
+    history: Vec<GammaTest>,
+}
+
+impl GammaSearch {
+    fn new(lo: f64, tol: f64) -> Self {
+        Self {
+            lo,
+            hi: f64::INFINITY,
+            lo_pt: None,
+            phi_hi: None,
+            tol,
+            last_moved_lo: false,
+            pending_rf: false,
+            rf_streak: 0,
+            lo_untested: false,
+            history: Vec::new(),
+        }
+    }
+
+    fn converged(&self) -> bool {
+        self.hi.is_finite() && self.hi / self.lo.max(f64::MIN_POSITIVE) - 1.0 <= self.tol
+    }
+
+    fn record(&mut self, gamma: f64, res: Result<Feasible, GammaRejection>) {
+        let rho = match &res {
+            Ok(f) => Some(f.rho),
+            Err(GammaRejection::Coupling(r)) => Some(*r),
+            Err(_) => None,
+        };
+        let phi = rho.map(|r| gamma - r.sqrt());
+        let moved_lo = res.is_err();
+        if !self.pending_rf {
+            self.rf_streak = 0;
+        } else if moved_lo == self.last_moved_lo {
+            self.rf_streak += 1;
+        } else {
+            self.rf_streak = 1;
+        }
+        self.pending_rf = false;
+        self.last_moved_lo = moved_lo;
+        match &res {
+            Ok(f) => {
+                if gamma < self.hi {
+                    self.hi = gamma;
+                    self.phi_hi = phi;
+                }
+                // X, Y decrease with γ, so no γ ≤ sqrt(ρ(X Y)) can be feasible.
+                let bound = f.rho.sqrt();
+                if bound > self.lo {
+                    self.lo = bound;
+                    self.lo_untested = self.lo_pt.is_none();
+                }
+            }
+            Err(_) => {
+                self.lo_untested = false;
+                self.lo = self.lo.max(gamma);
+                if let Some(p) = phi {
+                    if self.lo_pt.map_or(true, |(g, _)| gamma > g) {
+                        self.lo_pt = Some((gamma, p));
+                    }
+                }
+            }
+        }
+        self.history.push(GammaTest {
+            gamma,
+            rejection: res.err(),
+            rho_xy: rho,
+        });
+    }
+
+    fn next_candidate(&mut self) -> f64 {
+        let (lo, hi) = (self.lo, self.hi);
+        let bisect = if lo > 0.0 { (lo * hi).sqrt() } else { 0.5 * hi };
+        if self.lo_untested {
+            // Just above the certified bound sqrt(ρ(X Y)): usually rejected by the coupling
+            // condition only, which gives φ at the lower end.
+            self.lo_untested = false;
+            return (lo * (1.0 + self.tol)).min(0.5 * (lo + hi));
+        }
+        let (Some((gl, mut fl)), Some(mut fh)) = (self.lo_pt, self.phi_hi) else {
+            return bisect;
+        };
+        if self.rf_streak >= 4 {
+            return bisect;
+        }
+        // Illinois: halve the weight of the retained end each time it is kept again.
+        if self.rf_streak >= 2 {
+            let damp = 0.5f64.powi(self.rf_streak as i32 - 1);
+            if self.last_moved_lo {
+                fh *= damp;
+            } else {
+                fl *= damp;
+            }
+        }
+        if !(fl <= 0.0 && fh > 0.0) {
+            return bisect;
+        }
+        self.pending_rf = true;
+        let c = gl + (hi - gl) * (-fl) / (fh - fl);
+        let shift = if self.last_moved_lo {
+            1.0 + self.tol / 3.0
+        } else {
+            1.0 - self.tol / 3.0
+        };
+        let c = c * shift;
+        let guard = 0.01 * self.tol * hi;
+        if !c.is_finite() {
+            bisect
+        } else if c <= lo + guard {
+            (lo * (1.0 + 0.5 * self.tol)).min(0.5 * (lo + hi))
+        } else if c >= hi - guard {
+            (hi * (1.0 - 0.5 * self.tol)).max(0.5 * (lo + hi))
+        } else {
+            c
+        }
+    }
 }
 
 /// γ-optimal H∞ synthesis: the smallest γ (to `opts.tol`) and a verified controller.
@@ -828,95 +990,33 @@ pub fn hinfsyn(
 ) -> Result<HinfSolution, HinfError> {
     opts.validate()?;
     let np = normalize(plant, n_meas, n_ctrl)?;
-    let (x2, y2) = h2_riccatis(&np)?;
+    let (x2, y2) = h2_riccatis(&np, &fast_care())?;
     let care_opts = fast_care();
-    let mut history: Vec<GammaTest> = Vec::new();
-    let mut lo = np.parrott;
-    // Feasible points (γ, ρ(XY)) found so far, and the best feasible solution.
-    let mut feasible_pts: Vec<(f64, f64)> = Vec::new();
-    let mut hi = f64::INFINITY;
-    let record =
-        |gamma: f64, res: &Result<Feasible, GammaRejection>, history: &mut Vec<GammaTest>| {
-            history.push(GammaTest {
-                gamma,
-                rejection: res.as_ref().err().cloned(),
-                rho_xy: match res {
-                    Ok(f) => Some(f.rho),
-                    Err(GammaRejection::Coupling(r)) => Some(*r),
-                    Err(_) => None,
-                },
-            });
-        };
-    // First trial: the H2 closed-loop norm estimate, then grow geometrically.
+    let mut it = GammaSearch::new(np.parrott, opts.tol);
+    // First trial: the H2 closed-loop norm estimate; grow geometrically until feasible.
     let est = h2_closed_loop_estimate(plant, &np, &x2, &y2).unwrap_or(1.0);
-    let mut g = (est * 1.05).max(lo * 1.1).max(f64::MIN_POSITIVE.sqrt());
-    while hi.is_infinite() {
-        if g > opts.gamma_max || history.len() >= opts.max_iter {
+    let mut g = (est * 1.05)
+        .max(np.parrott * 1.1)
+        .max(f64::MIN_POSITIVE.sqrt());
+    while it.hi.is_infinite() {
+        if g > opts.gamma_max || it.history.len() >= opts.max_iter {
             return Err(HinfError::Infeasible {
                 gamma_max: opts.gamma_max,
             });
         }
-        let res = np.test(g, &care_opts);
-        record(g, &res, &mut history);
-        match res {
-            Ok(f) => {
-                hi = g;
-                lo = lo.max(f.rho.sqrt());
-                feasible_pts.push((g, f.rho));
-            }
-            Err(_) => {
-                lo = lo.max(g);
-                g *= 4.0;
-            }
-        }
+        it.record(g, np.test(g, &care_opts));
+        g *= 4.0;
     }
-    let mut last_secant_failed = false;
-    while hi / lo - 1.0 > opts.tol && history.len() < opts.max_iter {
-        let mut cand = None;
-        if !last_secant_failed && feasible_pts.len() >= 2 {
-            let k = feasible_pts.len();
-            let (ga, ra) = feasible_pts[k - 2];
-            let (gb, rb) = feasible_pts[k - 1];
-            if ra > 0.0 && rb > 0.0 {
-                let qa = 1.0 / ra - 1.0 / (ga * ga);
-                let qb = 1.0 / rb - 1.0 / (gb * gb);
-                if (qb - qa).abs() > 0.0 {
-                    let gs = gb - qb * (gb - ga) / (qb - qa);
-                    if gs.is_finite() && gs > lo && gs < hi {
-                        cand = Some(if hi / gs - 1.0 <= opts.tol {
-                            hi / (1.0 + 0.9 * opts.tol)
-                        } else {
-                            gs * (1.0 + 0.25 * opts.tol)
-                        });
-                    }
-                }
-            }
-        }
-        let secant = cand.is_some();
-        let mut c = cand.unwrap_or_else(|| (lo * hi).sqrt());
-        if !(c > lo && c < hi) {
-            c = (lo * hi).sqrt();
-        }
-        let res = np.test(c, &care_opts);
-        record(c, &res, &mut history);
-        match res {
-            Ok(f) => {
-                hi = c;
-                lo = lo.max(f.rho.sqrt());
-                feasible_pts.push((c, f.rho));
-                last_secant_failed = false;
-            }
-            Err(_) => {
-                lo = c;
-                last_secant_failed = secant;
-            }
-        }
+    while !it.converged() && it.history.len() < opts.max_iter {
+        let c = it.next_candidate();
+        it.record(c, np.test(c, &care_opts));
     }
-    let status = if hi / lo - 1.0 <= opts.tol {
+    let status = if it.converged() {
         HinfStatus::Converged
     } else {
         HinfStatus::MaxIterations
     };
+    let (lo, hi, history) = (it.lo, it.hi, it.history);
     // Build at γ_high (1 + margin); enlarge the margin if verification fails.
     let mut margin = opts.controller_margin;
     let mut last_err = None;
@@ -959,4 +1059,184 @@ pub fn hinfsyn(
         gamma: hi,
         detail: "no attempt made".into(),
     }))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rng::SplitMix64;
+
+    /// Seeded random plant with `n` states, `m1` disturbances, `m2` controls, `p1`
+    /// performance outputs and `p2` measurements.
+    fn random_plant(
+        seed: u64,
+        n: usize,
+        (m1, m2, p1, p2): (usize, usize, usize, usize),
+        d11: bool,
+        d22: bool,
+    ) -> StateSpace {
+        let mut r = SplitMix64::new(seed);
+        let mut g = |rows: usize, cols: usize| DMatrix::from_fn(rows, cols, |_, _| r.normal());
+        let a = g(n, n);
+        let b = g(n, m1 + m2);
+        let c = g(p1 + p2, n);
+        let mut d = DMatrix::zeros(p1 + p2, m1 + m2);
+        d.view_mut((0, m1), (p1, m2)).copy_from(&g(p1, m2));
+        d.view_mut((p1, 0), (p2, m1)).copy_from(&g(p2, m1));
+        if d11 {
+            d.view_mut((0, 0), (p1, m1)).copy_from(&(g(p1, m1) * 0.5));
+        }
+        if d22 {
+            d.view_mut((p1, m1), (p2, m2)).copy_from(&g(p2, m2));
+        }
+        StateSpace::new(a, b, c, d).unwrap()
+    }
+
+    const DIMS: (usize, usize, usize, usize) = (3, 2, 3, 2);
+
+    fn verify(plant: &StateSpace, sol: &HinfSolution) {
+        let cl = plant.lft_lower(&sol.controller).unwrap();
+        assert!(cl.spectral_abscissa() < 0.0);
+        let norm = hinf_norm(&cl).unwrap().value;
+        assert!(norm <= sol.gamma_controller * (1.0 + 1e-6));
+        assert!(sol.gamma_low <= sol.gamma && sol.gamma <= sol.gamma_controller);
+    }
+
+    #[test]
+    fn random_plants_are_solved_and_verified() {
+        for seed in 0..6u64 {
+            let plant = random_plant(seed, 5 + seed as usize, DIMS, seed % 2 == 0, seed % 3 == 0);
+            let sol = hinfsyn(&plant, 2, 2, &HinfOptions::default()).unwrap();
+            assert_eq!(sol.status, HinfStatus::Converged);
+            assert!(sol.gamma / sol.gamma_low - 1.0 <= 1e-4);
+            verify(&plant, &sol);
+            // The optimum is attained from above: the closed loop cannot beat gamma_low.
+            assert!(sol.closed_loop_norm >= sol.gamma_low * (1.0 - 1e-6));
+        }
+    }
+
+    #[test]
+    fn d22_and_input_scaling_do_not_change_gamma() {
+        let p0 = random_plant(21, 7, DIMS, true, false);
+        let g0 = hinfsyn(&p0, 2, 2, &HinfOptions::default()).unwrap().gamma;
+        // Loop shifting: D22 leaves the achievable performance unchanged.
+        let mut p1 = p0.clone();
+        p1.d[(3, 3)] = 0.7;
+        p1.d[(4, 4)] = -1.3;
+        p1.d[(3, 4)] = 0.4;
+        let s1 = hinfsyn(&p1, 2, 2, &HinfOptions::default()).unwrap();
+        verify(&p1, &s1);
+        // Rescaling a control and a measurement channel changes nothing either.
+        let mut p2 = p0.clone();
+        p2.b.column_mut(3).scale_mut(5.0);
+        p2.d.column_mut(3).scale_mut(5.0);
+        p2.c.row_mut(4).scale_mut(0.1);
+        p2.d.row_mut(4).scale_mut(0.1);
+        let s2 = hinfsyn(&p2, 2, 2, &HinfOptions::default()).unwrap();
+        verify(&p2, &s2);
+        for g in [s1.gamma, s2.gamma] {
+            assert!((g - g0).abs() <= 2e-4 * g0, "{g} vs {g0}");
+        }
+    }
+
+    #[test]
+    fn fixed_gamma_controller() {
+        let plant = random_plant(3, 6, DIMS, true, true);
+        let opt = hinfsyn(&plant, 2, 2, &HinfOptions::default()).unwrap();
+        let at = hinf_controller_at(&plant, 2, 2, 1.5 * opt.gamma).unwrap();
+        assert_eq!(at.status, HinfStatus::FixedGamma);
+        verify(&plant, &at);
+        assert!(matches!(
+            hinf_controller_at(&plant, 2, 2, 0.99 * opt.gamma_low),
+            Err(HinfError::GammaInfeasible { .. })
+        ));
+    }
+
+    /// Isolates the last state: row and column `n − 1` of `A` vanish except the diagonal.
+    fn isolate_last(plant: &mut StateSpace, pole: f64) {
+        let n = plant.nstates();
+        for j in 0..n {
+            plant.a[(n - 1, j)] = 0.0;
+            plant.a[(j, n - 1)] = 0.0;
+        }
+        plant.a[(n - 1, n - 1)] = pole;
+    }
+
+    #[test]
+    fn each_violated_assumption_has_its_error() {
+        let opts = HinfOptions::default();
+        for seed in 0..3u64 {
+            let base = random_plant(100 + seed, 6, DIMS, seed == 1, seed == 2);
+            let (m1, p1, n) = (3, 3, 6);
+            // D12 = 0: the control is not penalized.
+            let mut p = base.clone();
+            p.d.view_mut((0, m1), (p1, 2)).fill(0.0);
+            assert!(matches!(
+                hinfsyn(&p, 2, 2, &opts),
+                Err(HinfError::D12RankDeficient { rank: 0, .. })
+            ));
+            // D21 of rank 1.
+            let mut p = base.clone();
+            let row = p.d.view((p1, 0), (1, m1)).into_owned();
+            p.d.view_mut((p1 + 1, 0), (1, m1)).copy_from(&(row * 2.0));
+            assert!(matches!(
+                hinfsyn(&p, 2, 2, &opts),
+                Err(HinfError::D21RankDeficient { rank: 1, .. })
+            ));
+            // Unstable mode that the controls cannot reach.
+            let mut p = base.clone();
+            isolate_last(&mut p, 0.5);
+            p.b.view_mut((n - 1, m1), (1, 2)).fill(0.0);
+            assert!(matches!(
+                hinfsyn(&p, 2, 2, &opts),
+                Err(HinfError::NotStabilizable { .. })
+            ));
+            // Unstable mode that the measurements do not see.
+            let mut p = base.clone();
+            isolate_last(&mut p, 0.5);
+            p.c.view_mut((p1, n - 1), (2, 1)).fill(0.0);
+            assert!(matches!(
+                hinfsyn(&p, 2, 2, &opts),
+                Err(HinfError::NotDetectable { .. })
+            ));
+            // Integrator invisible in z (but controllable and measured): P12 zero at s = 0.
+            let mut p = base.clone();
+            isolate_last(&mut p, 0.0);
+            p.c.view_mut((0, n - 1), (p1, 1)).fill(0.0);
+            assert!(matches!(
+                hinfsyn(&p, 2, 2, &opts),
+                Err(HinfError::P12JwAxisZero)
+            ));
+            // Integrator not driven by w (but controllable and measured): P21 zero at s = 0.
+            let mut p = base.clone();
+            isolate_last(&mut p, 0.0);
+            p.b.view_mut((n - 1, 0), (1, m1)).fill(0.0);
+            assert!(matches!(
+                hinfsyn(&p, 2, 2, &opts),
+                Err(HinfError::P21JwAxisZero)
+            ));
+            // A γ ceiling below the optimum.
+            let tiny = HinfOptions {
+                gamma_max: 1e-3,
+                ..HinfOptions::default()
+            };
+            assert!(matches!(
+                hinfsyn(&base, 2, 2, &tiny),
+                Err(HinfError::Infeasible { .. })
+            ));
+            // Bad partition and bad options.
+            assert!(matches!(
+                hinfsyn(&base, 9, 2, &opts),
+                Err(HinfError::Dimension(_))
+            ));
+            let bad = HinfOptions {
+                tol: 0.0,
+                ..HinfOptions::default()
+            };
+            assert!(matches!(
+                hinfsyn(&base, 2, 2, &bad),
+                Err(HinfError::InvalidOption(_))
+            ));
+        }
+    }
 }

@@ -2,5 +2,6 @@
 pub mod dk;
 pub mod fit;
 pub mod floor;
+pub mod h2;
 pub mod hinf;
 pub mod scale;
