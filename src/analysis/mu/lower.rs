@@ -37,6 +37,8 @@ use crate::rng::SplitMix64;
 use nalgebra::DVector;
 use num_complex::Complex64;
 
+/// Relative imaginary part below which an eigenvalue is polished as a real candidate.
+const NEARLY_REAL: f64 = 1e-6;
 /// Runs (by power-iteration gain) evaluated for structures with real blocks.
 const POLISHED_RUNS: usize = 3;
 /// Maximum number of projected ascent steps of the local search.
@@ -402,8 +404,17 @@ impl<'a> Ctx<'a> {
                 lambda,
             }));
         }
+        // The two largest eigenvalues, and the largest one that is already nearly real.
+        let mut trial: Vec<Complex64> = ev.iter().take(2).copied().collect();
+        if let Some(&r) = ev
+            .iter()
+            .skip(2)
+            .find(|z| z.im.abs() <= NEARLY_REAL * z.norm())
+        {
+            trial.push(r);
+        }
         let mut best: Option<Candidate> = None;
-        for &lam in ev.iter().take(2) {
+        for lam in trial {
             if !(lam.norm() > 0.0) {
                 continue;
             }

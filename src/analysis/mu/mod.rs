@@ -34,6 +34,8 @@
 mod linalg;
 pub mod lower;
 pub mod sweep;
+#[cfg(test)]
+mod tests;
 pub mod upper;
 
 pub use lower::{mu_lower, MuLower};
