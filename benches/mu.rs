@@ -38,12 +38,24 @@ fn random_stable(rng: &mut SplitMix64, n: usize, m: usize, p: usize) -> StateSpa
     StateSpace::new(a, b, c, d).expect("consistent dimensions")
 }
 
+/// CPU seconds (user + system) used by this process so far, from `/proc/self/stat`
+/// (Linux; `None` elsewhere). On a loaded machine this is a steadier measure than wall time.
+fn cpu_seconds() -> Option<f64> {
+    let stat = std::fs::read_to_string("/proc/self/stat").ok()?;
+    let rest = stat.rsplit_once(')')?.1;
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    let ticks: f64 = f.get(11)?.parse::<f64>().ok()? + f.get(12)?.parse::<f64>().ok()?;
+    Some(ticks / 100.0)
+}
+
 fn main() {
     let s = paper_structure();
     let opts = MuOptions::default();
     let mut rng = SplitMix64::new(7);
     let cases: Vec<CMatrix> = (0..40).map(|_| random_matrix(&mut rng, 15, 11)).collect();
     let (mut tu, mut tl, mut gap) = (0.0, 0.0, 0.0f64);
+    let mut evals = 0;
+    let cpu0 = cpu_seconds();
     for m in &cases {
         let t = Instant::now();
         let u = mu_upper(m, &s, &opts).expect("upper bound");
@@ -52,9 +64,16 @@ fn main() {
         let l = mu_lower(m, &s, &opts).expect("lower bound");
         tl += t.elapsed().as_secs_f64();
         assert!(u.certified && l.value <= u.value * (1.0 + 1e-9));
+        evals += u.evaluations;
         gap = gap.max(1.0 - l.value / u.value);
     }
     let n = cases.len() as f64;
+    let cpu = cpu_seconds().zip(cpu0).map(|(a, b)| a - b);
+    println!(
+        "  mean upper-bound evaluations {:.1}; CPU time per frequency {}",
+        evals as f64 / n,
+        cpu.map_or("n/a".to_string(), |c| format!("{:.3} ms", 1e3 * c / n))
+    );
     println!(
         "paper-like 15x11 random M: upper {:.3} ms, lower {:.3} ms, total {:.3} ms per frequency (mean of {}), worst relative gap {:.3}",
         1e3 * tu / n,
@@ -63,17 +82,37 @@ fn main() {
         cases.len(),
         gap
     );
+    let no_search = MuOptions {
+        lower_local_search: false,
+        ..MuOptions::default()
+    };
+    let (mut gain, mut tn) = (0.0f64, 0.0);
+    for m in &cases {
+        let a = mu_lower(m, &s, &opts).expect("lower bound").value;
+        let t = Instant::now();
+        let b = mu_lower(m, &s, &no_search).expect("lower bound").value;
+        tn += t.elapsed().as_secs_f64();
+        gain = gain.max(a / b - 1.0);
+    }
+    println!(
+        "  lower bound without the real-parameter ascent: {:.3} ms; largest gain of the ascent {:.2e}",
+        1e3 * tn / n,
+        gain
+    );
     let sys = random_stable(&mut rng, 24, 11, 15);
     let omegas = logspace(1e-1, 1e3, 200);
     let sopts = SweepOptions::default();
     let t = Instant::now();
+    let cpu0 = cpu_seconds();
     let sw = mu_sweep(&sys, &s, &omegas, &sopts).expect("sweep");
     let el = t.elapsed().as_secs_f64();
+    let cpu = cpu_seconds().zip(cpu0).map(|(a, b)| a - b);
     let (wp, up) = sw.peak_upper();
     println!(
-        "200-point sweep (24 states, {} threads): {:.3} s, {} points after refinement, peak upper {:.4} at {:.3} rad/s",
+        "200-point sweep (24 states, {} threads): {:.3} s wall, {} CPU, {} points after refinement, peak upper {:.4} at {:.3} rad/s",
         rayon::current_num_threads(),
         el,
+        cpu.map_or("n/a".to_string(), |c| format!("{c:.3} s")),
         sw.omega.len(),
         up,
         wp

@@ -118,6 +118,17 @@ pub(crate) fn mu_lower_with_hint(
             cands.push(cand);
         }
     }
+    if opts.lower_local_search && !ctx.has_complex {
+        // Purely real structures: the sign choice of the power iteration is often poor, so
+        // seeded random parameter vectors in the box are polished as well.
+        for _ in 0..opts.lower_restarts {
+            let reals: Vec<f64> = (0..ctx.nreal).map(|_| rng.uniform_in(-1.0, 1.0)).collect();
+            let delta = ctx.with_params(&CMatrix::zeros(ctx.q, ctx.p), 0.0, &reals);
+            if let Some(cand) = ctx.evaluate(delta)? {
+                cands.push(cand);
+            }
+        }
+    }
     cands.sort_by(|x, y| y.value.total_cmp(&x.value));
     if opts.lower_local_search && ctx.nreal > 0 {
         if let Some(bst) = cands.first().cloned() {
@@ -146,6 +157,19 @@ pub(crate) fn mu_lower_with_hint(
         None => ctx.finish(None, opts),
     }
 }
+
+/// Outcome of one projected ascent step.
+enum Step {
+    /// No ascent direction is left (projected gradient negligible).
+    Stationary,
+    /// The step could not be polished back to a real eigenvalue.
+    Failed,
+    /// The polished candidate after the step.
+    Moved(Candidate),
+}
+
+/// Projected gradient norm, relative to the full one, below which the ascent stops.
+const STATIONARY: f64 = 1e-6;
 
 /// An eigenvalue with right and left eigenvectors.
 type EigPair = (Complex64, DVector<Complex64>, DVector<Complex64>);
@@ -559,7 +583,8 @@ impl<'a> Ctx<'a> {
                 break;
             }
             match self.polish_steps(&cur, step)? {
-                Some(b) if b.value > cur.value * (1.0 + 1e-12) => cur = b,
+                Step::Moved(b) if b.value > cur.value * (1.0 + 1e-12) => cur = b,
+                Step::Stationary => break,
                 _ => step *= 0.25,
             }
         }
@@ -568,13 +593,13 @@ impl<'a> Ctx<'a> {
 
     /// One projected ascent step of length `step` from `cur`, followed by Newton
     /// corrections (no further ascent).
-    fn polish_steps(&self, cur: &Candidate, step: f64) -> Result<Option<Candidate>, MuError> {
+    fn polish_steps(&self, cur: &Candidate, step: f64) -> Result<Step, MuError> {
         let nth = usize::from(self.has_complex);
         let Some((lam, x, y)) = self.eigpair(&cur.delta, cur.lambda)? else {
-            return Ok(None);
+            return Ok(Step::Stationary);
         };
         let Some(sens) = self.sensitivities(&cur.delta, &x, &y) else {
-            return Ok(None);
+            return Ok(Step::Stationary);
         };
         let gi: Vec<f64> = sens.iter().map(|z| z.im).collect();
         let gg: f64 = gi.iter().map(|v| v * v).sum();
@@ -596,15 +621,19 @@ impl<'a> Ctx<'a> {
             }
         }
         let gn = gr.iter().map(|v| v * v).sum::<f64>().sqrt();
-        if !(gn > 0.0) {
-            return Ok(None);
+        let gfull = sens.iter().map(|z| z.re * z.re).sum::<f64>().sqrt();
+        if !(gn > STATIONARY * gfull) {
+            return Ok(Step::Stationary);
         }
         let theta = if nth > 0 { step * gr[0] / gn } else { 0.0 };
         for (j, r) in reals.iter_mut().enumerate() {
             *r = (*r + step * gr[nth + j] / gn).clamp(-1.0, 1.0);
         }
         let trial = self.with_params(&cur.delta, theta, &reals);
-        self.polish(&trial, lam)
+        Ok(match self.polish(&trial, lam)? {
+            Some(cand) => Step::Moved(cand),
+            None => Step::Failed,
+        })
     }
 
     /// Scales the best candidate into the destabilising `Δ` and checks it.

@@ -397,6 +397,36 @@ impl<'a> Problem<'a> {
         Some((dr, dc, dci))
     }
 
+    /// `N = D̂_r M D̂_c⁻¹` by row and column operations, or `None` if a factor is singular.
+    fn scaled(&self, sc: &MuScaling) -> Option<CMatrix> {
+        let mut n = self.m.clone();
+        for (i, b) in self.s.blocks.iter().enumerate() {
+            let (r0, c0) = (self.row_off[i], self.col_off[i]);
+            let d = &sc.dhat[i];
+            if d.shape() == (1, 1) && (b.kind == BlockKind::Full || b.inputs == 1) {
+                let v = d[(0, 0)];
+                if !(v.norm() > 0.0 && v.norm().is_finite()) {
+                    return None;
+                }
+                let mut rows = n.rows_mut(r0, b.outputs);
+                rows *= v;
+                let mut cols = n.columns_mut(c0, b.inputs);
+                cols *= c(1.0) / v;
+            } else {
+                let k = b.inputs;
+                let inv = d.clone().try_inverse()?;
+                let rows = d * n.rows(r0, k);
+                n.rows_mut(r0, k).copy_from(&rows);
+                let cols = n.columns(c0, k) * inv;
+                n.columns_mut(c0, k).copy_from(&cols);
+            }
+        }
+        if n.iter().any(|z| !(z.re.is_finite() && z.im.is_finite())) {
+            return None;
+        }
+        Some(n)
+    }
+
     /// The `p×q` matrix `H` (scaled coordinates).
     fn hmat(&self, sc: &MuScaling) -> CMatrix {
         let (p, q) = (self.m.nrows(), self.m.ncols());
@@ -413,10 +443,9 @@ impl<'a> Problem<'a> {
     /// Smoothed objective, its gradient and `λ_max` at `x`; `None` where undefined.
     fn eval(&self, x: &[f64], t: f64) -> Result<Option<Eval>, MuError> {
         let sc = self.scaling(x);
-        let Some((dr, _dc, dci)) = self.factors(&sc) else {
+        let Some(n) = self.scaled(&sc) else {
             return Ok(None);
         };
-        let n = &dr * self.m * &dci;
         let h = self.hmat(&sc);
         let k = &n - &h * J;
         let a = k.adjoint() * &k - h.adjoint() * &h;
@@ -433,37 +462,44 @@ impl<'a> Problem<'a> {
             sum += *wi;
         }
         let f = lmax + t * sum.ln();
-        // W = V diag(w / sum) V*, only the columns with non-negligible weight.
-        let mut wm = CMatrix::zeros(q, q);
-        for (col, &wi) in w.iter().enumerate() {
-            let wi = wi / sum;
-            if wi < 1e-16 {
-                continue;
-            }
-            let vc = v.column(col);
-            wm += (vc * vc.adjoint()) * c(wi);
+        // W = V_s diag(w_s) V_s* over the eigenvectors with non-negligible weight, so
+        // Z = W K* = V_s diag(w_s) (K V_s)* and Y = W N* = V_s diag(w_s) (N V_s)*.
+        let keep: Vec<usize> = (0..q).filter(|&j| w[j] / sum >= 1e-16).collect();
+        let mut vs = CMatrix::zeros(q, keep.len());
+        let mut vw = CMatrix::zeros(q, keep.len());
+        for (col, &j) in keep.iter().enumerate() {
+            vs.set_column(col, &v.column(j));
+            vw.set_column(col, &(v.column(j) * c(w[j] / sum)));
         }
-        let z = &wm * k.adjoint();
-        let nz = &n * &z;
-        let zn = &z * &n;
-        let y = &wm * n.adjoint();
+        let z = &vw * (&k * &vs).adjoint();
+        let y = &vw * (&n * &vs).adjoint();
+        // Diagonal blocks of N Z (rows of block i) and Z N (columns of block i).
+        let nz_block = |r0: usize, o: usize| n.rows(r0, o) * z.columns(r0, o);
+        let zn_block = |c0: usize, o: usize| z.rows(c0, o) * n.columns(c0, o);
+        let nz_trace = |r0: usize, o: usize| -> Complex64 {
+            (r0..r0 + o)
+                .map(|r| (0..q).map(|kk| n[(r, kk)] * z[(kk, r)]).sum::<Complex64>())
+                .sum()
+        };
+        let zn_trace = |c0: usize, o: usize| -> Complex64 {
+            (c0..c0 + o)
+                .map(|cc| {
+                    (0..n.nrows())
+                        .map(|r| z[(cc, r)] * n[(r, cc)])
+                        .sum::<Complex64>()
+                })
+                .sum()
+        };
         let mut g = vec![0.0; self.nvar];
         for (i, b) in self.s.blocks.iter().enumerate() {
             let (r0, c0) = (self.row_off[i], self.col_off[i]);
             match self.dvar[i] {
                 DVar::Fixed => {}
                 DVar::Log(idx) => {
-                    let mut tr = c(0.0);
-                    for a in 0..b.outputs {
-                        tr += nz[(r0 + a, r0 + a)];
-                    }
-                    for a in 0..b.inputs {
-                        tr -= zn[(c0 + a, c0 + a)];
-                    }
-                    g[idx] = 2.0 * tr.re;
+                    g[idx] = 2.0 * (nz_trace(r0, b.outputs) - zn_trace(c0, b.inputs)).re;
                 }
                 DVar::Mat(idx, kk) => {
-                    let xm = nz.view((r0, r0), (kk, kk)) - zn.view((c0, c0), (kk, kk));
+                    let xm = nz_block(r0, kk) - zn_block(c0, kk);
                     let linv = sc.dhat[i]
                         .clone()
                         .try_inverse()
