@@ -601,10 +601,20 @@ impl<'a> Ctx<'a> {
         let Some(sens) = self.sensitivities(&cur.delta, &x, &y) else {
             return Ok(Step::Stationary);
         };
-        let gi: Vec<f64> = sens.iter().map(|z| z.im).collect();
-        let gg: f64 = gi.iter().map(|v| v * v).sum();
+        let mut gi: Vec<f64> = sens.iter().map(|z| z.im).collect();
         let sg = lam.re.signum();
         let mut gr: Vec<f64> = sens.iter().map(|z| z.re * sg).collect();
+        // Real parameters at a bound whose ascent direction points outwards are held fixed;
+        // the ascent direction is then projected orthogonally to ∇ Im λ over the free ones.
+        let mut reals = self.reals(&cur.delta);
+        for (j, r) in reals.iter().enumerate() {
+            let k = nth + j;
+            if (*r >= 1.0 - 1e-12 && gr[k] > 0.0) || (*r <= -1.0 + 1e-12 && gr[k] < 0.0) {
+                gr[k] = 0.0;
+                gi[k] = 0.0;
+            }
+        }
+        let gg: f64 = gi.iter().map(|v| v * v).sum();
         let proj = if gg > 0.0 {
             gr.iter().zip(&gi).map(|(a, b)| a * b).sum::<f64>() / gg
         } else {
@@ -612,13 +622,6 @@ impl<'a> Ctx<'a> {
         };
         for (g, i) in gr.iter_mut().zip(&gi) {
             *g -= proj * i;
-        }
-        let mut reals = self.reals(&cur.delta);
-        for (j, r) in reals.iter().enumerate() {
-            let g = &mut gr[nth + j];
-            if (*r >= 1.0 && *g > 0.0) || (*r <= -1.0 && *g < 0.0) {
-                *g = 0.0;
-            }
         }
         let gn = gr.iter().map(|v| v * v).sum::<f64>().sqrt();
         let gfull = sens.iter().map(|z| z.re * z.re).sum::<f64>().sqrt();
