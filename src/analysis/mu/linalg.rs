@@ -56,11 +56,6 @@ pub(crate) fn sigma_max(a: &CMatrix) -> Result<f64, MuError> {
     Ok(singular_values(a)?.iter().copied().fold(0.0, f64::max))
 }
 
-/// Frobenius norm.
-pub(crate) fn fro(a: &CMatrix) -> f64 {
-    a.iter().map(|z| z.norm_sqr()).sum::<f64>().sqrt()
-}
-
 /// The complex unit `j`.
 pub(crate) const J: Complex64 = Complex64::new(0.0, 1.0);
 

@@ -26,7 +26,12 @@
 //! 3. Optionally ([`MuOptions::lower_local_search`]) a coordinate search on the real `δ_i`
 //!    followed by the same polish.
 //! 4. Check the best: `σ̄(Δ_final) = 1/value` to `1e-10` and
-//!    `σ_min(I − M Δ_final) ≤ tol (1 + σ̄(M Δ_final))`.
+//!    `σ_min(I − N Δ_final) ≤ tol (1 + σ̄(N Δ_final))`.
+//!
+//! All of this runs on the balanced `N = D̂_r M D̂_c⁻¹` (the upper bound's scalings when
+//! available, else Osborne balancing): a structured `Δ` commutes with `D̂`, so
+//! `det(I − NΔ) = det(I − MΔ)` and the perturbation found for `N` is the one for `M`,
+//! while the iteration and the singularity check are insensitive to the scaling of `M`.
 
 use super::linalg::{c, sigma_max, singular_values};
 use super::upper::MuUpper;
@@ -55,8 +60,12 @@ pub struct MuLower {
     pub delta: CMatrix,
     /// `true` if `delta` passed the checks of the module documentation.
     pub checked: bool,
-    /// `σ_min(I − M Δ)`.
+    /// `σ_min(I − N Δ)` for the balanced `N = D̂_r M D̂_c⁻¹` on which the check is made
+    /// (`det(I − NΔ) = det(I − MΔ)` because structured `Δ` commute with `D̂`).
     pub residual: f64,
+    /// `σ_min(I − M Δ)` on the matrix as given (large for badly scaled `M` even when
+    /// `I − MΔ` is exactly singular).
+    pub residual_unbalanced: f64,
     /// Real parameters `δ_i · value` (in `[−1, 1]`) of the real blocks, in block order:
     /// the normalised worst-case parameter values.
     pub real_params: Vec<f64>,
@@ -80,21 +89,16 @@ pub(crate) fn mu_lower_with_hint(
 ) -> Result<MuLower, MuError> {
     check_input(m, s)?;
     opts.validate()?;
-    let ctx = Ctx::new(m, s);
-    let mut starts: Vec<DVector<Complex64>> = Vec::new();
-    if let Some(u) = hint {
-        if let Some(b) = ctx.hint_start(u)? {
-            starts.push(b);
-        }
-    }
+    // Work on the balanced N = D̂_r M D̂_c⁻¹ (the upper bound's scalings, or Osborne's):
+    // structured Δ commute with D̂, so det(I − NΔ) = det(I − MΔ) and the same Δ serves.
+    let n = super::upper::balanced(m, s, hint.map(|u| &u.scaling)).unwrap_or_else(|| m.clone());
+    let ctx = Ctx::new(&n, s);
+    let mut starts: Vec<DVector<Complex64>> = vec![ctx.top_right_singular()?];
     let mut rng = SplitMix64::new(opts.seed);
     for _ in 0..opts.lower_restarts {
         starts.push(DVector::from_fn(ctx.q, |_, _| {
             Complex64::new(rng.normal(), rng.normal())
         }));
-    }
-    if starts.is_empty() {
-        starts.push(DVector::from_element(ctx.q, c(1.0)));
     }
     let mut cands: Vec<Candidate> = Vec::new();
     let mut runs: Vec<(f64, CMatrix)> = starts
@@ -141,7 +145,7 @@ pub(crate) fn mu_lower_with_hint(
     }
     let mut first_failed = None;
     for cand in cands {
-        let res = ctx.finish(Some(cand), opts)?;
+        let res = ctx.finish(Some(cand), m, opts)?;
         if res.checked {
             return Ok(res);
         }
@@ -154,7 +158,7 @@ pub(crate) fn mu_lower_with_hint(
             r.value = 0.0;
             Ok(r)
         }
-        None => ctx.finish(None, opts),
+        None => ctx.finish(None, m, opts),
     }
 }
 
@@ -211,35 +215,10 @@ impl<'a> Ctx<'a> {
         }
     }
 
-    /// `D̂_c⁻¹ v` with `v` the top right singular vector of `N = D̂_r M D̂_c⁻¹`.
-    fn hint_start(&self, u: &MuUpper) -> Result<Option<DVector<Complex64>>, MuError> {
-        let (mut dr, mut dci) = (
-            CMatrix::zeros(self.p, self.p),
-            CMatrix::zeros(self.q, self.q),
-        );
-        for (i, b) in self.s.blocks.iter().enumerate() {
-            let d = &u.scaling.dhat[i];
-            if d.nrows() == 1 {
-                for a in 0..b.outputs {
-                    dr[(self.row_off[i] + a, self.row_off[i] + a)] = d[(0, 0)];
-                }
-                for a in 0..b.inputs {
-                    dci[(self.col_off[i] + a, self.col_off[i] + a)] = c(1.0) / d[(0, 0)];
-                }
-            } else {
-                let Some(inv) = d.clone().try_inverse() else {
-                    return Ok(None);
-                };
-                dr.view_mut((self.row_off[i], self.row_off[i]), d.shape())
-                    .copy_from(d);
-                dci.view_mut((self.col_off[i], self.col_off[i]), d.shape())
-                    .copy_from(&inv);
-            }
-        }
-        let n = &dr * self.m * &dci;
-        let (lam, v) = super::linalg::herm_eig(&(n.adjoint() * &n))?;
-        let imax = lam.imax();
-        Ok(Some(&dci * v.column(imax)))
+    /// The top right singular vector of the (balanced) matrix.
+    fn top_right_singular(&self) -> Result<DVector<Complex64>, MuError> {
+        let (lam, v) = super::linalg::herm_eig(&(self.m.adjoint() * self.m))?;
+        Ok(v.column(lam.imax()).clone_owned())
     }
 
     /// Runs the power iteration from `b`; returns the final `(a, b)`.
@@ -640,7 +619,12 @@ impl<'a> Ctx<'a> {
     }
 
     /// Scales the best candidate into the destabilising `Δ` and checks it.
-    fn finish(&self, best: Option<Candidate>, opts: &MuOptions) -> Result<MuLower, MuError> {
+    fn finish(
+        &self,
+        best: Option<Candidate>,
+        m_orig: &CMatrix,
+        opts: &MuOptions,
+    ) -> Result<MuLower, MuError> {
         let nreal = self.nreal;
         let Some(cand) = best else {
             return Ok(MuLower {
@@ -648,6 +632,7 @@ impl<'a> Ctx<'a> {
                 delta: CMatrix::zeros(self.q, self.p),
                 checked: false,
                 residual: 1.0,
+                residual_unbalanced: 1.0,
                 real_params: vec![0.0; nreal],
             });
         };
@@ -667,6 +652,11 @@ impl<'a> Ctx<'a> {
             .iter()
             .copied()
             .fold(f64::INFINITY, f64::min);
+        let i_md0 = CMatrix::identity(self.p, self.p) - m_orig * &delta;
+        let residual_unbalanced = singular_values(&i_md0)?
+            .iter()
+            .copied()
+            .fold(f64::INFINITY, f64::min);
         let norm_ok = (nd * value - 1.0).abs() <= 1e-10;
         let checked = norm_ok && residual <= opts.lower_check_tol * (1.0 + sigma_max(&md)?);
         let real_params = self.reals(&delta).iter().map(|r| r * value).collect();
@@ -675,6 +665,7 @@ impl<'a> Ctx<'a> {
             delta,
             checked,
             residual,
+            residual_unbalanced,
             real_params,
         })
     }

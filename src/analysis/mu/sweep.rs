@@ -125,6 +125,7 @@ fn point(
             delta: crate::lti::CMatrix::zeros(m.ncols(), m.nrows()),
             checked: false,
             residual: 1.0,
+            residual_unbalanced: 1.0,
             real_params: Vec::new(),
         }
     };

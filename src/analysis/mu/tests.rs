@@ -377,3 +377,33 @@ fn sweep_rejects_unstable_systems_and_bad_frequencies() {
         Err(MuError::Unstable { .. })
     ));
 }
+
+#[test]
+fn badly_scaled_matrices_are_certified() {
+    // M scaled by structured diagonal similarities spanning up to eight decades: μ is
+    // unchanged, and the equilibrated certificate check and the balanced lower bound must
+    // not be fooled by the entry range.
+    let mut rng = SplitMix64::new(11);
+    let s = paper_structure();
+    let m = cmat(&mut rng, 15, 11);
+    let opts = MuOptions::default();
+    let base = mu_upper(&m, &s, &opts).unwrap();
+    let (ro, co) = (s.row_offsets(), s.col_offsets());
+    for decades in [4.0, 8.0] {
+        let mut md = m.clone();
+        for (i, b) in s.blocks.iter().enumerate() {
+            let d = 10f64.powf(decades * (i as f64 / 6.0 - 0.5));
+            for a in 0..b.outputs {
+                md.row_mut(ro[i] + a).scale_mut(d);
+            }
+            for a in 0..b.inputs {
+                md.column_mut(co[i] + a).scale_mut(1.0 / d);
+            }
+        }
+        let b = mu_bounds(&md, &s, &opts).unwrap();
+        assert_eq!(b.upper.status, UpperStatus::Certified);
+        assert!((b.upper.value - base.value).abs() <= OPT_RTOL * base.value);
+        assert!(b.lower.checked && b.lower.value <= b.upper.value * (1.0 + 1e-9));
+        assert!(b.lower.value >= 0.9 * b.upper.value);
+    }
+}

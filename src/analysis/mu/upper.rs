@@ -38,9 +38,9 @@
 //!    `K = N − jH` and `Z = W K*`, a multiplicative change `D̂ ← (I + E) D̂` gives
 //!    `dβ² = 2 Re tr(N Z E_r − Z N E_c)` and a change `dH` gives `dβ² = 2 Im tr(W N* dH)`.
 //! 3. Certify: assemble the LMI in the original coordinates with the returned
-//!    `D_r, D_c, G, β` and require its largest eigenvalue (Hermitian eigen-decomposition)
-//!    to be at most `c ε (p+q) (‖M‖²‖D_r‖ + 2‖G‖‖M‖ + β²‖D_c‖)` (Frobenius norms,
-//!    `c = MuOptions::certificate_factor`). If that fails, the D-only bound
+//!    `D_r, D_c, G, β`, equilibrate it by the inertia-preserving congruence with
+//!    `diag(D_c)^(−1/2)` and require its largest eigenvalue (Hermitian eigen-decomposition)
+//!    to be at most a rounding-error tolerance (see [`MuCertificate::check`]). If that fails, the D-only bound
 //!    `σ̄(D̂_r M D̂_c⁻¹)` with `G = 0` is certified instead, and failing that `σ̄(M)` with
 //!    `D = I`, `G = 0`.
 //!
@@ -57,7 +57,7 @@
 //! holds at `β = value` (exactly for full blocks and `1×1` scalars; see the field docs for
 //! repeated scalars). [`gamma_condition`] evaluates the left side.
 
-use super::linalg::{c, fro, herm_eig, herm_max_eig, sigma_max, J};
+use super::linalg::{c, herm_eig, herm_max_eig, sigma_max, J};
 use super::{check_input, MuError, MuOptions};
 use crate::analysis::blocks::{BlockKind, BlockStructure};
 use crate::lti::CMatrix;
@@ -75,6 +75,17 @@ pub enum UpperStatus {
     SigmaMaxFallback,
     /// No bound passed the check (only with pathological, e.g. huge, entries).
     NotCertified,
+}
+
+/// `N = D̂_r M D̂_c⁻¹` for the scalings `sc`, or for Osborne balancing when `None`;
+/// `None` if a factor is singular or `sc` does not match the structure.
+pub(crate) fn balanced(m: &CMatrix, s: &BlockStructure, sc: Option<&MuScaling>) -> Option<CMatrix> {
+    let pb = Problem::new(m, s);
+    match sc {
+        Some(sc) if sc.dhat.len() == s.blocks.len() => pb.scaled(sc),
+        Some(_) => None,
+        None => pb.scaled(&pb.osborne()),
+    }
 }
 
 /// Scalings in factored form, one entry per block (warm starts, exact Γ form).
@@ -116,9 +127,12 @@ pub struct CertificateCheck {
 }
 
 impl MuCertificate {
-    /// Checks `λ_max(M* D_r M + j(G M − M* G*) − β² D_c) ≤ c ε (p+q) scale` and that
-    /// `D_r`, `D_c` are positive definite (smallest eigenvalue `> c ε (p+q) ‖D‖`), where
-    /// `scale = ‖M‖²‖D_r‖ + 2‖G‖‖M‖ + β²‖D_c‖` (Frobenius norms) and `c = factor`.
+    /// Checks the LMI `L = M* D_r M + j(G M − M* G*) − β² D_c ≤ 0` after the congruence
+    /// `S L S`, `S = diag(D_c)^(−1/2)` (inertia-preserving, so the sign test is unchanged,
+    /// and independent of the scale of `D`): `λ_max(S L S) ≤ c ε (p+q) ‖S B S‖_F` with the
+    /// rounding-error scale `B = |M|ᵀ|D_r||M| + 2|G||M| + β²|D_c|` (entrywise moduli) and
+    /// `c = factor`; and that `D_r`, `D_c` are positive definite (smallest eigenvalue of the
+    /// unit-diagonal `S D S` above `c ε n`).
     ///
     /// # Errors
     /// [`MuError::Block`] if the certificate's sizes do not fit `m`,
@@ -150,21 +164,48 @@ impl MuCertificate {
                 ok: false,
             });
         }
+        // Equilibrate by the congruence S(·)S, S = diag(D_c)^(-1/2): it preserves the
+        // inertia (so L ≤ 0 ⇔ S L S ≤ 0) and makes the check independent of the scale of D.
+        let sdiag = |d: &CMatrix| -> Option<Vec<f64>> {
+            (0..d.nrows())
+                .map(|i| {
+                    let v = d[(i, i)].re;
+                    (v > 0.0).then(|| 1.0 / v.sqrt())
+                })
+                .collect()
+        };
+        let (Some(sc), Some(sr)) = (sdiag(&self.d_cols), sdiag(&self.d_rows)) else {
+            return Ok(CertificateCheck {
+                max_eig: f64::NAN,
+                tol: 0.0,
+                ok: false,
+            });
+        };
         let mh = m.adjoint();
         let gm = &self.g * m;
-        let lmi = &mh * &self.d_rows * m + (&gm - gm.adjoint()) * J
+        let mut lmi = &mh * &self.d_rows * m + (&gm - gm.adjoint()) * J
             - &self.d_cols * c(self.beta * self.beta);
-        let nm = fro(m);
-        let scale = nm * nm * fro(&self.d_rows)
-            + 2.0 * fro(&self.g) * nm
-            + self.beta * self.beta * fro(&self.d_cols);
-        let tol = factor * f64::EPSILON * (p + q) as f64 * scale;
+        // Rounding-error scale of the assembled terms: |M|ᵀ|D_r||M| + 2|G||M| + β²|D_c|.
+        let am = m.map(|z| z.norm());
+        let bound = am.transpose() * self.d_rows.map(|z| z.norm()) * &am
+            + self.g.map(|z| z.norm()) * &am * 2.0
+            + self.d_cols.map(|z| z.norm()) * (self.beta * self.beta);
+        let mut scale = 0.0;
+        for i in 0..q {
+            for j in 0..q {
+                lmi[(i, j)] *= sc[i] * sc[j];
+                scale += (bound[(i, j)] * sc[i] * sc[j]).powi(2);
+            }
+        }
+        let tol = factor * f64::EPSILON * (p + q) as f64 * scale.sqrt();
         let max_eig = herm_max_eig(&lmi)?;
-        let pd = |d: &CMatrix| -> Result<bool, MuError> {
-            let min = -herm_max_eig(&(-d))?;
-            Ok(min > factor * f64::EPSILON * d.nrows() as f64 * fro(d))
+        let pd = |d: &CMatrix, s: &[f64]| -> Result<bool, MuError> {
+            let n = d.nrows();
+            let e = CMatrix::from_fn(n, n, |i, j| d[(i, j)] * (s[i] * s[j]));
+            let min = -herm_max_eig(&(-e))?;
+            Ok(min > factor * f64::EPSILON * n as f64)
         };
-        let ok = max_eig <= tol && pd(&self.d_rows)? && pd(&self.d_cols)?;
+        let ok = max_eig <= tol && pd(&self.d_rows, &sr)? && pd(&self.d_cols, &sc)?;
         Ok(CertificateCheck { max_eig, tol, ok })
     }
 }
@@ -199,6 +240,9 @@ pub struct MuUpper {
     /// Objective evaluations (eigen-decompositions) spent by the optimisation.
     pub evaluations: usize,
 }
+
+/// Maximum sweeps of the Osborne balancing (each costs `O(N²)` for `N` blocks).
+const OSBORNE_SWEEPS: usize = 500;
 
 /// Maximum trial steps of one weak Wolfe line search.
 const LINE_SEARCH_TRIES: usize = 24;
@@ -553,7 +597,7 @@ impl<'a> Problem<'a> {
             }
         }
         let mut lx = vec![0.0f64; nb];
-        for _sweep in 0..40 {
+        for _sweep in 0..OSBORNE_SWEEPS {
             let mut change = 0.0f64;
             for i in 0..nb {
                 let (mut num, mut den) = (0.0, 0.0);
@@ -569,7 +613,7 @@ impl<'a> Problem<'a> {
                     lx[i] = new;
                 }
             }
-            if change < 1e-3 {
+            if change < 1e-6 {
                 break;
             }
         }
@@ -824,7 +868,7 @@ pub fn mu_upper_warm(
         lmax = lmax_of(&x)?;
         evals += 1;
     }
-    let floor = 1e-12 * sigma * sigma;
+    let floor = 1e-12 * lmax.abs();
     for &trel in &opts.smoothing {
         if lmax <= 0.0 || !lmax.is_finite() {
             break;
