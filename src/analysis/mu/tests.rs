@@ -407,3 +407,31 @@ fn badly_scaled_matrices_are_certified() {
         assert!(b.lower.value >= 0.9 * b.upper.value);
     }
 }
+
+#[test]
+fn sweep_of_a_diagonal_system_matches_the_closed_form() {
+    // M(s) = diag(1/(s+1), 2/(s+3)) with a complex scalar and a 1×1 full block:
+    // μ(ω) = max(1/√(1+ω²), 2/√(9+ω²)) and D does not matter.
+    let sys = StateSpace::new(
+        DMatrix::from_diagonal(&nalgebra::DVector::from_vec(vec![-1.0, -3.0])),
+        DMatrix::identity(2, 2),
+        DMatrix::from_diagonal(&nalgebra::DVector::from_vec(vec![1.0, 2.0])),
+        DMatrix::zeros(2, 2),
+    )
+    .unwrap();
+    let s = structure(vec![Block::complex(1), Block::full(1, 1)]);
+    let sw = mu_sweep(
+        &sys,
+        &s,
+        &crate::lti::logspace(1e-2, 1e2, 30),
+        &Default::default(),
+    )
+    .unwrap();
+    for (k, &w) in sw.omega.iter().enumerate() {
+        let exact = (1.0 / (1.0 + w * w).sqrt()).max(2.0 / (9.0 + w * w).sqrt());
+        assert!((sw.upper[k] - exact).abs() <= 1e-12 * exact, "{w}");
+        assert!((sw.lower[k] - exact).abs() <= 1e-12 * exact, "{w}");
+    }
+    // The peak is at ω → 0 (μ = 1): refinement stays inside the grid.
+    assert_eq!(sw.peak_index, 0);
+}
