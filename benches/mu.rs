@@ -108,6 +108,23 @@ fn main() {
     let el = t.elapsed().as_secs_f64();
     let cpu = cpu_seconds().zip(cpu0).map(|(a, b)| a - b);
     let (wp, up) = sw.peak_upper();
+    let ev = suspmu::lti::FrequencyEvaluator::new(&sys);
+    let (mut above, mut below) = (0.0f64, 0.0f64);
+    for (k, &w) in sw.omega.iter().enumerate() {
+        let cold = mu_upper(&ev.eval(w).expect("response"), &s, &opts).expect("upper bound");
+        let rel = sw.upper[k] / cold.value - 1.0;
+        above = above.max(rel);
+        below = below.min(rel);
+    }
+    println!(
+        "  sweep (warm-started) vs cold upper bounds: relative difference in [{below:.2e}, {above:.2e}]"
+    );
+    let sweep_evals: usize = sw.points.iter().map(|b| b.upper.evaluations).sum();
+    println!(
+        "  sweep: mean upper-bound evaluations per point {:.1}, all certified {}",
+        sweep_evals as f64 / sw.points.len() as f64,
+        sw.certified.iter().all(|&c| c)
+    );
     println!(
         "200-point sweep (24 states, {} threads): {:.3} s wall, {} CPU, {} points after refinement, peak upper {:.4} at {:.3} rad/s",
         rayon::current_num_threads(),

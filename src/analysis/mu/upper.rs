@@ -31,7 +31,9 @@
 //!    whichever gives the smaller `β`.
 //! 2. Minimise `λ_max(N*N + j(H*N − N*H))` over `log d_i` (full and `1×1` blocks), the
 //!    entries of a general invertible factor `L_i` with `D_i = L_i* L_i` (repeated scalars
-//!    of size `k > 1`) and the Hermitian `H_i` of the real blocks, by BFGS with a weak Wolfe
+//!    of size `k > 1`) and the Hermitian `H_i` of the real blocks (for `1×1` real blocks
+//!    through `H_i = s sinh(x_i)`, `s = σ̄` of the balanced start, because the optimal
+//!    `H_i` of a real channel that does not matter tends to infinity), by BFGS with a weak Wolfe
 //!    line search on the log-sum-exp smoothing `t log Σ exp(λ_k/t)` of the eigenvalues, for
 //!    a decreasing sequence of `t` (Lewis & Overton 2013 show BFGS copes with the remaining
 //!    non-smoothness). Gradients are exact: with `W = Σ_k w_k v_k v_k*` (softmax weights),
@@ -278,6 +280,10 @@ struct Problem<'a> {
     dvar: Vec<DVar>,
     hvar: Vec<HVar>,
     nvar: usize,
+    /// Scale `s` of the `1×1` real-block variables: `H_i = s sinh(x)`. The optimal `H_i`
+    /// can be very large (a real channel that does not matter is switched off as
+    /// `H_i → ∞`); the `sinh` map turns that slow asymptote into steady progress in `x`.
+    hscale: f64,
 }
 
 /// One evaluation of the smoothed objective.
@@ -327,6 +333,7 @@ impl<'a> Problem<'a> {
             dvar,
             hvar,
             nvar,
+            hscale: 1.0,
         }
     }
 
@@ -345,7 +352,7 @@ impl<'a> Problem<'a> {
             });
             h.push(match self.hvar[i] {
                 HVar::Zero => CMatrix::zeros(0, 0),
-                HVar::Scalar(idx) => CMatrix::from_element(1, 1, c(x[idx])),
+                HVar::Scalar(idx) => CMatrix::from_element(1, 1, c(self.hscale * x[idx].sinh())),
                 HVar::Herm(idx, k) => herm_from_params(&x[idx..idx + k * k], k),
             });
         }
@@ -390,7 +397,7 @@ impl<'a> Problem<'a> {
                     if sc.h[i].shape() != (1, 1) {
                         return Err(MuError::WarmStart(format!("H of block {i} is not 1x1")));
                     }
-                    x[idx] = sc.h[i][(0, 0)].re;
+                    x[idx] = (sc.h[i][(0, 0)].re / self.hscale).asinh();
                 }
                 HVar::Herm(idx, k) => {
                     if sc.h[i].shape() != (k, k) {
@@ -560,7 +567,9 @@ impl<'a> Problem<'a> {
             }
             match self.hvar[i] {
                 HVar::Zero => {}
-                HVar::Scalar(idx) => g[idx] = 2.0 * y[(c0, r0)].im,
+                HVar::Scalar(idx) => {
+                    g[idx] = 2.0 * y[(c0, r0)].im * self.hscale * x[idx].cosh();
+                }
                 HVar::Herm(idx, kk) => {
                     let yi = |u: usize, v: usize| y[(c0 + u, r0 + v)];
                     for aa in 0..kk {
@@ -838,10 +847,18 @@ pub fn mu_upper_warm(
 ) -> Result<MuUpper, MuError> {
     check_input(m, s)?;
     opts.validate()?;
-    let pb = Problem::new(m, s);
+    let mut pb = Problem::new(m, s);
     let sigma = sigma_max(m)?;
+    let start = pb.osborne();
+    if let Some(n) = pb.scaled(&start) {
+        let sn = sigma_max(&n)?;
+        if sn > 0.0 && sn.is_finite() {
+            pb.hscale = sn;
+        }
+    }
+    let pb = pb;
     let mut evals = 0;
-    let mut x = pb.vars(&pb.osborne())?;
+    let mut x = pb.vars(&start)?;
     let lmax_of = |x: &[f64]| -> Result<f64, MuError> {
         Ok(pb.eval(x, 1.0)?.map_or(f64::INFINITY, |e| e.lmax))
     };
