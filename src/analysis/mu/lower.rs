@@ -4,7 +4,7 @@
 //! Any `Δ` in the structure with `det(I − M Δ) = 0` gives `μ_Δ(M) ≥ 1/σ̄(Δ)`. So a lower
 //! bound is certified by exhibiting such a `Δ` (`q×p`, block diagonal, real `δ I` on the
 //! real blocks — for the real blocks these are worst-case parameter values) and checking
-//! `σ̄(Δ) = 1/value` and `σ_min(I − M Δ) ≈ 0`.
+//! `σ̄(Δ) = 1/value` and `σ_min(I − N Δ) ≈ 0` for the balanced `N` below.
 //!
 //! # Method
 //! 1. Power iteration (Packard & Doyle 1993, §7; the real blocks as in Young & Doyle 1990
@@ -22,9 +22,13 @@
 //!    `Δ/λ` is destabilising; with real blocks `λ` must be real, so the largest
 //!    nearly-real eigenvalues are polished by a minimum-norm Newton iteration on
 //!    `Im λ = 0` over the common phase of the complex blocks and the real `δ_i` (kept in
-//!    `[−1, 1]`), with finite-difference sensitivities. `value = |λ| / σ̄(Δ)`.
-//! 3. Optionally ([`MuOptions::lower_local_search`]) a coordinate search on the real `δ_i`
-//!    followed by the same polish.
+//!    `[−1, 1]`), with the analytic sensitivities `dλ = y* dΔ M x / (y* x)` (`x`, `y` right
+//!    and left eigenvectors by inverse iteration). `value = |λ| / σ̄(Δ)`. Only the
+//!    three runs (`POLISHED_RUNS`) with the largest power-iteration gain are polished.
+//! 3. Optionally ([`MuOptions::lower_local_search`]) a projected-gradient ascent of
+//!    `|λ|/σ̄(Δ)` along `Im λ = 0` over the free real parameters from the best candidate,
+//!    each step polished again; for purely real structures (where the sign rule of the
+//!    power iteration is often poor) also seeded random parameter vectors in the box.
 //! 4. Check the best: `σ̄(Δ_final) = 1/value` to `1e-10` and
 //!    `σ_min(I − N Δ_final) ≤ tol (1 + σ̄(N Δ_final))`.
 //!

@@ -88,8 +88,9 @@ pub struct MuOptions {
     pub seed: u64,
     /// Tolerance of the lower-bound singularity check ([`DEFAULT_LOWER_CHECK_TOL`]).
     pub lower_check_tol: f64,
-    /// Improve lower bounds of structures with real blocks by a coordinate search on the
-    /// real parameters (default `true`).
+    /// Improve lower bounds of structures with real blocks by a projected ascent on the
+    /// real parameters, and of purely real structures also by seeded random parameter
+    /// starts (default `true`).
     pub lower_local_search: bool,
 }
 

@@ -33,8 +33,8 @@
 //!    entries of a general invertible factor `L_i` with `D_i = L_i* L_i` (repeated scalars
 //!    of size `k > 1`) and the Hermitian `H_i` of the real blocks (for `1×1` real blocks
 //!    through `H_i = s sinh(x_i)`, `s = σ̄` of the balanced start, because the optimal
-//!    `H_i` of a real channel that does not matter tends to infinity), by BFGS with a weak Wolfe
-//!    line search on the log-sum-exp smoothing `t log Σ exp(λ_k/t)` of the eigenvalues, for
+//!    `H_i` of a real channel that does not matter tends to infinity), by BFGS with a
+//!    weak Wolfe line search on the log-sum-exp smoothing `t log Σ exp(λ_k/t)` of the eigenvalues, for
 //!    a decreasing sequence of `t` (Lewis & Overton 2013 show BFGS copes with the remaining
 //!    non-smoothness). Gradients are exact: with `W = Σ_k w_k v_k v_k*` (softmax weights),
 //!    `K = N − jH` and `Z = W K*`, a multiplicative change `D̂ ← (I + E) D̂` gives
@@ -42,9 +42,9 @@
 //! 3. Certify: assemble the LMI in the original coordinates with the returned
 //!    `D_r, D_c, G, β`, equilibrate it by the inertia-preserving congruence with
 //!    `diag(D_c)^(−1/2)` and require its largest eigenvalue (Hermitian eigen-decomposition)
-//!    to be at most a rounding-error tolerance (see [`MuCertificate::check`]). If that fails, the D-only bound
-//!    `σ̄(D̂_r M D̂_c⁻¹)` with `G = 0` is certified instead, and failing that `σ̄(M)` with
-//!    `D = I`, `G = 0`.
+//!    to be at most a rounding-error tolerance (see [`MuCertificate::check`]). If that
+//!    fails, the D-only bound `σ̄(D̂_r M D̂_c⁻¹)` with `G = 0` is certified instead, and
+//!    failing that `σ̄(M)` with `D = I`, `G = 0`.
 //!
 //! # Scalings for D–K fitting
 //! [`MuUpper::block_d`] and [`MuUpper::block_g`] are such that, with
