@@ -4,7 +4,7 @@
 //! lower bound must not exceed the reference upper bound.
 
 use num_complex::Complex64;
-use suspmu::analysis::{mu_bounds, BlockStructure, MuOptions, UpperStatus};
+use suspmu::analysis::{mu_bounds, mu_report_from_json, BlockStructure, MuOptions, UpperStatus};
 use suspmu::lti::CMatrix;
 
 struct Case {
@@ -70,6 +70,14 @@ fn check(file: &str) {
     assert!(b.lower.checked, "{}", c.name);
     assert!(b.lower.value <= c.upper_ref * (1.0 + 1e-9), "{}", c.name);
     assert!(b.lower.value <= b.upper.value * (1.0 + 1e-9), "{}", c.name);
+    // The JSON form used by `suspmu mu MATRIX.json` gives the same result.
+    let path = format!("{}/tests/data/mu/{file}", env!("CARGO_MANIFEST_DIR"));
+    let text = std::fs::read_to_string(path).unwrap();
+    let r = mu_report_from_json(&text, &MuOptions::default()).unwrap();
+    assert_eq!(r.status, "certified");
+    assert_eq!((r.upper, r.lower), (b.upper.value, b.lower.value));
+    assert_eq!(r.d.len(), c.s.blocks.len());
+    assert_eq!(r.delta.re.len(), c.m.ncols());
 }
 
 #[test]
