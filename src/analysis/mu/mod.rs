@@ -88,6 +88,11 @@ pub struct MuOptions {
     pub seed: u64,
     /// Tolerance of the lower-bound singularity check ([`DEFAULT_LOWER_CHECK_TOL`]).
     pub lower_check_tol: f64,
+    /// Limit on `|block_g|` of `1×1` real blocks in the upper bound (default `∞`). The
+    /// optimal G of a real channel that hardly matters can be huge, which is hard to fit
+    /// by a low-order rational G(s) in D,G–K; a finite limit trades a slightly larger
+    /// certified bound for bounded scalings.
+    pub g_max: f64,
     /// Improve lower bounds of structures with real blocks by a projected ascent on the
     /// real parameters, and of purely real structures also by seeded random parameter
     /// starts (default `true`).
@@ -106,6 +111,7 @@ impl Default for MuOptions {
             seed: DEFAULT_SEED,
             lower_check_tol: DEFAULT_LOWER_CHECK_TOL,
             lower_local_search: true,
+            g_max: f64::INFINITY,
         }
     }
 }
@@ -128,6 +134,9 @@ impl MuOptions {
         }
         if !(self.certificate_factor.is_finite() && self.certificate_factor >= 1.0) {
             return bad("certificate_factor must be finite and at least 1");
+        }
+        if !(self.g_max > 0.0) {
+            return bad("g_max must be positive (use infinity for no limit)");
         }
         if self.lower_iterations == 0 {
             return bad("lower_iterations must be positive");

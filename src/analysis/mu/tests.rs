@@ -435,3 +435,24 @@ fn sweep_of_a_diagonal_system_matches_the_closed_form() {
     // The peak is at ω → 0 (μ = 1): refinement stays inside the grid.
     assert_eq!(sw.peak_index, 0);
 }
+
+#[test]
+fn g_limit_bounds_the_real_scalings_and_keeps_the_certificate() {
+    let mut rng = SplitMix64::new(12);
+    let s = paper_structure();
+    for _ in 0..3 {
+        let m = cmat(&mut rng, 15, 11);
+        let free = mu_upper(&m, &s, &MuOptions::default()).unwrap();
+        let gmax = 0.5 * free.block_g.iter().fold(0.0f64, |a, g| a.max(g.abs()));
+        let opts = MuOptions {
+            g_max: gmax,
+            ..MuOptions::default()
+        };
+        let lim = mu_upper(&m, &s, &opts).unwrap();
+        assert_eq!(lim.status, UpperStatus::Certified);
+        assert!(lim.block_g.iter().all(|g| g.abs() <= gmax * (1.0 + 1e-12)));
+        assert!(lim.value >= free.value * (1.0 - OPT_RTOL));
+        let g = gamma_condition(&m, &s, lim.value, &lim.block_d, &lim.block_g).unwrap();
+        assert!(g <= 1.0 + 1e-9, "{g}");
+    }
+}

@@ -233,7 +233,8 @@ pub struct MuUpper {
     pub block_d: Vec<f64>,
     /// One real scalar per block: `H_i / β` for `1×1` real blocks (exact), the mean of the
     /// diagonal of `H_i / β` for repeated real blocks (approximate; exact in `scaling`),
-    /// `0` for complex and full blocks, and all `0` when `value == 0`.
+    /// `0` for complex and full blocks, and all `0` when `value == 0`. For `1×1` real
+    /// blocks `|block_g| ≤ MuOptions::g_max`.
     pub block_g: Vec<f64>,
     /// The factored scalings (normalised as `block_d`), usable as a warm start.
     pub scaling: MuScaling,
@@ -242,6 +243,9 @@ pub struct MuUpper {
     /// Objective evaluations (eigen-decompositions) spent by the optimisation.
     pub evaluations: usize,
 }
+
+/// Rounds of holding real-block `H_i` at the limit [`MuOptions::g_max`].
+const G_LIMIT_ROUNDS: usize = 4;
 
 /// Maximum sweeps of the Osborne balancing (each costs `O(N²)` for `N` blocks).
 const OSBORNE_SWEEPS: usize = 500;
@@ -269,6 +273,9 @@ enum HVar {
     Scalar(usize),
     /// Hermitian `k×k`: diagonal at `idx..idx+k`, then `(re, im)` of each `a < b`.
     Herm(usize, usize),
+    /// `1×1` real block held at the given `H_i` (its variable slot is kept, with zero
+    /// gradient), used by the limit [`MuOptions::g_max`].
+    Fixed(f64),
 }
 
 /// Variable layout and data of one upper-bound problem.
@@ -354,6 +361,7 @@ impl<'a> Problem<'a> {
                 HVar::Zero => CMatrix::zeros(0, 0),
                 HVar::Scalar(idx) => CMatrix::from_element(1, 1, c(self.hscale * x[idx].sinh())),
                 HVar::Herm(idx, k) => herm_from_params(&x[idx..idx + k * k], k),
+                HVar::Fixed(h) => CMatrix::from_element(1, 1, c(h)),
             });
         }
         MuScaling { dhat, h }
@@ -392,7 +400,7 @@ impl<'a> Problem<'a> {
                 }
             }
             match self.hvar[i] {
-                HVar::Zero => {}
+                HVar::Zero | HVar::Fixed(..) => {}
                 HVar::Scalar(idx) => {
                     if sc.h[i].shape() != (1, 1) {
                         return Err(MuError::WarmStart(format!("H of block {i} is not 1x1")));
@@ -566,7 +574,7 @@ impl<'a> Problem<'a> {
                 }
             }
             match self.hvar[i] {
-                HVar::Zero => {}
+                HVar::Zero | HVar::Fixed(..) => {}
                 HVar::Scalar(idx) => {
                     g[idx] = 2.0 * y[(c0, r0)].im * self.hscale * x[idx].cosh();
                 }
@@ -898,8 +906,57 @@ pub fn mu_upper_warm(
             lmax = ln;
         }
     }
+    let mut pb = pb;
+    if opts.g_max.is_finite() {
+        // Hold every 1×1 real block with |H_i| > g_max β at ±g_max β and re-optimise the
+        // other variables; repeat while new blocks exceed the limit.
+        for _ in 0..G_LIMIT_ROUNDS {
+            let beta = lmax.max(0.0).sqrt();
+            let sc = pb.scaling(&x);
+            let mut changed = false;
+            for i in 0..pb.hvar.len() {
+                if let HVar::Scalar(idx) = pb.hvar[i] {
+                    let h = sc.h[i][(0, 0)].re;
+                    if h.abs() > opts.g_max * beta {
+                        pb.hvar[i] = HVar::Fixed(h.signum() * opts.g_max * beta);
+                        x[idx] = 0.0;
+                        changed = true;
+                    }
+                }
+            }
+            if !changed {
+                break;
+            }
+            lmax = pb.eval(&x, 1.0)?.map_or(f64::INFINITY, |e| e.lmax);
+            evals += 1;
+            let n = opts.smoothing.len();
+            for &trel in &opts.smoothing[n.saturating_sub(2)..] {
+                if lmax <= 0.0 || !lmax.is_finite() {
+                    break;
+                }
+                let t = trel * lmax;
+                let (xn, ln, ne) = bfgs(&pb, x.clone(), t, opts.upper_iterations, opts.upper_rtol)?;
+                evals += ne;
+                if ln <= lmax {
+                    x = xn;
+                    lmax = ln;
+                }
+            }
+        }
+    }
+    let pb = pb;
     let sc = normalise(&pb, pb.scaling(&x));
-    let beta = lmax.max(0.0).sqrt();
+    // With held H_i the bound may have dropped below |H_i|/g_max: report the larger β
+    // (the LMI holds a fortiori), so that every |block_g| ≤ g_max.
+    let h_floor = if opts.g_max.is_finite() {
+        sc.h.iter()
+            .filter(|h| h.shape() == (1, 1))
+            .map(|h| h[(0, 0)].re.abs() / opts.g_max)
+            .fold(0.0, f64::max)
+    } else {
+        0.0
+    };
+    let beta = lmax.max(0.0).sqrt().max(h_floor);
     let factor = opts.certificate_factor;
     let mut candidates: Vec<(UpperStatus, Option<MuCertificate>, bool)> = Vec::new();
     if lmax.is_finite() {
