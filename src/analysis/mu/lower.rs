@@ -4,7 +4,7 @@
 //! Any `Δ` in the structure with `det(I − M Δ) = 0` gives `μ_Δ(M) ≥ 1/σ̄(Δ)`. So a lower
 //! bound is certified by exhibiting such a `Δ` (`q×p`, block diagonal, real `δ I` on the
 //! real blocks — for the real blocks these are worst-case parameter values) and checking
-//! `σ̄(Δ) = 1/value` and `σ_min(I − M Δ) ≈ 0`.
+//! `σ̄(Δ) = 1/value` and `σ_min(I − N Δ) ≈ 0` for the balanced `N` below.
 //!
 //! # Method
 //! 1. Power iteration (Packard & Doyle 1993, §7; the real blocks as in Young & Doyle 1990
@@ -22,11 +22,20 @@
 //!    `Δ/λ` is destabilising; with real blocks `λ` must be real, so the largest
 //!    nearly-real eigenvalues are polished by a minimum-norm Newton iteration on
 //!    `Im λ = 0` over the common phase of the complex blocks and the real `δ_i` (kept in
-//!    `[−1, 1]`), with finite-difference sensitivities. `value = |λ| / σ̄(Δ)`.
-//! 3. Optionally ([`MuOptions::lower_local_search`]) a coordinate search on the real `δ_i`
-//!    followed by the same polish.
+//!    `[−1, 1]`), with the analytic sensitivities `dλ = y* dΔ M x / (y* x)` (`x`, `y` right
+//!    and left eigenvectors by inverse iteration). `value = |λ| / σ̄(Δ)`. Only the
+//!    three runs (`POLISHED_RUNS`) with the largest power-iteration gain are polished.
+//! 3. Optionally ([`MuOptions::lower_local_search`]) a projected-gradient ascent of
+//!    `|λ|/σ̄(Δ)` along `Im λ = 0` over the free real parameters from the best candidate,
+//!    each step polished again; for purely real structures (where the sign rule of the
+//!    power iteration is often poor) also seeded random parameter vectors in the box.
 //! 4. Check the best: `σ̄(Δ_final) = 1/value` to `1e-10` and
-//!    `σ_min(I − M Δ_final) ≤ tol (1 + σ̄(M Δ_final))`.
+//!    `σ_min(I − N Δ_final) ≤ tol (1 + σ̄(N Δ_final))`.
+//!
+//! All of this runs on the balanced `N = D̂_r M D̂_c⁻¹` (the upper bound's scalings when
+//! available, else Osborne balancing): a structured `Δ` commutes with `D̂`, so
+//! `det(I − NΔ) = det(I − MΔ)` and the perturbation found for `N` is the one for `M`,
+//! while the iteration and the singularity check are insensitive to the scaling of `M`.
 
 use super::linalg::{c, sigma_max, singular_values};
 use super::upper::MuUpper;
@@ -37,6 +46,8 @@ use crate::rng::SplitMix64;
 use nalgebra::DVector;
 use num_complex::Complex64;
 
+/// Relative imaginary part below which an eigenvalue is polished as a real candidate.
+const NEARLY_REAL: f64 = 1e-6;
 /// Runs (by power-iteration gain) evaluated for structures with real blocks.
 const POLISHED_RUNS: usize = 3;
 /// Maximum number of projected ascent steps of the local search.
@@ -53,8 +64,12 @@ pub struct MuLower {
     pub delta: CMatrix,
     /// `true` if `delta` passed the checks of the module documentation.
     pub checked: bool,
-    /// `σ_min(I − M Δ)`.
+    /// `σ_min(I − N Δ)` for the balanced `N = D̂_r M D̂_c⁻¹` on which the check is made
+    /// (`det(I − NΔ) = det(I − MΔ)` because structured `Δ` commute with `D̂`).
     pub residual: f64,
+    /// `σ_min(I − M Δ)` on the matrix as given (large for badly scaled `M` even when
+    /// `I − MΔ` is exactly singular).
+    pub residual_unbalanced: f64,
     /// Real parameters `δ_i · value` (in `[−1, 1]`) of the real blocks, in block order:
     /// the normalised worst-case parameter values.
     pub real_params: Vec<f64>,
@@ -78,21 +93,16 @@ pub(crate) fn mu_lower_with_hint(
 ) -> Result<MuLower, MuError> {
     check_input(m, s)?;
     opts.validate()?;
-    let ctx = Ctx::new(m, s);
-    let mut starts: Vec<DVector<Complex64>> = Vec::new();
-    if let Some(u) = hint {
-        if let Some(b) = ctx.hint_start(u)? {
-            starts.push(b);
-        }
-    }
+    // Work on the balanced N = D̂_r M D̂_c⁻¹ (the upper bound's scalings, or Osborne's):
+    // structured Δ commute with D̂, so det(I − NΔ) = det(I − MΔ) and the same Δ serves.
+    let n = super::upper::balanced(m, s, hint.map(|u| &u.scaling)).unwrap_or_else(|| m.clone());
+    let ctx = Ctx::new(&n, s);
+    let mut starts: Vec<DVector<Complex64>> = vec![ctx.top_right_singular()?];
     let mut rng = SplitMix64::new(opts.seed);
     for _ in 0..opts.lower_restarts {
         starts.push(DVector::from_fn(ctx.q, |_, _| {
             Complex64::new(rng.normal(), rng.normal())
         }));
-    }
-    if starts.is_empty() {
-        starts.push(DVector::from_element(ctx.q, c(1.0)));
     }
     let mut cands: Vec<Candidate> = Vec::new();
     let mut runs: Vec<(f64, CMatrix)> = starts
@@ -116,6 +126,17 @@ pub(crate) fn mu_lower_with_hint(
             cands.push(cand);
         }
     }
+    if opts.lower_local_search && !ctx.has_complex {
+        // Purely real structures: the sign choice of the power iteration is often poor, so
+        // seeded random parameter vectors in the box are polished as well.
+        for _ in 0..opts.lower_restarts {
+            let reals: Vec<f64> = (0..ctx.nreal).map(|_| rng.uniform_in(-1.0, 1.0)).collect();
+            let delta = ctx.with_params(&CMatrix::zeros(ctx.q, ctx.p), 0.0, &reals);
+            if let Some(cand) = ctx.evaluate(delta)? {
+                cands.push(cand);
+            }
+        }
+    }
     cands.sort_by(|x, y| y.value.total_cmp(&x.value));
     if opts.lower_local_search && ctx.nreal > 0 {
         if let Some(bst) = cands.first().cloned() {
@@ -128,7 +149,7 @@ pub(crate) fn mu_lower_with_hint(
     }
     let mut first_failed = None;
     for cand in cands {
-        let res = ctx.finish(Some(cand), opts)?;
+        let res = ctx.finish(Some(cand), m, opts)?;
         if res.checked {
             return Ok(res);
         }
@@ -141,9 +162,22 @@ pub(crate) fn mu_lower_with_hint(
             r.value = 0.0;
             Ok(r)
         }
-        None => ctx.finish(None, opts),
+        None => ctx.finish(None, m, opts),
     }
 }
+
+/// Outcome of one projected ascent step.
+enum Step {
+    /// No ascent direction is left (projected gradient negligible).
+    Stationary,
+    /// The step could not be polished back to a real eigenvalue.
+    Failed,
+    /// The polished candidate after the step.
+    Moved(Candidate),
+}
+
+/// Projected gradient norm, relative to the full one, below which the ascent stops.
+const STATIONARY: f64 = 1e-6;
 
 /// An eigenvalue with right and left eigenvectors.
 type EigPair = (Complex64, DVector<Complex64>, DVector<Complex64>);
@@ -185,35 +219,10 @@ impl<'a> Ctx<'a> {
         }
     }
 
-    /// `D̂_c⁻¹ v` with `v` the top right singular vector of `N = D̂_r M D̂_c⁻¹`.
-    fn hint_start(&self, u: &MuUpper) -> Result<Option<DVector<Complex64>>, MuError> {
-        let (mut dr, mut dci) = (
-            CMatrix::zeros(self.p, self.p),
-            CMatrix::zeros(self.q, self.q),
-        );
-        for (i, b) in self.s.blocks.iter().enumerate() {
-            let d = &u.scaling.dhat[i];
-            if d.nrows() == 1 {
-                for a in 0..b.outputs {
-                    dr[(self.row_off[i] + a, self.row_off[i] + a)] = d[(0, 0)];
-                }
-                for a in 0..b.inputs {
-                    dci[(self.col_off[i] + a, self.col_off[i] + a)] = c(1.0) / d[(0, 0)];
-                }
-            } else {
-                let Some(inv) = d.clone().try_inverse() else {
-                    return Ok(None);
-                };
-                dr.view_mut((self.row_off[i], self.row_off[i]), d.shape())
-                    .copy_from(d);
-                dci.view_mut((self.col_off[i], self.col_off[i]), d.shape())
-                    .copy_from(&inv);
-            }
-        }
-        let n = &dr * self.m * &dci;
-        let (lam, v) = super::linalg::herm_eig(&(n.adjoint() * &n))?;
-        let imax = lam.imax();
-        Ok(Some(&dci * v.column(imax)))
+    /// The top right singular vector of the (balanced) matrix.
+    fn top_right_singular(&self) -> Result<DVector<Complex64>, MuError> {
+        let (lam, v) = super::linalg::herm_eig(&(self.m.adjoint() * self.m))?;
+        Ok(v.column(lam.imax()).clone_owned())
     }
 
     /// Runs the power iteration from `b`; returns the final `(a, b)`.
@@ -402,8 +411,17 @@ impl<'a> Ctx<'a> {
                 lambda,
             }));
         }
+        // The two largest eigenvalues, and the largest one that is already nearly real.
+        let mut trial: Vec<Complex64> = ev.iter().take(2).copied().collect();
+        if let Some(&r) = ev
+            .iter()
+            .skip(2)
+            .find(|z| z.im.abs() <= NEARLY_REAL * z.norm())
+        {
+            trial.push(r);
+        }
         let mut best: Option<Candidate> = None;
-        for &lam in ev.iter().take(2) {
+        for lam in trial {
             if !(lam.norm() > 0.0) {
                 continue;
             }
@@ -548,7 +566,8 @@ impl<'a> Ctx<'a> {
                 break;
             }
             match self.polish_steps(&cur, step)? {
-                Some(b) if b.value > cur.value * (1.0 + 1e-12) => cur = b,
+                Step::Moved(b) if b.value > cur.value * (1.0 + 1e-12) => cur = b,
+                Step::Stationary => break,
                 _ => step *= 0.25,
             }
         }
@@ -557,18 +576,28 @@ impl<'a> Ctx<'a> {
 
     /// One projected ascent step of length `step` from `cur`, followed by Newton
     /// corrections (no further ascent).
-    fn polish_steps(&self, cur: &Candidate, step: f64) -> Result<Option<Candidate>, MuError> {
+    fn polish_steps(&self, cur: &Candidate, step: f64) -> Result<Step, MuError> {
         let nth = usize::from(self.has_complex);
         let Some((lam, x, y)) = self.eigpair(&cur.delta, cur.lambda)? else {
-            return Ok(None);
+            return Ok(Step::Stationary);
         };
         let Some(sens) = self.sensitivities(&cur.delta, &x, &y) else {
-            return Ok(None);
+            return Ok(Step::Stationary);
         };
-        let gi: Vec<f64> = sens.iter().map(|z| z.im).collect();
-        let gg: f64 = gi.iter().map(|v| v * v).sum();
+        let mut gi: Vec<f64> = sens.iter().map(|z| z.im).collect();
         let sg = lam.re.signum();
         let mut gr: Vec<f64> = sens.iter().map(|z| z.re * sg).collect();
+        // Real parameters at a bound whose ascent direction points outwards are held fixed;
+        // the ascent direction is then projected orthogonally to ∇ Im λ over the free ones.
+        let mut reals = self.reals(&cur.delta);
+        for (j, r) in reals.iter().enumerate() {
+            let k = nth + j;
+            if (*r >= 1.0 - 1e-12 && gr[k] > 0.0) || (*r <= -1.0 + 1e-12 && gr[k] < 0.0) {
+                gr[k] = 0.0;
+                gi[k] = 0.0;
+            }
+        }
+        let gg: f64 = gi.iter().map(|v| v * v).sum();
         let proj = if gg > 0.0 {
             gr.iter().zip(&gi).map(|(a, b)| a * b).sum::<f64>() / gg
         } else {
@@ -577,27 +606,29 @@ impl<'a> Ctx<'a> {
         for (g, i) in gr.iter_mut().zip(&gi) {
             *g -= proj * i;
         }
-        let mut reals = self.reals(&cur.delta);
-        for (j, r) in reals.iter().enumerate() {
-            let g = &mut gr[nth + j];
-            if (*r >= 1.0 && *g > 0.0) || (*r <= -1.0 && *g < 0.0) {
-                *g = 0.0;
-            }
-        }
         let gn = gr.iter().map(|v| v * v).sum::<f64>().sqrt();
-        if !(gn > 0.0) {
-            return Ok(None);
+        let gfull = sens.iter().map(|z| z.re * z.re).sum::<f64>().sqrt();
+        if !(gn > STATIONARY * gfull) {
+            return Ok(Step::Stationary);
         }
         let theta = if nth > 0 { step * gr[0] / gn } else { 0.0 };
         for (j, r) in reals.iter_mut().enumerate() {
             *r = (*r + step * gr[nth + j] / gn).clamp(-1.0, 1.0);
         }
         let trial = self.with_params(&cur.delta, theta, &reals);
-        self.polish(&trial, lam)
+        Ok(match self.polish(&trial, lam)? {
+            Some(cand) => Step::Moved(cand),
+            None => Step::Failed,
+        })
     }
 
     /// Scales the best candidate into the destabilising `Δ` and checks it.
-    fn finish(&self, best: Option<Candidate>, opts: &MuOptions) -> Result<MuLower, MuError> {
+    fn finish(
+        &self,
+        best: Option<Candidate>,
+        m_orig: &CMatrix,
+        opts: &MuOptions,
+    ) -> Result<MuLower, MuError> {
         let nreal = self.nreal;
         let Some(cand) = best else {
             return Ok(MuLower {
@@ -605,6 +636,7 @@ impl<'a> Ctx<'a> {
                 delta: CMatrix::zeros(self.q, self.p),
                 checked: false,
                 residual: 1.0,
+                residual_unbalanced: 1.0,
                 real_params: vec![0.0; nreal],
             });
         };
@@ -624,6 +656,11 @@ impl<'a> Ctx<'a> {
             .iter()
             .copied()
             .fold(f64::INFINITY, f64::min);
+        let i_md0 = CMatrix::identity(self.p, self.p) - m_orig * &delta;
+        let residual_unbalanced = singular_values(&i_md0)?
+            .iter()
+            .copied()
+            .fold(f64::INFINITY, f64::min);
         let norm_ok = (nd * value - 1.0).abs() <= 1e-10;
         let checked = norm_ok && residual <= opts.lower_check_tol * (1.0 + sigma_max(&md)?);
         let real_params = self.reals(&delta).iter().map(|r| r * value).collect();
@@ -632,6 +669,7 @@ impl<'a> Ctx<'a> {
             delta,
             checked,
             residual,
+            residual_unbalanced,
             real_params,
         })
     }

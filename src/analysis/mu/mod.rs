@@ -31,11 +31,15 @@
 // Comparisons written as `!(x > 0.0)` are meant to reject NaN as well.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
+pub mod io;
 mod linalg;
 pub mod lower;
 pub mod sweep;
+#[cfg(test)]
+mod tests;
 pub mod upper;
 
+pub use io::{mu_report_from_json, write_sweep_csv, MuIoError, MuMatrixFile, MuReport};
 pub use lower::{mu_lower, MuLower};
 pub use sweep::{mu_sweep, MuSweep, SweepOptions};
 pub use upper::{
@@ -84,8 +88,14 @@ pub struct MuOptions {
     pub seed: u64,
     /// Tolerance of the lower-bound singularity check ([`DEFAULT_LOWER_CHECK_TOL`]).
     pub lower_check_tol: f64,
-    /// Improve lower bounds of structures with real blocks by a coordinate search on the
-    /// real parameters (default `true`).
+    /// Limit on `|block_g|` of `1×1` real blocks in the upper bound (default `∞`). The
+    /// optimal G of a real channel that hardly matters can be huge, which is hard to fit
+    /// by a low-order rational G(s) in D,G–K; a finite limit trades a slightly larger
+    /// certified bound for bounded scalings.
+    pub g_max: f64,
+    /// Improve lower bounds of structures with real blocks by a projected ascent on the
+    /// real parameters, and of purely real structures also by seeded random parameter
+    /// starts (default `true`).
     pub lower_local_search: bool,
 }
 
@@ -101,6 +111,7 @@ impl Default for MuOptions {
             seed: DEFAULT_SEED,
             lower_check_tol: DEFAULT_LOWER_CHECK_TOL,
             lower_local_search: true,
+            g_max: f64::INFINITY,
         }
     }
 }
@@ -123,6 +134,9 @@ impl MuOptions {
         }
         if !(self.certificate_factor.is_finite() && self.certificate_factor >= 1.0) {
             return bad("certificate_factor must be finite and at least 1");
+        }
+        if !(self.g_max > 0.0) {
+            return bad("g_max must be positive (use infinity for no limit)");
         }
         if self.lower_iterations == 0 {
             return bad("lower_iterations must be positive");

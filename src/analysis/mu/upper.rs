@@ -31,18 +31,20 @@
 //!    whichever gives the smaller `β`.
 //! 2. Minimise `λ_max(N*N + j(H*N − N*H))` over `log d_i` (full and `1×1` blocks), the
 //!    entries of a general invertible factor `L_i` with `D_i = L_i* L_i` (repeated scalars
-//!    of size `k > 1`) and the Hermitian `H_i` of the real blocks, by BFGS with a weak Wolfe
-//!    line search on the log-sum-exp smoothing `t log Σ exp(λ_k/t)` of the eigenvalues, for
+//!    of size `k > 1`) and the Hermitian `H_i` of the real blocks (for `1×1` real blocks
+//!    through `H_i = s sinh(x_i)`, `s = σ̄` of the balanced start, because the optimal
+//!    `H_i` of a real channel that does not matter tends to infinity), by BFGS with a
+//!    weak Wolfe line search on the log-sum-exp smoothing `t log Σ exp(λ_k/t)` of the eigenvalues, for
 //!    a decreasing sequence of `t` (Lewis & Overton 2013 show BFGS copes with the remaining
 //!    non-smoothness). Gradients are exact: with `W = Σ_k w_k v_k v_k*` (softmax weights),
 //!    `K = N − jH` and `Z = W K*`, a multiplicative change `D̂ ← (I + E) D̂` gives
 //!    `dβ² = 2 Re tr(N Z E_r − Z N E_c)` and a change `dH` gives `dβ² = 2 Im tr(W N* dH)`.
 //! 3. Certify: assemble the LMI in the original coordinates with the returned
-//!    `D_r, D_c, G, β` and require its largest eigenvalue (Hermitian eigen-decomposition)
-//!    to be at most `c ε (p+q) (‖M‖²‖D_r‖ + 2‖G‖‖M‖ + β²‖D_c‖)` (Frobenius norms,
-//!    `c = MuOptions::certificate_factor`). If that fails, the D-only bound
-//!    `σ̄(D̂_r M D̂_c⁻¹)` with `G = 0` is certified instead, and failing that `σ̄(M)` with
-//!    `D = I`, `G = 0`.
+//!    `D_r, D_c, G, β`, equilibrate it by the inertia-preserving congruence with
+//!    `diag(D_c)^(−1/2)` and require its largest eigenvalue (Hermitian eigen-decomposition)
+//!    to be at most a rounding-error tolerance (see [`MuCertificate::check`]). If that
+//!    fails, the D-only bound `σ̄(D̂_r M D̂_c⁻¹)` with `G = 0` is certified instead, and
+//!    failing that `σ̄(M)` with `D = I`, `G = 0`.
 //!
 //! # Scalings for D–K fitting
 //! [`MuUpper::block_d`] and [`MuUpper::block_g`] are such that, with
@@ -57,7 +59,7 @@
 //! holds at `β = value` (exactly for full blocks and `1×1` scalars; see the field docs for
 //! repeated scalars). [`gamma_condition`] evaluates the left side.
 
-use super::linalg::{c, fro, herm_eig, herm_max_eig, sigma_max, J};
+use super::linalg::{c, herm_eig, herm_max_eig, sigma_max, J};
 use super::{check_input, MuError, MuOptions};
 use crate::analysis::blocks::{BlockKind, BlockStructure};
 use crate::lti::CMatrix;
@@ -75,6 +77,17 @@ pub enum UpperStatus {
     SigmaMaxFallback,
     /// No bound passed the check (only with pathological, e.g. huge, entries).
     NotCertified,
+}
+
+/// `N = D̂_r M D̂_c⁻¹` for the scalings `sc`, or for Osborne balancing when `None`;
+/// `None` if a factor is singular or `sc` does not match the structure.
+pub(crate) fn balanced(m: &CMatrix, s: &BlockStructure, sc: Option<&MuScaling>) -> Option<CMatrix> {
+    let pb = Problem::new(m, s);
+    match sc {
+        Some(sc) if sc.dhat.len() == s.blocks.len() => pb.scaled(sc),
+        Some(_) => None,
+        None => pb.scaled(&pb.osborne()),
+    }
 }
 
 /// Scalings in factored form, one entry per block (warm starts, exact Γ form).
@@ -116,10 +129,12 @@ pub struct CertificateCheck {
 }
 
 impl MuCertificate {
-    /// Checks `λ_max(M* D_r M + j(G M − M* G*) − β² D_c) ≤ c ε (p+q) scale` and that
-    /// `D_r`, `D_c` are positive definite (after Jacobi scaling to a unit diagonal, smallest
-    /// eigenvalue `> c ε n`, so widely spread block scalings are not mistaken for indefinite), where
-    /// `scale = ‖M‖²‖D_r‖ + 2‖G‖‖M‖ + β²‖D_c‖` (Frobenius norms) and `c = factor`.
+    /// Checks the LMI `L = M* D_r M + j(G M − M* G*) − β² D_c ≤ 0` after the congruence
+    /// `S L S`, `S = diag(D_c)^(−1/2)` (inertia-preserving, so the sign test is unchanged,
+    /// and independent of the scale of `D`): `λ_max(S L S) ≤ c ε (p+q) ‖S B S‖_F` with the
+    /// rounding-error scale `B = |M|ᵀ|D_r||M| + 2|G||M| + β²|D_c|` (entrywise moduli) and
+    /// `c = factor`; and that `D_r`, `D_c` are positive definite (smallest eigenvalue of the
+    /// unit-diagonal `S D S` above `c ε n`).
     ///
     /// # Errors
     /// [`MuError::Block`] if the certificate's sizes do not fit `m`,
@@ -151,30 +166,48 @@ impl MuCertificate {
                 ok: false,
             });
         }
+        // Equilibrate by the congruence S(·)S, S = diag(D_c)^(-1/2): it preserves the
+        // inertia (so L ≤ 0 ⇔ S L S ≤ 0) and makes the check independent of the scale of D.
+        let sdiag = |d: &CMatrix| -> Option<Vec<f64>> {
+            (0..d.nrows())
+                .map(|i| {
+                    let v = d[(i, i)].re;
+                    (v > 0.0).then(|| 1.0 / v.sqrt())
+                })
+                .collect()
+        };
+        let (Some(sc), Some(sr)) = (sdiag(&self.d_cols), sdiag(&self.d_rows)) else {
+            return Ok(CertificateCheck {
+                max_eig: f64::NAN,
+                tol: 0.0,
+                ok: false,
+            });
+        };
         let mh = m.adjoint();
         let gm = &self.g * m;
-        let lmi = &mh * &self.d_rows * m + (&gm - gm.adjoint()) * J
+        let mut lmi = &mh * &self.d_rows * m + (&gm - gm.adjoint()) * J
             - &self.d_cols * c(self.beta * self.beta);
-        let nm = fro(m);
-        let scale = nm * nm * fro(&self.d_rows)
-            + 2.0 * fro(&self.g) * nm
-            + self.beta * self.beta * fro(&self.d_cols);
-        let tol = factor * f64::EPSILON * (p + q) as f64 * scale;
-        let max_eig = herm_max_eig(&lmi)?;
-        // Positive definiteness after Jacobi scaling `S = diag(D)^-½ D diag(D)^-½`, so the
-        // test does not depend on how far apart the blocks' scalings are (a block whose
-        // scaling tends to 0 or ∞ is decoupled at this frequency, not indefinite).
-        let pd = |d: &CMatrix| -> Result<bool, MuError> {
-            let n = d.nrows();
-            let diag: Vec<f64> = (0..n).map(|i| d[(i, i)].re).collect();
-            if diag.iter().any(|&x| !(x > 0.0 && x.is_finite())) {
-                return Ok(false);
+        // Rounding-error scale of the assembled terms: |M|ᵀ|D_r||M| + 2|G||M| + β²|D_c|.
+        let am = m.map(|z| z.norm());
+        let bound = am.transpose() * self.d_rows.map(|z| z.norm()) * &am
+            + self.g.map(|z| z.norm()) * &am * 2.0
+            + self.d_cols.map(|z| z.norm()) * (self.beta * self.beta);
+        let mut scale = 0.0;
+        for i in 0..q {
+            for j in 0..q {
+                lmi[(i, j)] *= sc[i] * sc[j];
+                scale += (bound[(i, j)] * sc[i] * sc[j]).powi(2);
             }
-            let sd = CMatrix::from_fn(n, n, |i, j| d[(i, j)] / (diag[i] * diag[j]).sqrt());
-            let min = -herm_max_eig(&(-sd))?;
+        }
+        let tol = factor * f64::EPSILON * (p + q) as f64 * scale.sqrt();
+        let max_eig = herm_max_eig(&lmi)?;
+        let pd = |d: &CMatrix, s: &[f64]| -> Result<bool, MuError> {
+            let n = d.nrows();
+            let e = CMatrix::from_fn(n, n, |i, j| d[(i, j)] * (s[i] * s[j]));
+            let min = -herm_max_eig(&(-e))?;
             Ok(min > factor * f64::EPSILON * n as f64)
         };
-        let ok = max_eig <= tol && pd(&self.d_rows)? && pd(&self.d_cols)?;
+        let ok = max_eig <= tol && pd(&self.d_rows, &sr)? && pd(&self.d_cols, &sc)?;
         Ok(CertificateCheck { max_eig, tol, ok })
     }
 }
@@ -200,7 +233,8 @@ pub struct MuUpper {
     pub block_d: Vec<f64>,
     /// One real scalar per block: `H_i / β` for `1×1` real blocks (exact), the mean of the
     /// diagonal of `H_i / β` for repeated real blocks (approximate; exact in `scaling`),
-    /// `0` for complex and full blocks, and all `0` when `value == 0`.
+    /// `0` for complex and full blocks, and all `0` when `value == 0`. For `1×1` real
+    /// blocks `|block_g| ≤ MuOptions::g_max`.
     pub block_g: Vec<f64>,
     /// The factored scalings (normalised as `block_d`), usable as a warm start.
     pub scaling: MuScaling,
@@ -209,6 +243,12 @@ pub struct MuUpper {
     /// Objective evaluations (eigen-decompositions) spent by the optimisation.
     pub evaluations: usize,
 }
+
+/// Rounds of holding real-block `H_i` at the limit [`MuOptions::g_max`].
+const G_LIMIT_ROUNDS: usize = 4;
+
+/// Maximum sweeps of the Osborne balancing (each costs `O(N²)` for `N` blocks).
+const OSBORNE_SWEEPS: usize = 500;
 
 /// Maximum trial steps of one weak Wolfe line search.
 const LINE_SEARCH_TRIES: usize = 24;
@@ -233,6 +273,9 @@ enum HVar {
     Scalar(usize),
     /// Hermitian `k×k`: diagonal at `idx..idx+k`, then `(re, im)` of each `a < b`.
     Herm(usize, usize),
+    /// `1×1` real block held at the given `H_i` (its variable slot is kept, with zero
+    /// gradient), used by the limit [`MuOptions::g_max`].
+    Fixed(f64),
 }
 
 /// Variable layout and data of one upper-bound problem.
@@ -244,6 +287,10 @@ struct Problem<'a> {
     dvar: Vec<DVar>,
     hvar: Vec<HVar>,
     nvar: usize,
+    /// Scale `s` of the `1×1` real-block variables: `H_i = s sinh(x)`. The optimal `H_i`
+    /// can be very large (a real channel that does not matter is switched off as
+    /// `H_i → ∞`); the `sinh` map turns that slow asymptote into steady progress in `x`.
+    hscale: f64,
 }
 
 /// One evaluation of the smoothed objective.
@@ -293,6 +340,7 @@ impl<'a> Problem<'a> {
             dvar,
             hvar,
             nvar,
+            hscale: 1.0,
         }
     }
 
@@ -311,8 +359,9 @@ impl<'a> Problem<'a> {
             });
             h.push(match self.hvar[i] {
                 HVar::Zero => CMatrix::zeros(0, 0),
-                HVar::Scalar(idx) => CMatrix::from_element(1, 1, c(x[idx])),
+                HVar::Scalar(idx) => CMatrix::from_element(1, 1, c(self.hscale * x[idx].sinh())),
                 HVar::Herm(idx, k) => herm_from_params(&x[idx..idx + k * k], k),
+                HVar::Fixed(h) => CMatrix::from_element(1, 1, c(h)),
             });
         }
         MuScaling { dhat, h }
@@ -351,12 +400,12 @@ impl<'a> Problem<'a> {
                 }
             }
             match self.hvar[i] {
-                HVar::Zero => {}
+                HVar::Zero | HVar::Fixed(..) => {}
                 HVar::Scalar(idx) => {
                     if sc.h[i].shape() != (1, 1) {
                         return Err(MuError::WarmStart(format!("H of block {i} is not 1x1")));
                     }
-                    x[idx] = sc.h[i][(0, 0)].re;
+                    x[idx] = (sc.h[i][(0, 0)].re / self.hscale).asinh();
                 }
                 HVar::Herm(idx, k) => {
                     if sc.h[i].shape() != (k, k) {
@@ -407,6 +456,36 @@ impl<'a> Problem<'a> {
         Some((dr, dc, dci))
     }
 
+    /// `N = D̂_r M D̂_c⁻¹` by row and column operations, or `None` if a factor is singular.
+    fn scaled(&self, sc: &MuScaling) -> Option<CMatrix> {
+        let mut n = self.m.clone();
+        for (i, b) in self.s.blocks.iter().enumerate() {
+            let (r0, c0) = (self.row_off[i], self.col_off[i]);
+            let d = &sc.dhat[i];
+            if d.shape() == (1, 1) && (b.kind == BlockKind::Full || b.inputs == 1) {
+                let v = d[(0, 0)];
+                if !(v.norm() > 0.0 && v.norm().is_finite()) {
+                    return None;
+                }
+                let mut rows = n.rows_mut(r0, b.outputs);
+                rows *= v;
+                let mut cols = n.columns_mut(c0, b.inputs);
+                cols *= c(1.0) / v;
+            } else {
+                let k = b.inputs;
+                let inv = d.clone().try_inverse()?;
+                let rows = d * n.rows(r0, k);
+                n.rows_mut(r0, k).copy_from(&rows);
+                let cols = n.columns(c0, k) * inv;
+                n.columns_mut(c0, k).copy_from(&cols);
+            }
+        }
+        if n.iter().any(|z| !(z.re.is_finite() && z.im.is_finite())) {
+            return None;
+        }
+        Some(n)
+    }
+
     /// The `p×q` matrix `H` (scaled coordinates).
     fn hmat(&self, sc: &MuScaling) -> CMatrix {
         let (p, q) = (self.m.nrows(), self.m.ncols());
@@ -423,10 +502,9 @@ impl<'a> Problem<'a> {
     /// Smoothed objective, its gradient and `λ_max` at `x`; `None` where undefined.
     fn eval(&self, x: &[f64], t: f64) -> Result<Option<Eval>, MuError> {
         let sc = self.scaling(x);
-        let Some((dr, _dc, dci)) = self.factors(&sc) else {
+        let Some(n) = self.scaled(&sc) else {
             return Ok(None);
         };
-        let n = &dr * self.m * &dci;
         let h = self.hmat(&sc);
         let k = &n - &h * J;
         let a = k.adjoint() * &k - h.adjoint() * &h;
@@ -443,37 +521,44 @@ impl<'a> Problem<'a> {
             sum += *wi;
         }
         let f = lmax + t * sum.ln();
-        // W = V diag(w / sum) V*, only the columns with non-negligible weight.
-        let mut wm = CMatrix::zeros(q, q);
-        for (col, &wi) in w.iter().enumerate() {
-            let wi = wi / sum;
-            if wi < 1e-16 {
-                continue;
-            }
-            let vc = v.column(col);
-            wm += (vc * vc.adjoint()) * c(wi);
+        // W = V_s diag(w_s) V_s* over the eigenvectors with non-negligible weight, so
+        // Z = W K* = V_s diag(w_s) (K V_s)* and Y = W N* = V_s diag(w_s) (N V_s)*.
+        let keep: Vec<usize> = (0..q).filter(|&j| w[j] / sum >= 1e-16).collect();
+        let mut vs = CMatrix::zeros(q, keep.len());
+        let mut vw = CMatrix::zeros(q, keep.len());
+        for (col, &j) in keep.iter().enumerate() {
+            vs.set_column(col, &v.column(j));
+            vw.set_column(col, &(v.column(j) * c(w[j] / sum)));
         }
-        let z = &wm * k.adjoint();
-        let nz = &n * &z;
-        let zn = &z * &n;
-        let y = &wm * n.adjoint();
+        let z = &vw * (&k * &vs).adjoint();
+        let y = &vw * (&n * &vs).adjoint();
+        // Diagonal blocks of N Z (rows of block i) and Z N (columns of block i).
+        let nz_block = |r0: usize, o: usize| n.rows(r0, o) * z.columns(r0, o);
+        let zn_block = |c0: usize, o: usize| z.rows(c0, o) * n.columns(c0, o);
+        let nz_trace = |r0: usize, o: usize| -> Complex64 {
+            (r0..r0 + o)
+                .map(|r| (0..q).map(|kk| n[(r, kk)] * z[(kk, r)]).sum::<Complex64>())
+                .sum()
+        };
+        let zn_trace = |c0: usize, o: usize| -> Complex64 {
+            (c0..c0 + o)
+                .map(|cc| {
+                    (0..n.nrows())
+                        .map(|r| z[(cc, r)] * n[(r, cc)])
+                        .sum::<Complex64>()
+                })
+                .sum()
+        };
         let mut g = vec![0.0; self.nvar];
         for (i, b) in self.s.blocks.iter().enumerate() {
             let (r0, c0) = (self.row_off[i], self.col_off[i]);
             match self.dvar[i] {
                 DVar::Fixed => {}
                 DVar::Log(idx) => {
-                    let mut tr = c(0.0);
-                    for a in 0..b.outputs {
-                        tr += nz[(r0 + a, r0 + a)];
-                    }
-                    for a in 0..b.inputs {
-                        tr -= zn[(c0 + a, c0 + a)];
-                    }
-                    g[idx] = 2.0 * tr.re;
+                    g[idx] = 2.0 * (nz_trace(r0, b.outputs) - zn_trace(c0, b.inputs)).re;
                 }
                 DVar::Mat(idx, kk) => {
-                    let xm = nz.view((r0, r0), (kk, kk)) - zn.view((c0, c0), (kk, kk));
+                    let xm = nz_block(r0, kk) - zn_block(c0, kk);
                     let linv = sc.dhat[i]
                         .clone()
                         .try_inverse()
@@ -489,8 +574,10 @@ impl<'a> Problem<'a> {
                 }
             }
             match self.hvar[i] {
-                HVar::Zero => {}
-                HVar::Scalar(idx) => g[idx] = 2.0 * y[(c0, r0)].im,
+                HVar::Zero | HVar::Fixed(..) => {}
+                HVar::Scalar(idx) => {
+                    g[idx] = 2.0 * y[(c0, r0)].im * self.hscale * x[idx].cosh();
+                }
                 HVar::Herm(idx, kk) => {
                     let yi = |u: usize, v: usize| y[(c0 + u, r0 + v)];
                     for aa in 0..kk {
@@ -527,7 +614,7 @@ impl<'a> Problem<'a> {
             }
         }
         let mut lx = vec![0.0f64; nb];
-        for _sweep in 0..40 {
+        for _sweep in 0..OSBORNE_SWEEPS {
             let mut change = 0.0f64;
             for i in 0..nb {
                 let (mut num, mut den) = (0.0, 0.0);
@@ -543,7 +630,7 @@ impl<'a> Problem<'a> {
                     lx[i] = new;
                 }
             }
-            if change < 1e-3 {
+            if change < 1e-6 {
                 break;
             }
         }
@@ -768,10 +855,18 @@ pub fn mu_upper_warm(
 ) -> Result<MuUpper, MuError> {
     check_input(m, s)?;
     opts.validate()?;
-    let pb = Problem::new(m, s);
+    let mut pb = Problem::new(m, s);
     let sigma = sigma_max(m)?;
+    let start = pb.osborne();
+    if let Some(n) = pb.scaled(&start) {
+        let sn = sigma_max(&n)?;
+        if sn > 0.0 && sn.is_finite() {
+            pb.hscale = sn;
+        }
+    }
+    let pb = pb;
     let mut evals = 0;
-    let mut x = pb.vars(&pb.osborne())?;
+    let mut x = pb.vars(&start)?;
     let lmax_of = |x: &[f64]| -> Result<f64, MuError> {
         Ok(pb.eval(x, 1.0)?.map_or(f64::INFINITY, |e| e.lmax))
     };
@@ -798,7 +893,7 @@ pub fn mu_upper_warm(
         lmax = lmax_of(&x)?;
         evals += 1;
     }
-    let floor = 1e-12 * sigma * sigma;
+    let floor = 1e-12 * lmax.abs();
     for &trel in &opts.smoothing {
         if lmax <= 0.0 || !lmax.is_finite() {
             break;
@@ -811,8 +906,57 @@ pub fn mu_upper_warm(
             lmax = ln;
         }
     }
+    let mut pb = pb;
+    if opts.g_max.is_finite() {
+        // Hold every 1×1 real block with |H_i| > g_max β at ±g_max β and re-optimise the
+        // other variables; repeat while new blocks exceed the limit.
+        for _ in 0..G_LIMIT_ROUNDS {
+            let beta = lmax.max(0.0).sqrt();
+            let sc = pb.scaling(&x);
+            let mut changed = false;
+            for i in 0..pb.hvar.len() {
+                if let HVar::Scalar(idx) = pb.hvar[i] {
+                    let h = sc.h[i][(0, 0)].re;
+                    if h.abs() > opts.g_max * beta {
+                        pb.hvar[i] = HVar::Fixed(h.signum() * opts.g_max * beta);
+                        x[idx] = 0.0;
+                        changed = true;
+                    }
+                }
+            }
+            if !changed {
+                break;
+            }
+            lmax = pb.eval(&x, 1.0)?.map_or(f64::INFINITY, |e| e.lmax);
+            evals += 1;
+            let n = opts.smoothing.len();
+            for &trel in &opts.smoothing[n.saturating_sub(2)..] {
+                if lmax <= 0.0 || !lmax.is_finite() {
+                    break;
+                }
+                let t = trel * lmax;
+                let (xn, ln, ne) = bfgs(&pb, x.clone(), t, opts.upper_iterations, opts.upper_rtol)?;
+                evals += ne;
+                if ln <= lmax {
+                    x = xn;
+                    lmax = ln;
+                }
+            }
+        }
+    }
+    let pb = pb;
     let sc = normalise(&pb, pb.scaling(&x));
-    let beta = lmax.max(0.0).sqrt();
+    // With held H_i the bound may have dropped below |H_i|/g_max: report the larger β
+    // (the LMI holds a fortiori), so that every |block_g| ≤ g_max.
+    let h_floor = if opts.g_max.is_finite() {
+        sc.h.iter()
+            .filter(|h| h.shape() == (1, 1))
+            .map(|h| h[(0, 0)].re.abs() / opts.g_max)
+            .fold(0.0, f64::max)
+    } else {
+        0.0
+    };
+    let beta = lmax.max(0.0).sqrt().max(h_floor);
     let factor = opts.certificate_factor;
     let mut candidates: Vec<(UpperStatus, Option<MuCertificate>, bool)> = Vec::new();
     if lmax.is_finite() {
