@@ -1,13 +1,22 @@
 //! Orchestration of `suspmu design`: the only module that chains the stages
 //! (DESIGN.md §1). Numerics never print; this module reports through the [`Console`].
 
+use crate::analysis::mu::{mu_sweep, MuSweep, SweepOptions};
+use crate::analysis::BlockStructure;
 use crate::cli::{AppError, Console};
 use crate::config::{DesignMethod, RawConfig, Spec};
-use crate::lti::StateSpace;
+use crate::lti::{FrequencyEvaluator, StateSpace};
 use crate::plant::{self, GeneralizedPlant, PlantSpec, Structure};
 use crate::report::{self, atomic_write, response_table, SystemJson, Table};
+use crate::synth::dk::{dk_iteration, DkObserver, DkResult, DkRow, DkSettings, DkStatus};
+use crate::synth::floor::{self, Floor};
+use crate::synth::h2::h2syn;
 use crate::vehicle::{self, FlexibleBody, HalfCar, Uncertainty};
+use nalgebra::DMatrix;
+use serde::Serialize;
+use std::collections::BTreeMap;
 use std::path::PathBuf;
+use std::time::Instant;
 
 /// Options of a design run resolved from the command line.
 #[derive(Debug, Clone)]
@@ -195,24 +204,444 @@ pub fn weights_table(spec: &Spec, omegas: &[f64]) -> Table {
     Table { header, rows }
 }
 
+/// Longest ray (in units of the parameter ranges) searched by the mixed floor: parameters
+/// stay physical (`1 + d t > 0`).
+fn floor_ray_cap(spec: &Spec) -> f64 {
+    let u = &spec.uncertainty;
+    let dmax = [u.d_ms, u.d_ksf, u.d_ksr, u.d_ktf, u.d_ktr]
+        .into_iter()
+        .fold(0.0f64, f64::max);
+    if dmax > 0.0 {
+        (0.9 / dmax).min(2.0)
+    } else {
+        1.0
+    }
+}
+
+/// The controller-independent floor of a design on its own structure
+/// ([`crate::synth::floor`]).
+///
+/// # Errors
+/// [`AppError::Internal`] if the plant does not match its structure.
+pub fn design_floor(spec: &Spec, p: &GeneralizedPlant) -> Result<Floor, AppError> {
+    let omegas = spec.synthesis.grid.omegas();
+    let r = match p.structure {
+        Structure::Complex => floor::nominal_floor(&p.sys, p.n_meas, p.n_ctrl, &p.blocks, &omegas),
+        Structure::Mixed => floor::mixed_floor(
+            &p.sys,
+            p.n_meas,
+            p.n_ctrl,
+            &p.blocks,
+            &omegas,
+            floor_ray_cap(spec),
+        ),
+    };
+    r.map_err(|e| AppError::Internal(format!("floor: {e}")))
+}
+
+/// Peaks of one closed loop on one structure.
+#[derive(Debug, Clone, Serialize)]
+pub struct Analysis {
+    /// Peak of the certified μ upper bound (robust performance).
+    pub mu_peak: f64,
+    /// Its frequency [rad/s].
+    pub mu_peak_omega: f64,
+    /// Peak of the checked μ lower bound.
+    pub mu_lower_peak: f64,
+    /// Peak of σ̄ of the performance block (nominal performance).
+    pub nominal_performance_peak: f64,
+    /// Peak μ over the uncertainty blocks only (robust stability).
+    pub robust_stability_peak: f64,
+    /// Every bound on the sweep was certified.
+    pub certified: bool,
+    #[serde(skip)]
+    sweep: Option<MuSweep>,
+}
+
+impl Analysis {
+    /// The `omega_rad_s,mu_upper,mu_lower` table of the sweep.
+    pub fn table(&self) -> Table {
+        let mut t = Table::new(&["omega_rad_s", "mu_upper", "mu_lower"]);
+        if let Some(s) = &self.sweep {
+            for k in 0..s.omega.len() {
+                t.rows.push(vec![s.omega[k], s.upper[k], s.lower[k]]);
+            }
+        }
+        t
+    }
+}
+
+/// The analysis frequencies of a closed loop: the grid, ω = 0, and the damped natural
+/// frequencies `|Im λ|` of its complex poles inside the grid's span (a peak between grid
+/// points near a lightly damped or slow pole must not be missed; the sweep's refinement
+/// then works around the largest value).
+pub fn analysis_omegas(grid: &[f64], cl: &StateSpace) -> Vec<f64> {
+    let hi = grid.iter().copied().fold(0.0, f64::max);
+    let mut w: Vec<f64> = grid.to_vec();
+    w.push(0.0);
+    for p in cl.poles() {
+        let f = p.im.abs();
+        if p.im > 0.0 && f.is_finite() && f <= hi {
+            w.push(f);
+        }
+    }
+    w.sort_by(f64::total_cmp);
+    w.dedup_by(|a, b| (*a - *b).abs() <= 1e-12 * b.abs().max(1e-300));
+    w
+}
+
+/// Robust-performance, nominal-performance and robust-stability analysis of `F_l(P, K)`
+/// on the plant's structure, with lower bounds, on [`analysis_omegas`] of the grid.
+///
+/// # Errors
+/// [`AppError::Failed`] if the closed loop is unstable or the analysis fails.
+pub fn analyse(p: &GeneralizedPlant, k: &StateSpace, omegas: &[f64]) -> Result<Analysis, AppError> {
+    let cl = p
+        .sys
+        .lft_lower(k)
+        .map_err(|e| AppError::Failed(format!("closing the loop: {e}")))?;
+    let omegas = analysis_omegas(omegas, &cl);
+    let omegas = omegas.as_slice();
+    let sweep = mu_sweep(&cl, &p.blocks, omegas, &SweepOptions::default())
+        .map_err(|e| AppError::Failed(format!("mu analysis: {e}")))?;
+    let (mu_peak_omega, mu_peak) = sweep.peak_upper();
+    let (_, mu_lower_peak) = sweep.peak_lower();
+    let certified = sweep.certified.iter().all(|&c| c);
+    let nb = p.blocks.blocks.len();
+    let perf = p.blocks.blocks[nb - 1];
+    let (rows, cols) = (p.blocks.rows(), p.blocks.cols());
+    let unc_rows: Vec<usize> = (0..rows - perf.outputs).collect();
+    let unc_cols: Vec<usize> = (0..cols - perf.inputs).collect();
+    let perf_rows: Vec<usize> = (rows - perf.outputs..rows).collect();
+    let perf_cols: Vec<usize> = (cols - perf.inputs..cols).collect();
+    let np_sys = cl
+        .select(&perf_cols, &perf_rows)
+        .map_err(|e| AppError::Internal(e.to_string()))?;
+    let ev = FrequencyEvaluator::new(&np_sys);
+    let mut nominal_performance_peak = 0.0f64;
+    for &w in &sweep.omega {
+        let g = ev
+            .eval(w)
+            .map_err(|e| AppError::Failed(format!("nominal performance: {e}")))?;
+        nominal_performance_peak = nominal_performance_peak.max(g.singular_values()[0]);
+    }
+    let rs_blocks = BlockStructure::new(p.blocks.blocks[..nb - 1].to_vec())
+        .map_err(|e| AppError::Internal(e.to_string()))?;
+    let rs_sys = cl
+        .select(&unc_cols, &unc_rows)
+        .map_err(|e| AppError::Internal(e.to_string()))?;
+    let rs_opts = SweepOptions {
+        lower: false,
+        ..SweepOptions::default()
+    };
+    let rs = mu_sweep(&rs_sys, &rs_blocks, omegas, &rs_opts)
+        .map_err(|e| AppError::Failed(format!("robust stability analysis: {e}")))?;
+    Ok(Analysis {
+        mu_peak,
+        mu_peak_omega,
+        mu_lower_peak,
+        nominal_performance_peak,
+        robust_stability_peak: rs.peak_upper().1,
+        certified,
+        sweep: Some(sweep),
+    })
+}
+
+/// The LQG comparison design: H2-optimal output feedback on the nominal plant (the complex
+/// plant without its Δ channels), performance outputs scaled by `lqg.state_weight` and the
+/// control outputs by `lqg.control_weight`. The road → tyre-deflection feedthrough (the only
+/// `D11` term) cannot be changed by any controller and makes the H2 norm infinite, so it is
+/// left out of the H2 objective.
+///
+/// # Errors
+/// [`AppError::Failed`] if the H2 synthesis fails.
+pub fn lqg_design(spec: &Spec, p: &GeneralizedPlant) -> Result<(StateSpace, f64), AppError> {
+    let nd_in = p.n_delta_inputs();
+    let nd_out = p.n_delta_outputs();
+    let ins: Vec<usize> = (nd_in..p.sys.ninputs()).collect();
+    let outs: Vec<usize> = (nd_out..p.sys.noutputs()).collect();
+    let mut nominal = p
+        .sys
+        .select(&ins, &outs)
+        .map_err(|e| AppError::Internal(e.to_string()))?;
+    let nz = nominal.noutputs() - p.n_meas;
+    for i in 0..nz {
+        let is_control = nominal.output_names[i].starts_with("z_u");
+        let w = if is_control {
+            spec.lqg.control_weight
+        } else {
+            spec.lqg.state_weight
+        };
+        for j in 0..nominal.nstates() {
+            nominal.c[(i, j)] *= w;
+        }
+        for j in 0..nominal.ninputs() {
+            nominal.d[(i, j)] *= w;
+        }
+    }
+    let nw = nominal.ninputs() - p.n_ctrl;
+    for i in 0..nz {
+        for j in 0..nw {
+            nominal.d[(i, j)] = 0.0;
+        }
+    }
+    let sol = h2syn(&nominal, p.n_meas, p.n_ctrl)
+        .map_err(|e| AppError::Failed(format!("LQG (H2) synthesis: {e}")))?;
+    Ok((sol.controller, sol.h2_norm))
+}
+
+/// `closedloop.csv`: the nominal rigid vehicle with actuators, closed by each controller
+/// (`passive`: none), from the road inputs to heave and pitch acceleration and suspension
+/// deflections (Fig. 6), in dB of SI units.
+///
+/// # Errors
+/// [`AppError::Failed`] if a loop cannot be closed or has a pole on the imaginary axis.
+pub fn closedloop_table(
+    spec: &Spec,
+    models: &Models,
+    controllers: &[(String, StateSpace)],
+    omegas: &[f64],
+) -> Result<Table, AppError> {
+    let veh = plant::actuated_vehicle(&plant_spec(spec, Structure::Complex), &models.rigid)
+        .map_err(|e| AppError::Internal(e.to_string()))?;
+    let zero = StateSpace::gain(DMatrix::zeros(2, 2));
+    let mut loops = vec![(
+        "passive".to_string(),
+        veh.lft_lower(&zero)
+            .map_err(|e| AppError::Internal(e.to_string()))?,
+    )];
+    for (name, k) in controllers {
+        let cl = veh
+            .lft_lower(k)
+            .map_err(|e| AppError::Failed(format!("{name}: closing the loop: {e}")))?;
+        loops.push((name.clone(), cl));
+    }
+    let refs: Vec<(&str, &StateSpace)> = loops.iter().map(|(n, s)| (n.as_str(), s)).collect();
+    response_table(&refs, &["w_f", "w_r"], &RESPONSE_OUTPUTS, omegas)
+        .map_err(|e| AppError::Failed(format!("closed-loop responses: {e}")))
+}
+
+/// Exported controller JSON.
+pub fn controller_json(k: &StateSpace) -> SystemJson {
+    SystemJson::from_system(k)
+}
+
+/// One design's entry of `summary.json`.
+#[derive(Debug, Clone, Serialize)]
+pub struct DesignSummary {
+    /// `target_reached`, `stalled`, `iteration_limit`, `time_limit`, `failed` (D–K), or
+    /// `ok` (LQG).
+    pub status: String,
+    /// Why it ended, in words.
+    pub reason: String,
+    /// Peak μ on the design's own structure ≤ the μ target.
+    pub robust_performance: bool,
+    /// The μ target.
+    pub mu_target: f64,
+    /// Controller-independent lower bound of peak μ on the design's structure.
+    pub mu_floor: Option<f64>,
+    /// Frequency of the floor [rad/s].
+    pub mu_floor_omega: Option<f64>,
+    /// The iteration table.
+    pub iterations: Vec<DkRow>,
+    /// States of the final controller.
+    pub controller_order: usize,
+    /// Peak μ (certified upper bound) on the design's own structure.
+    pub mu_peak: f64,
+    /// Frequency of that peak [rad/s].
+    pub mu_peak_omega: f64,
+    /// Peak of the μ lower bound on the design's own structure.
+    pub mu_lower_peak: f64,
+    /// Peak μ on the mixed structure (the true uncertainty), for every design.
+    pub mu_peak_mixed: f64,
+    /// Peak μ lower bound on the mixed structure.
+    pub mu_lower_peak_mixed: f64,
+    /// Peak σ̄ of the performance channels (nominal performance), own structure.
+    pub nominal_performance_peak: f64,
+    /// Peak μ of the uncertainty channels (robust stability), own structure.
+    pub robust_stability_peak: f64,
+    /// Peak robust stability on the mixed structure.
+    pub robust_stability_peak_mixed: f64,
+    /// All bounds of the final sweeps certified.
+    pub certified: bool,
+}
+
+/// `summary.json`.
+#[derive(Debug, Clone, Serialize)]
+pub struct Summary {
+    /// The program that wrote it.
+    pub suspmu_version: String,
+    /// Designs by name.
+    pub designs: BTreeMap<String, DesignSummary>,
+    /// Wall time per stage [s] (the only field that changes between identical runs).
+    pub timings_s: BTreeMap<String, f64>,
+}
+
+/// Streams the iteration table to the console and drives a progress bar.
+struct TableObserver<'a> {
+    console: &'a Console,
+    bar: indicatif::ProgressBar,
+    name: String,
+}
+
+impl DkObserver for TableObserver<'_> {
+    fn iteration_started(&mut self, iteration: usize) {
+        self.bar
+            .set_message(format!("{}: iteration {iteration}", self.name));
+        self.bar.set_position(iteration as u64 - 1);
+    }
+    fn row(&mut self, r: &DkRow) {
+        self.bar.suspend(|| {
+            self.console.line(&format!(
+                "  {:>9} {:>16} {:>13} {:>13} {:>14.4} {:>13.4}{}",
+                r.iteration,
+                r.controller_order,
+                r.d_scale_order,
+                r.g_scale_order,
+                r.gamma,
+                r.mu_peak,
+                if r.note.is_empty() {
+                    String::new()
+                } else {
+                    format!("  ({})", r.note)
+                }
+            ))
+        });
+    }
+}
+
+fn progress_bar(opts: &DesignOptions, len: u64) -> indicatif::ProgressBar {
+    if !opts.progress {
+        return indicatif::ProgressBar::hidden();
+    }
+    let bar = indicatif::ProgressBar::new(len);
+    if let Ok(style) =
+        indicatif::ProgressStyle::with_template("{spinner} [{elapsed_precise}] {bar:20} {msg}")
+    {
+        bar.set_style(style);
+    }
+    bar
+}
+
+fn status_name(s: DkStatus) -> &'static str {
+    match s {
+        DkStatus::TargetReached => "target_reached",
+        DkStatus::Stalled => "stalled",
+        DkStatus::IterationLimit => "iteration_limit",
+        DkStatus::TimeLimit => "time_limit",
+        DkStatus::Failed => "failed",
+    }
+}
+
+/// The result of one μ design.
+struct MuDesign {
+    method: DesignMethod,
+    floor: Floor,
+    dk: DkResult,
+    own: Analysis,
+    mixed: Analysis,
+}
+
+fn run_mu_design(
+    spec: &Spec,
+    models: &Models,
+    method: DesignMethod,
+    opts: &DesignOptions,
+    console: &Console,
+    timings: &mut BTreeMap<String, f64>,
+) -> Result<MuDesign, AppError> {
+    let name = method.name();
+    let p = match method {
+        DesignMethod::Complex => &models.plant_complex,
+        DesignMethod::Mixed => &models.plant_mixed,
+    };
+    let t = Instant::now();
+    let fl = design_floor(spec, p)?;
+    timings.insert(format!("{name}_floor"), t.elapsed().as_secs_f64());
+    let target = spec.synthesis.mu_target;
+    let what = match method {
+        DesignMethod::Complex => "nominal performance at the tyre-hop invariant point",
+        DesignMethod::Mixed => "the invariant point moved by the real parameters",
+    };
+    console.line(&format!(
+        "{name}: controller-independent floor mu >= {:.4} at {:.1} rad/s ({what})",
+        fl.value, fl.omega
+    ));
+    if fl.value > target {
+        console.line(&format!(
+            "{name}: the mu target {target} is impossible with these weights: no controller can bring peak mu below {:.4}; lower the road weight w_w or relax w_p1/w_p2 near {:.0} rad/s",
+            fl.value, fl.omega
+        ));
+    }
+    let mut grid = spec.synthesis.grid.omegas();
+    grid.insert(0, 0.0);
+    let mut settings = DkSettings::new(grid);
+    settings.mu_target = target;
+    settings.max_iterations = spec.synthesis.max_iterations;
+    settings.stall_tolerance = spec.synthesis.stall_tolerance;
+    settings.max_fit_order = spec.synthesis.max_fit_order;
+    settings.gamma_tolerance = spec.synthesis.gamma_tolerance;
+    console.line(&format!(
+        "{} iteration ({name}):\n  iteration controller order D-scale order G-scale order gamma achieved  peak mu value",
+        if p.blocks.has_real() { "D,G-K" } else { "D-K" }
+    ));
+    let mut obs = TableObserver {
+        console,
+        bar: progress_bar(opts, settings.max_iterations as u64),
+        name: name.to_string(),
+    };
+    let t = Instant::now();
+    let dk = dk_iteration(&p.sys, p.n_meas, p.n_ctrl, &p.blocks, &settings, &mut obs)
+        .map_err(|e| AppError::Failed(format!("{name}: {e}")))?;
+    obs.bar.finish_and_clear();
+    timings.insert(format!("{name}_synthesis"), t.elapsed().as_secs_f64());
+    console.line(&format!(
+        "{name}: {} — best iteration {} with peak mu {:.4}",
+        dk.reason,
+        dk.best + 1,
+        dk.mu_peak()
+    ));
+    let t = Instant::now();
+    let grid = spec.synthesis.grid.omegas();
+    let own =
+        analyse(p, &dk.controller, &grid).map_err(|e| AppError::Failed(format!("{name}: {e}")))?;
+    let mixed = if method == DesignMethod::Mixed {
+        own.clone()
+    } else {
+        analyse(&models.plant_mixed, &dk.controller, &grid)
+            .map_err(|e| AppError::Failed(format!("{name} on the mixed structure: {e}")))?
+    };
+    timings.insert(format!("{name}_analysis"), t.elapsed().as_secs_f64());
+    Ok(MuDesign {
+        method,
+        floor: fl,
+        dk,
+        own,
+        mixed,
+    })
+}
+
 /// Runs the whole design and writes the outputs.
 ///
 /// # Errors
 /// [`AppError::BadInput`] if the output folder cannot be written or the data make a model
-/// impossible, [`AppError::Failed`] for a failed design.
+/// impossible; [`AppError::Failed`] for a design that failed (the outputs of the others are
+/// still written) or, with `--strict`, missed its μ target.
 pub fn run_design(
     raw: &RawConfig,
     spec: &Spec,
     opts: &DesignOptions,
     console: &Console,
 ) -> Result<(), AppError> {
-    let models = build_models(spec)?;
-    let omegas = spec.output_grid.omegas();
-    let openloop = openloop_table(&models, &omegas)?;
-    let weights = weights_table(spec, &omegas);
+    let start = Instant::now();
+    let mut timings = BTreeMap::new();
     let manifest = raw
         .to_toml()
         .map_err(|e| AppError::Internal(e.to_string()))?;
+    let dir = &opts.out_dir;
+    report::ensure_dir(dir)?;
+    let models = build_models(spec)?;
+    timings.insert("models".to_string(), start.elapsed().as_secs_f64());
     console.line(&format!(
         "models: rigid {} states, flexible {} states (first bending mode {:.2} Hz); plants: complex {} states, mixed {} states",
         models.rigid.nstates(),
@@ -221,18 +650,181 @@ pub fn run_design(
         models.plant_complex.sys.nstates(),
         models.plant_mixed.sys.nstates()
     ));
-
-    let dir = &opts.out_dir;
-    report::ensure_dir(dir)?;
+    let omegas = spec.output_grid.omegas();
     atomic_write(&dir.join("manifest.toml"), manifest.as_bytes())?;
-    openloop.write(dir, "openloop.csv")?;
-    weights.write(dir, "weights.csv")?;
+    openloop_table(&models, &omegas)?.write(dir, "openloop.csv")?;
+    weights_table(spec, &omegas).write(dir, "weights.csv")?;
     report::write_json(
         dir,
         "plant_complex.json",
         &plant_json(&models.plant_complex),
     )?;
     report::write_json(dir, "plant_mixed.json", &plant_json(&models.plant_mixed))?;
-    console.line(&format!("wrote {}", dir.display()));
+
+    let mut failures = Vec::new();
+    let mut designs = Vec::new();
+    for &method in &spec.synthesis.designs {
+        match run_mu_design(spec, &models, method, opts, console, &mut timings) {
+            Ok(d) => designs.push(d),
+            Err(e) => {
+                console.line(&format!("error: {e}"));
+                failures.push(e.to_string());
+            }
+        }
+    }
+    let t = Instant::now();
+    let lqg = lqg_design(spec, &models.plant_complex).and_then(|(k, h2)| {
+        let grid = spec.synthesis.grid.omegas();
+        let own = analyse(&models.plant_complex, &k, &grid)?;
+        let mixed = analyse(&models.plant_mixed, &k, &grid)?;
+        Ok((k, h2, own, mixed))
+    });
+    timings.insert("lqg".to_string(), t.elapsed().as_secs_f64());
+
+    let target = spec.synthesis.mu_target;
+    let mut summary = BTreeMap::new();
+    let mut controllers: Vec<(String, StateSpace)> = Vec::new();
+    for d in &designs {
+        let name = d.method.name();
+        let rp = d.own.mu_peak <= target;
+        summary.insert(
+            name.to_string(),
+            DesignSummary {
+                status: status_name(d.dk.status).to_string(),
+                reason: d.dk.reason.clone(),
+                robust_performance: rp,
+                mu_target: target,
+                mu_floor: Some(d.floor.value),
+                mu_floor_omega: Some(d.floor.omega),
+                iterations: d.dk.rows.clone(),
+                controller_order: d.dk.controller.nstates(),
+                mu_peak: d.own.mu_peak,
+                mu_peak_omega: d.own.mu_peak_omega,
+                mu_lower_peak: d.own.mu_lower_peak,
+                mu_peak_mixed: d.mixed.mu_peak,
+                mu_lower_peak_mixed: d.mixed.mu_lower_peak,
+                nominal_performance_peak: d.own.nominal_performance_peak,
+                robust_stability_peak: d.own.robust_stability_peak,
+                robust_stability_peak_mixed: d.mixed.robust_stability_peak,
+                certified: d.own.certified && d.mixed.certified,
+            },
+        );
+        let mut it = Table::new(&[
+            "iteration",
+            "controller_order",
+            "d_scale_order",
+            "g_scale_order",
+            "gamma",
+            "mu_peak",
+            "mu_peak_omega_rad_s",
+        ]);
+        for r in &d.dk.rows {
+            it.rows.push(vec![
+                r.iteration as f64,
+                r.controller_order as f64,
+                r.d_scale_order as f64,
+                r.g_scale_order as f64,
+                r.gamma,
+                r.mu_peak,
+                r.mu_peak_omega,
+            ]);
+        }
+        it.write(dir, &format!("iterations_{name}.csv"))?;
+        d.own.table().write(dir, &format!("mu_{name}.csv"))?;
+        if d.method != DesignMethod::Mixed {
+            d.mixed
+                .table()
+                .write(dir, &format!("mu_{name}_mixed.csv"))?;
+        }
+        report::write_json(
+            dir,
+            &format!("controller_{name}.json"),
+            &controller_json(&d.dk.controller),
+        )?;
+        controllers.push((name.to_string(), d.dk.controller.clone()));
+        console.line(&format!(
+            "{name}: controller order {}, peak mu {:.4} (lower bound {:.4}) on its own structure, {:.4} on the mixed structure; robust performance: {}",
+            d.dk.controller.nstates(),
+            d.own.mu_peak,
+            d.own.mu_lower_peak,
+            d.mixed.mu_peak,
+            if rp { "yes" } else { "no" }
+        ));
+    }
+    match lqg {
+        Ok((k, h2, own, mixed)) => {
+            summary.insert(
+                "lqg".to_string(),
+                DesignSummary {
+                    status: "ok".into(),
+                    reason: format!("H2-optimal output feedback, closed-loop H2 norm {h2:.4}"),
+                    robust_performance: own.mu_peak <= target,
+                    mu_target: target,
+                    mu_floor: None,
+                    mu_floor_omega: None,
+                    iterations: Vec::new(),
+                    controller_order: k.nstates(),
+                    mu_peak: own.mu_peak,
+                    mu_peak_omega: own.mu_peak_omega,
+                    mu_lower_peak: own.mu_lower_peak,
+                    mu_peak_mixed: mixed.mu_peak,
+                    mu_lower_peak_mixed: mixed.mu_lower_peak,
+                    nominal_performance_peak: own.nominal_performance_peak,
+                    robust_stability_peak: own.robust_stability_peak,
+                    robust_stability_peak_mixed: mixed.robust_stability_peak,
+                    certified: own.certified && mixed.certified,
+                },
+            );
+            report::write_json(dir, "controller_lqg.json", &controller_json(&k))?;
+            own.table().write(dir, "mu_lqg.csv")?;
+            mixed.table().write(dir, "mu_lqg_mixed.csv")?;
+            console.line(&format!(
+                "lqg: controller order {}, peak mu {:.4} on the complex structure, {:.4} on the mixed structure",
+                k.nstates(),
+                own.mu_peak,
+                mixed.mu_peak
+            ));
+            controllers.insert(0, ("lqg".to_string(), k));
+        }
+        Err(e) => {
+            console.line(&format!("error: lqg: {e}"));
+            failures.push(format!("lqg: {e}"));
+        }
+    }
+    closedloop_table(spec, &models, &controllers, &omegas)?.write(dir, "closedloop.csv")?;
+    timings.insert("total".to_string(), start.elapsed().as_secs_f64());
+    let summary = Summary {
+        suspmu_version: env!("CARGO_PKG_VERSION").to_string(),
+        designs: summary,
+        timings_s: timings,
+    };
+    report::write_json(dir, "summary.json", &summary)?;
+    console.line(&format!(
+        "wrote {} in {:.2} s",
+        dir.display(),
+        start.elapsed().as_secs_f64()
+    ));
+    if !failures.is_empty() {
+        return Err(AppError::Failed(failures.join("; ")));
+    }
+    if opts.strict {
+        let missed: Vec<String> = designs
+            .iter()
+            .filter(|d| d.own.mu_peak > target)
+            .map(|d| {
+                format!(
+                    "{} (peak mu {:.4} > {target})",
+                    d.method.name(),
+                    d.own.mu_peak
+                )
+            })
+            .collect();
+        if !missed.is_empty() {
+            return Err(AppError::Failed(format!(
+                "--strict: missed the mu target: {}",
+                missed.join(", ")
+            )));
+        }
+    }
     Ok(())
 }

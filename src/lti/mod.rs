@@ -66,6 +66,9 @@ pub enum LtiError {
     /// A named signal is produced twice in an interconnection.
     #[error("signal '{0}' is produced by more than one source")]
     DuplicateSignal(String),
+    /// The eigenvalue iteration for the poles did not converge.
+    #[error("poles could not be computed: {0}")]
+    Eigenvalues(String),
     /// `jωI − A` is singular at a requested frequency (a pole on the imaginary axis).
     #[error("frequency response is singular at omega = {0} rad/s (pole on the imaginary axis)")]
     SingularFrequency(f64),
@@ -551,21 +554,34 @@ impl StateSpace {
         }
     }
 
-    /// Eigenvalues of `A` (the poles of the realization), from the real Schur form.
-    pub fn poles(&self) -> Vec<Complex64> {
+    /// Eigenvalues of `A` (the poles of the realization), by the bounded Francis QR
+    /// iteration of [`crate::linalg::eigenvalues`].
+    ///
+    /// # Errors
+    /// [`LtiError::Eigenvalues`] if the QR iteration exceeds its sweep limit.
+    pub fn try_poles(&self) -> Result<Vec<Complex64>, LtiError> {
         if self.nstates() == 0 {
-            return Vec::new();
+            return Ok(Vec::new());
         }
-        let schur = nalgebra::linalg::Schur::new(self.a.clone());
-        schur.complex_eigenvalues().iter().copied().collect()
+        crate::linalg::eigenvalues(&self.a).map_err(|e| LtiError::Eigenvalues(e.to_string()))
     }
 
-    /// Largest real part of the poles (−∞ for a static gain).
+    /// Eigenvalues of `A`; if the eigenvalue iteration fails (see [`StateSpace::try_poles`])
+    /// every entry is NaN, which [`StateSpace::spectral_abscissa`] and
+    /// [`StateSpace::is_stable`] treat as "not proven stable".
+    pub fn poles(&self) -> Vec<Complex64> {
+        self.try_poles()
+            .unwrap_or_else(|_| vec![Complex64::new(f64::NAN, f64::NAN); self.nstates()])
+    }
+
+    /// Largest real part of the poles (−∞ for a static gain, +∞ if the poles cannot be
+    /// computed).
     pub fn spectral_abscissa(&self) -> f64 {
-        self.poles()
-            .iter()
-            .map(|p| p.re)
-            .fold(f64::NEG_INFINITY, f64::max)
+        let poles = self.poles();
+        if poles.iter().any(|p| p.re.is_nan()) {
+            return f64::INFINITY;
+        }
+        poles.iter().map(|p| p.re).fold(f64::NEG_INFINITY, f64::max)
     }
 
     /// True if every pole has a real part below `-tol`.

@@ -135,7 +135,7 @@ impl TransferFunction {
 
     /// `true` if every pole has negative real part.
     pub fn is_stable(&self) -> bool {
-        self.order() == 0 || self.poles().iter().all(|p| p.re < 0.0)
+        self.order() == 0 || self.to_state_space().spectral_abscissa() < 0.0
     }
 }
 

@@ -54,6 +54,12 @@ pub struct DkSettings {
     pub deadline: Option<Instant>,
 }
 
+/// Cap on the real-block G scalings of the μ sweeps inside the iteration. The optimal G of
+/// a real channel that hardly matters at some frequency is unbounded; such G data cannot be
+/// fitted by a low-order G(s) and spoil the scaled plant. Capped G's cost nothing
+/// measurable in the bound (the final analysis uses unbounded G) and on the paper's mixed
+/// plant take D,G–K from a stall at 1.15 to its floor 1.04.
+pub const DK_G_MAX: f64 = 1e3;
 /// Default μ target.
 pub const DEFAULT_MU_TARGET: f64 = 1.0;
 /// Default iteration limit.
@@ -72,10 +78,11 @@ pub const FIT_WEIGHT_FLOOR: f64 = 0.05;
 impl DkSettings {
     /// Default settings on a frequency grid.
     pub fn new(omegas: Vec<f64>) -> Self {
-        let sweep = SweepOptions {
+        let mut sweep = SweepOptions {
             lower: false,
             ..SweepOptions::default()
         };
+        sweep.mu.g_max = DK_G_MAX;
         Self {
             mu_target: DEFAULT_MU_TARGET,
             max_iterations: DEFAULT_MAX_ITERATIONS,
@@ -185,17 +192,36 @@ struct Scalings {
     note: String,
 }
 
+/// Fit weights, zero at ω = 0 (the fits work on `ω > 0`; a DC point is analysed, and its
+/// scaling is what the fitted transfer function gives there).
 fn fit_weights(sweep: &MuSweep) -> Vec<f64> {
     let (_, peak) = sweep.peak_upper();
     sweep
         .upper
         .iter()
-        .map(|u| (u / peak).powf(FIT_WEIGHT_EXPONENT).max(FIT_WEIGHT_FLOOR))
+        .zip(&sweep.omega)
+        .map(|(u, &w)| {
+            if w > 0.0 {
+                (u / peak).powf(FIT_WEIGHT_EXPONENT).max(FIT_WEIGHT_FLOOR)
+            } else {
+                0.0
+            }
+        })
         .collect()
 }
 
+/// `(ω, values)` restricted to `ω > 0`.
+fn positive(omega: &[f64], values: &[f64]) -> (Vec<f64>, Vec<f64>) {
+    omega
+        .iter()
+        .zip(values)
+        .filter(|(w, _)| **w > 0.0)
+        .map(|(w, v)| (*w, *v))
+        .unzip()
+}
+
 fn fit_scalings(sweep: &MuSweep, blocks: &BlockStructure, settings: &DkSettings) -> Scalings {
-    let weights = fit_weights(sweep);
+    let (omega, weights) = positive(&sweep.omega, &fit_weights(sweep));
     let nb = blocks.blocks.len();
     let opts = FitOptions {
         max_order: settings.max_fit_order,
@@ -209,7 +235,8 @@ fn fit_scalings(sweep: &MuSweep, blocks: &BlockStructure, settings: &DkSettings)
             continue;
         }
         let mag: Vec<f64> = sweep.block_d.iter().map(|v| v[b]).collect();
-        match fit_magnitude(&sweep.omega, &mag, Some(&weights), &opts) {
+        let (_, mag) = positive(&sweep.omega, &mag);
+        match fit_magnitude(&omega, &mag, Some(&weights), &opts) {
             Ok(f) => d.push(f.tf),
             Err(e) => {
                 notes.push(format!("D fit of block {} failed ({e}); D = 1 used", b + 1));
@@ -231,7 +258,8 @@ fn fit_scalings(sweep: &MuSweep, blocks: &BlockStructure, settings: &DkSettings)
                 continue;
             }
             let g: Vec<f64> = sweep.block_g.iter().map(|v| v[b]).collect();
-            match fit_g(&sweep.omega, &g, Some(&weights), &gopts) {
+            let (_, g) = positive(&sweep.omega, &g);
+            match fit_g(&omega, &g, Some(&weights), &gopts) {
                 Ok(f) if f.order == 0 => list.push(None),
                 Ok(f) => list.push(Some((f.gh, f.gs))),
                 Err(e) => {

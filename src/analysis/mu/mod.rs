@@ -60,6 +60,13 @@ pub const DEFAULT_SMOOTHING: [f64; 3] = [1e-2, 1e-4, 1e-6];
 pub const DEFAULT_CERTIFICATE_FACTOR: f64 = 1e3;
 /// Default number of seeded restarts of the lower-bound power iteration.
 pub const DEFAULT_LOWER_RESTARTS: usize = 6;
+/// Cap on the real-block G scalings of the second optimisation run for structures with
+/// real blocks (the smaller certified bound of the two runs is reported). Without a cap the optimal G of a real channel that
+/// hardly matters tends to infinity, and the LMI certificate of such a bound can fail by
+/// rounding (seen on robust-stability sweeps of the paper's mixed structure between 4 and
+/// 12 rad/s, where the bound fell back to σ̄(M), 20× too high); the capped optimum then
+/// certifies.
+pub const RETRY_G_MAX: f64 = 1e3;
 /// Default iterations per power-iteration run.
 pub const DEFAULT_LOWER_ITERATIONS: usize = 80;
 /// Default seed of the lower-bound restarts.
@@ -88,7 +95,7 @@ pub struct MuOptions {
     pub seed: u64,
     /// Tolerance of the lower-bound singularity check ([`DEFAULT_LOWER_CHECK_TOL`]).
     pub lower_check_tol: f64,
-    /// Limit on `|block_g|` of `1×1` real blocks in the upper bound (default `∞`). The
+    /// Limit on `|block_g|` of `1×1` real blocks in the upper bound (default `∞`; see also [`RETRY_G_MAX`]). The
     /// optimal G of a real channel that hardly matters can be huge, which is hard to fit
     /// by a low-order rational G(s) in D,G–K; a finite limit trades a slightly larger
     /// certified bound for bounded scalings.

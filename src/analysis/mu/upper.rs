@@ -985,6 +985,9 @@ pub fn mu_upper_warm(
         }),
         false,
     ));
+    // Every candidate is checked; the smallest certified bound is reported (the D-only
+    // bound of a D,G optimum can be far above σ̄(M) when G carried the bound).
+    let mut best: Option<MuUpper> = None;
     let mut last = None;
     for (status, cert, with_g) in candidates {
         let Some(cert) = cert else { continue };
@@ -1004,9 +1007,33 @@ pub fn mu_upper_warm(
         };
         let result = build_result(s, cert, check, status, use_sc, sigma, evals);
         if ok {
-            return Ok(result);
+            // A later (fallback) candidate replaces an earlier one only if clearly smaller.
+            if best
+                .as_ref()
+                .is_none_or(|b| result.value < b.value * (1.0 - 1e-9))
+            {
+                best = Some(result);
+            }
+        } else {
+            last = Some(result);
         }
-        last = Some(result);
+    }
+    // With real blocks and unbounded G the optimisation is repeated once with bounded G
+    // (see [`super::RETRY_G_MAX`]): where an unbounded G drifts off, the unbounded optimum
+    // can fail its check or stall above the bounded one. The smaller certified bound of
+    // the two is kept.
+    if s.has_real() && opts.g_max > super::RETRY_G_MAX {
+        let capped = MuOptions {
+            g_max: super::RETRY_G_MAX,
+            ..opts.clone()
+        };
+        let retry = mu_upper_warm(m, s, &capped, warm)?;
+        if retry.certified && best.as_ref().is_none_or(|b| retry.value < b.value) {
+            best = Some(retry);
+        }
+    }
+    if let Some(b) = best {
+        return Ok(b);
     }
     let mut r = last.expect("the sigma-max candidate is always present");
     r.status = UpperStatus::NotCertified;
