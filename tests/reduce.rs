@@ -9,7 +9,7 @@ use nalgebra::DMatrix;
 use serde_json::Value;
 use suspmu::lti::StateSpace;
 use suspmu::reduce::{
-    balanced_truncation, difference, hankel_norm_approx, hankel_singular_values,
+    balanced_truncation, difference, hankel_norm_approx, hankel_singular_values, hinf_error,
     stable_antistable_split, sweep_hinf_norm, ReduceError, Reduced, SweepSettings,
     DEFAULT_STABILITY_MARGIN,
 };
@@ -105,12 +105,24 @@ fn check_case(name: &str) {
             "{name} r={r}: balanced error {err} vs SLICOT {err_ref}"
         );
         assert!(err <= bt.error_bound && err >= bt.lower_bound - 1e-10 * norm);
+        // The cached error sweep (one G, many G_r) agrees with the direct sweep.
+        let cached = hinf_error(&case.sys, &bt.sys).unwrap();
+        assert!((cached - err).abs() <= 1e-10 * norm, "{cached} vs {err}");
 
         let hk = hankel_norm_approx(&case.sys, r).unwrap();
         check_reduced(&hk, r);
         let bounds = floats(&order["hankel_error_bounds"]);
         assert!((hk.lower_bound - bounds[0]).abs() <= 1e-8 * bounds[0]);
-        assert!((hk.error_bound - bounds[1]).abs() <= 1e-8 * bounds[1]);
+        // Σ_{i>r} σ_i, plus twice the values below the 1e-8·σ_1 resolution that the
+        // construction truncates (each below 1e-8·σ_1, at most n of them).
+        let slack = 2.0 * hsv.len() as f64 * 1e-8 * s1;
+        assert!(
+            hk.error_bound >= bounds[1] * (1.0 - 1e-8)
+                && hk.error_bound <= bounds[1] * (1.0 + 1e-8) + slack,
+            "{} vs {}",
+            hk.error_bound,
+            bounds[1]
+        );
         let e = difference(&case.sys, &hk.sys).unwrap();
         let hn = hankel_norm(&e);
         let hn_ref = order["hankel_norm_error"].as_f64().unwrap();

@@ -1,7 +1,6 @@
 //! Square-root balanced realization and balanced truncation.
 
-use super::split::{stable_antistable_split, DEFAULT_STABILITY_MARGIN};
-use super::{tail_sum, Method, ReduceError, Reduced};
+use super::{tail_sum, ReduceError, Reduced, Reducer};
 use crate::linalg::{controllability_gramian, gramian_factor, observability_gramian};
 use crate::lti::StateSpace;
 use nalgebra::DMatrix;
@@ -98,15 +97,13 @@ pub(super) fn truncate(sys: &StateSpace, r: usize) -> StateSpace {
     }
 }
 
-/// Adds the exact antistable part back to a reduced stable part.
-pub(super) fn with_unstable(stable: StateSpace, unstable: &StateSpace) -> StateSpace {
-    if unstable.nstates() == 0 {
-        stable
-    } else {
-        stable
-            .parallel(unstable)
-            .expect("stable and antistable parts of one system have equal shapes")
-    }
+/// Balanced truncation of a stable part already in balanced form: the leading `r_s`
+/// states (at most the minimal order), with `(σ_{r_s+1}, 2 Σ_{i>r_s} σ_i)`.
+pub(super) fn truncate_balanced(bal: &Balanced, rs: usize) -> (StateSpace, f64, f64) {
+    let rs = rs.min(bal.sys.nstates());
+    let lower = bal.hsv.get(rs).copied().unwrap_or(0.0);
+    let bound = 2.0 * tail_sum(&bal.hsv, rs);
+    (truncate(&bal.sys, rs), lower, bound)
 }
 
 /// Balanced truncation to total order `r`.
@@ -122,7 +119,8 @@ pub(super) fn with_unstable(stable: StateSpace, unstable: &StateSpace) -> StateS
 /// and `G_r` is stable wherever `G_s` is (Pernebo & Silverman 1982) — strictly so when
 /// `σ_{r_s} > σ_{r_s+1}`. If `r` is at least the order of `sys`, `sys` is returned
 /// unchanged. If `G_s` has fewer than `r_s` numerically non-zero Hankel singular values,
-/// its minimal part is returned and `order` says so.
+/// its minimal part is returned and `order` says so. For several orders of one system use
+/// [`super::Reducer`], which balances once.
 ///
 /// # Errors
 /// [`ReduceError::OrderBelowUnstable`] if `r < n_u`; kernel failures as
@@ -131,61 +129,7 @@ pub(super) fn with_unstable(stable: StateSpace, unstable: &StateSpace) -> StateS
 /// References: Moore (1981); Tombs & Postlethwaite (1987); Zhou, Doyle & Glover (1996),
 /// Theorem 7.9.
 pub fn balanced_truncation(sys: &StateSpace, r: usize) -> Result<Reduced, ReduceError> {
-    reduce_stable_part(sys, r, Method::Balanced, |stable, rs| {
-        let bal = balanced_realization(stable)?;
-        let rs = rs.min(bal.sys.nstates());
-        let lower = bal.hsv.get(rs).copied().unwrap_or(0.0);
-        let bound = 2.0 * tail_sum(&bal.hsv, rs);
-        Ok((truncate(&bal.sys, rs), bal.hsv, lower, bound))
-    })
-}
-
-/// Shared frame of both methods: split, check the order, reduce the stable part with
-/// `f(stable, r_s) → (G_rs, hsv, lower, upper)`, add the antistable part back.
-pub(super) fn reduce_stable_part<F>(
-    sys: &StateSpace,
-    r: usize,
-    method: Method,
-    f: F,
-) -> Result<Reduced, ReduceError>
-where
-    F: FnOnce(&StateSpace, usize) -> Result<(StateSpace, Vec<f64>, f64, f64), ReduceError>,
-{
-    let split = stable_antistable_split(sys, DEFAULT_STABILITY_MARGIN)?;
-    let nu = split.unstable.nstates();
-    if r < nu {
-        return Err(ReduceError::OrderBelowUnstable {
-            order: r,
-            unstable: nu,
-        });
-    }
-    if r >= sys.nstates() {
-        let hsv = if split.stable.nstates() > 0 {
-            balanced_realization(&split.stable)?.hsv
-        } else {
-            Vec::new()
-        };
-        return Ok(Reduced {
-            sys: sys.clone(),
-            order: sys.nstates(),
-            method,
-            hsv,
-            n_unstable: nu,
-            lower_bound: 0.0,
-            error_bound: 0.0,
-        });
-    }
-    let (gs, hsv, lower_bound, error_bound) = f(&split.stable, r - nu)?;
-    let reduced = with_unstable(gs, &split.unstable);
-    Ok(Reduced {
-        order: reduced.nstates(),
-        sys: reduced,
-        method,
-        hsv,
-        n_unstable: nu,
-        lower_bound,
-        error_bound,
-    })
+    Reducer::new(sys)?.balanced_truncation(r)
 }
 
 #[cfg(test)]

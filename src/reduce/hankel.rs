@@ -1,14 +1,18 @@
 //! Optimal Hankel-norm approximation (Glover 1984).
 
-use super::balanced::{balanced_realization, reduce_stable_part};
+use super::balanced::{balanced_realization, truncate, truncate_balanced, Balanced};
 use super::split::{stable_antistable_split, DEFAULT_STABILITY_MARGIN};
-use super::{tail_sum, Method, ReduceError, Reduced};
+use super::{tail_sum, ReduceError, Reduced, Reducer};
 use crate::lti::StateSpace;
 use nalgebra::DMatrix;
 
 /// Hankel singular values within this fraction of `σ_1` of each other are treated as one
 /// multiple value (the all-pass construction divides by `σ_i² − σ_{r+1}²`).
 const MULTIPLICITY_TOL: f64 = 1e-8;
+
+/// Hankel singular values at or below this fraction of `σ_1` are removed by truncation
+/// before the all-pass construction (see [`hankel_norm_approx`]).
+const HSV_RESOLUTION: f64 = 1e-8;
 
 /// Iteration limit of the small SVDs.
 const SVD_MAX_ITER: usize = 10_000;
@@ -91,20 +95,25 @@ fn multiplicity(hsv: &[f64], i: usize) -> (usize, usize) {
     (first, count)
 }
 
-/// A constant `D0` with `‖F − D0‖∞ ≤ Σ_i τ_i` for a stable `F` with Hankel singular values
-/// `τ_i` (distinct values counted once): repeatedly remove the smallest Hankel singular
-/// value by the all-pass extension (which then has no antistable part and the remaining
-/// `τ`'s as its Hankel singular values) until no state is left (Glover 1984, §9).
-fn constant_approximant(f: &StateSpace) -> Result<DMatrix<f64>, ReduceError> {
+/// A constant `D0` with `‖F − D0‖∞ ≤ Σ_i τ_i + extra` for a stable `F` with Hankel singular
+/// values `τ_i`: repeatedly remove the smallest Hankel singular value by the all-pass
+/// extension (which then has no antistable part and the remaining `τ`'s as its Hankel
+/// singular values) until no state is left (Glover 1984, §9). Values at or below `floor`
+/// are removed by truncation instead (they are not resolved well enough for the all-pass
+/// formulas); `extra` is twice their sum. Returns `(D0, extra)`.
+fn constant_approximant(f: &StateSpace, floor: f64) -> Result<(DMatrix<f64>, f64), ReduceError> {
     let mut h = f.clone();
+    let mut extra = 0.0;
     while h.nstates() > 0 {
         let bal = balanced_realization(&h)?;
-        let k = bal.sys.nstates();
-        if k == 0 {
-            return Ok(bal.sys.d);
+        let keep = resolved(&bal.hsv, floor).min(bal.sys.nstates());
+        extra += 2.0 * tail_sum(&bal.hsv, keep);
+        if keep == 0 {
+            return Ok((bal.sys.d, extra));
         }
-        let (first, l) = multiplicity(&bal.hsv[..k], k - 1);
-        h = allpass_extension(&bal.sys, &bal.hsv[..k], first, l)?;
+        let work = truncate(&bal.sys, keep);
+        let (first, l) = multiplicity(&bal.hsv[..keep], keep - 1);
+        h = allpass_extension(&work, &bal.hsv[..keep], first, l)?;
         if h.nstates() > 0 && !h.is_stable(0.0) {
             return Err(ReduceError::Numerical(format!(
                 "all-pass extension removing the smallest Hankel singular value is not \
@@ -113,7 +122,12 @@ fn constant_approximant(f: &StateSpace) -> Result<DMatrix<f64>, ReduceError> {
             )));
         }
     }
-    Ok(h.d)
+    Ok((h.d, extra))
+}
+
+/// Number of leading Hankel singular values above `floor`.
+fn resolved(hsv: &[f64], floor: f64) -> usize {
+    hsv.iter().take_while(|&&s| s > floor).count()
 }
 
 /// Optimal Hankel-norm approximation of total order `r`, with the constant term chosen
@@ -136,45 +150,63 @@ fn constant_approximant(f: &StateSpace) -> Result<DMatrix<f64>, ReduceError> {
 /// order, and the order drops to the start of that group of equal values (`order` in the
 /// result). The stable-pole count of `Ĝ` is checked against the theory.
 ///
+/// Hankel singular values below `1e-8·σ_1` are not resolved to relative accuracy by the
+/// Gramian factors, and the all-pass formulas divide by `σ_i² − σ_{r+1}²`: such states are
+/// removed by balanced truncation first, and each removal adds twice its `σ_i` to
+/// `error_bound` (so the bound stays rigorous; the optimality holds for the truncated
+/// system, within `2 Σ` of those `σ_i` of `G`). If every `σ_i` past `r_s` is below that
+/// resolution, the result is the balanced truncation, with its bound `2 Σ_{i>r_s} σ_i`.
+///
 /// # Errors
 /// [`ReduceError::OrderBelowUnstable`]; [`ReduceError::Numerical`] if `Ĝ` does not have
 /// exactly `r_s` stable poles; kernel failures.
 ///
+/// For several orders of one system use [`super::Reducer`], which balances once.
+///
 /// References: Glover (1984), Theorems 6.3 and 9.7; Zhou, Doyle & Glover (1996), ch. 8.
 pub fn hankel_norm_approx(sys: &StateSpace, r: usize) -> Result<Reduced, ReduceError> {
-    reduce_stable_part(sys, r, Method::Hankel, |stable, rs| {
-        let bal = balanced_realization(stable)?;
-        let k = bal.sys.nstates();
-        if rs >= k {
-            return Ok((bal.sys, bal.hsv, 0.0, 0.0));
-        }
-        let hsv = &bal.hsv[..k];
-        let (rs, l) = multiplicity(hsv, rs);
-        let g_hat = allpass_extension(&bal.sys, hsv, rs, l)?;
-        let parts = stable_antistable_split(&g_hat, DEFAULT_STABILITY_MARGIN)?;
-        if parts.stable.nstates() != rs {
-            return Err(ReduceError::Numerical(format!(
-                "all-pass extension has {} stable poles, theory says {rs}",
-                parts.stable.nstates()
-            )));
-        }
-        let f = &parts.unstable;
-        let d0 = if f.nstates() > 0 {
-            let reflected = StateSpace {
-                a: -&f.a,
-                c: -&f.c,
-                ..f.clone()
-            };
-            constant_approximant(&reflected)?
-        } else {
-            DMatrix::zeros(f.noutputs(), f.ninputs())
+    Reducer::new(sys)?.hankel_norm_approx(r)
+}
+
+/// The Hankel-norm approximation of order `r_s` of a stable part in balanced form:
+/// `(G_r, σ_{r_s+1}, bound)`; see [`hankel_norm_approx`].
+pub(super) fn hankel_of_balanced(
+    bal: &Balanced,
+    rs: usize,
+) -> Result<(StateSpace, f64, f64), ReduceError> {
+    let k = bal.sys.nstates();
+    let floor = HSV_RESOLUTION * bal.hsv.first().copied().unwrap_or(0.0);
+    let kres = resolved(&bal.hsv, floor).min(k);
+    if rs >= kres {
+        return Ok(truncate_balanced(bal, rs));
+    }
+    let work = truncate(&bal.sys, kres);
+    let hsv = &bal.hsv[..kres];
+    let (rs, l) = multiplicity(hsv, rs);
+    let g_hat = allpass_extension(&work, hsv, rs, l)?;
+    let parts = stable_antistable_split(&g_hat, DEFAULT_STABILITY_MARGIN)?;
+    if parts.stable.nstates() != rs {
+        return Err(ReduceError::Numerical(format!(
+            "all-pass extension has {} stable poles, theory says {rs}",
+            parts.stable.nstates()
+        )));
+    }
+    let f = &parts.unstable;
+    let (d0, extra) = if f.nstates() > 0 {
+        let reflected = StateSpace {
+            a: -&f.a,
+            c: -&f.c,
+            ..f.clone()
         };
-        let mut gr = parts.stable;
-        gr.d += d0;
-        let lower = bal.hsv[rs];
-        let bound = tail_sum(&bal.hsv, rs);
-        Ok((gr, bal.hsv, lower, bound))
-    })
+        constant_approximant(&reflected, floor)?
+    } else {
+        (DMatrix::zeros(f.noutputs(), f.ninputs()), 0.0)
+    };
+    let mut gr = parts.stable;
+    gr.d += d0;
+    let lower = bal.hsv[rs];
+    let bound = tail_sum(hsv, rs) + 2.0 * tail_sum(&bal.hsv, kres) + extra;
+    Ok((gr, lower, bound))
 }
 
 #[cfg(test)]
@@ -232,7 +264,8 @@ mod tests {
     fn constant_approximant_meets_its_bound() {
         let f = stable_random(9, 6, 1, 1);
         let hsv = balanced_realization(&f).unwrap().hsv;
-        let d0 = constant_approximant(&f).unwrap();
+        let (d0, extra) = constant_approximant(&f, 0.0).unwrap();
+        assert_eq!(extra, 0.0);
         let fd = StateSpace {
             d: &f.d - &d0,
             ..f.clone()

@@ -15,8 +15,10 @@
 //! - [`stable_antistable_split`]: `G = G_s + G_u` with `G_s` stable, `G_u` antistable; an
 //!   unstable system is reduced on `G_s` only and `G_u` is kept exactly, so the error
 //!   bounds above refer to the Hankel singular values of `G_s`;
-//! - [`sweep_hinf_norm`]: `‖E‖∞` of an error system by a dense frequency sweep with local
-//!   refinement (a lower bound that is tight to the refinement tolerance at the peak).
+//! - [`Reducer`]: split and balance once, then cut models of any order (order searches);
+//! - [`sweep_hinf_norm`], [`ErrorSweep`], [`hinf_error`]: `‖E‖∞` of an error system by a
+//!   dense frequency sweep with local refinement (a lower bound that is tight to the
+//!   refinement tolerance at the peak; not a certified H∞ norm).
 //!
 //! The Gramians, their factors and the ordered Schur form come from [`crate::linalg`].
 //!
@@ -29,13 +31,18 @@
 
 mod balanced;
 mod hankel;
+mod reducer;
 mod split;
 mod sweep;
 
 pub use balanced::{balanced_realization, balanced_truncation, Balanced};
 pub use hankel::hankel_norm_approx;
+pub use reducer::Reducer;
 pub use split::{stable_antistable_split, StableSplit, DEFAULT_STABILITY_MARGIN};
-pub use sweep::{sweep_hinf_norm, SweepResult, SweepSettings};
+pub use sweep::{
+    sweep_hinf_norm, ErrorSweep, SweepResult, SweepSettings, DEFAULT_SWEEP_POINTS,
+    DEFAULT_SWEEP_REFINE, DEFAULT_SWEEP_TOL,
+};
 
 use crate::linalg::LinalgError;
 use crate::lti::{LtiError, StateSpace};
@@ -114,10 +121,7 @@ pub fn hankel_singular_values(sys: &StateSpace) -> Result<Vec<f64>, ReduceError>
 /// # Errors
 /// As the chosen method.
 pub fn reduce(sys: &StateSpace, r: usize, method: Method) -> Result<Reduced, ReduceError> {
-    match method {
-        Method::Balanced => balanced_truncation(sys, r),
-        Method::Hankel => hankel_norm_approx(sys, r),
-    }
+    Reducer::new(sys)?.reduce(r, method)
 }
 
 /// Sum of the Hankel singular values past index `r` (with multiplicity).
@@ -133,4 +137,17 @@ pub fn difference(g1: &StateSpace, g2: &StateSpace) -> Result<StateSpace, Reduce
         ..g2.clone()
     };
     Ok(g1.parallel(&neg)?)
+}
+
+/// The actual error `‖G − G_r‖∞` by a frequency sweep with default settings
+/// ([`ErrorSweep`]; antistable parts kept exactly by the reduction cancel in the frequency
+/// response, which is all the sweep evaluates). For many `G_r` of one `G` keep one
+/// [`ErrorSweep`].
+///
+/// # Errors
+/// [`ReduceError::Lti`] if the shapes differ or a pole lies on the imaginary axis.
+pub fn hinf_error(sys: &StateSpace, reduced: &StateSpace) -> Result<f64, ReduceError> {
+    Ok(ErrorSweep::new(sys, &SweepSettings::default())?
+        .error(reduced)?
+        .norm)
 }

@@ -1,14 +1,15 @@
 //! H∞ norm of a stable system by a frequency sweep with local refinement.
 
 use super::ReduceError;
-use crate::lti::{FrequencyEvaluator, StateSpace};
+use crate::lti::{CMatrix, FrequencyEvaluator, LtiError, StateSpace};
 
 /// Default number of log-spaced grid frequencies.
 pub const DEFAULT_SWEEP_POINTS: usize = 400;
 /// Default number of local maxima refined by golden-section search.
 pub const DEFAULT_SWEEP_REFINE: usize = 8;
-/// Default relative width of the final golden-section bracket in `log ω`.
-pub const DEFAULT_SWEEP_TOL: f64 = 1e-9;
+/// Default width of the final golden-section bracket in `ln ω`. At a smooth maximum the
+/// value error is quadratic in the bracket, so `1e-6` leaves ~1e-12 relative error.
+pub const DEFAULT_SWEEP_TOL: f64 = 1e-6;
 
 /// Settings of [`sweep_hinf_norm`].
 #[derive(Debug, Clone, PartialEq)]
@@ -58,34 +59,134 @@ pub fn sweep_hinf_norm(
     sys: &StateSpace,
     settings: &SweepSettings,
 ) -> Result<SweepResult, ReduceError> {
-    let sigma_at_inf = sigma_max_real(&sys.d);
     if sys.nstates() == 0 {
         return Ok(SweepResult {
-            norm: sigma_at_inf,
+            norm: sigma_max_real(&sys.d),
             omega: f64::INFINITY,
         });
     }
     let ev = FrequencyEvaluator::new(sys);
-    let eval = |w: f64| -> Result<f64, ReduceError> {
-        let g = ev.eval(w)?;
-        Ok(g.singular_values().iter().copied().fold(0.0, f64::max))
-    };
+    let eval = |w: f64| -> Result<f64, ReduceError> { Ok(sigma_max(&ev.eval(w)?)) };
+    let grid = pole_grid(sys, settings.points);
+    let values: Vec<f64> = grid.iter().map(|&w| eval(w)).collect::<Result<_, _>>()?;
+    refine_peaks(&eval, &grid, &values, sigma_max_real(&sys.d), settings)
+}
+
+/// `‖G − G_r‖∞` for one `G` and many `G_r` (an order search): the grid of `G` and its
+/// responses there are computed once by [`ErrorSweep::new`], so each
+/// [`ErrorSweep::error`] costs only `G_r`'s responses on the grid plus the refinement.
+/// Same method and caveats as [`sweep_hinf_norm`] (a sweep, not a certified bound).
+#[derive(Debug, Clone)]
+pub struct ErrorSweep {
+    g: FrequencyEvaluator,
+    d: nalgebra::DMatrix<f64>,
+    grid: Vec<f64>,
+    responses: Vec<CMatrix>,
+    settings: SweepSettings,
+}
+
+impl ErrorSweep {
+    /// Precomputes `G(jω)` on the pole grid of `g`.
+    ///
+    /// # Errors
+    /// [`ReduceError::Lti`] (`SingularFrequency`) for a pole on the imaginary axis.
+    pub fn new(g: &StateSpace, settings: &SweepSettings) -> Result<Self, ReduceError> {
+        let ev = FrequencyEvaluator::new(g);
+        let grid = if g.nstates() == 0 {
+            Vec::new()
+        } else {
+            pole_grid(g, settings.points)
+        };
+        let responses = grid.iter().map(|&w| ev.eval(w)).collect::<Result<_, _>>()?;
+        Ok(Self {
+            g: ev,
+            d: g.d.clone(),
+            grid,
+            responses,
+            settings: settings.clone(),
+        })
+    }
+
+    /// `max_ω σ̄(G(jω) − G_r(jω))` over the cached grid, the poles of `G_r`, `ω = 0` and
+    /// `ω = ∞`, refined around the largest local maxima.
+    ///
+    /// # Errors
+    /// [`ReduceError::Lti`] if the shapes differ (`Dimension`) or a pole of `G_r` lies on
+    /// the imaginary axis.
+    pub fn error(&self, gr: &StateSpace) -> Result<SweepResult, ReduceError> {
+        if gr.d.shape() != self.d.shape() {
+            return Err(ReduceError::Lti(LtiError::Dimension(format!(
+                "error sweep: G is {}x{}, G_r is {}x{}",
+                self.d.nrows(),
+                self.d.ncols(),
+                gr.noutputs(),
+                gr.ninputs()
+            ))));
+        }
+        let er = FrequencyEvaluator::new(gr);
+        let eval = |w: f64| -> Result<f64, ReduceError> {
+            Ok(sigma_max(&(self.g.eval(w)? - er.eval(w)?)))
+        };
+        let mut points: Vec<(f64, f64)> = Vec::with_capacity(self.grid.len() + gr.nstates());
+        for (w, g) in self.grid.iter().zip(&self.responses) {
+            points.push((*w, sigma_max(&(g - er.eval(*w)?))));
+        }
+        if gr.nstates() > 0 {
+            for w in pole_points(gr) {
+                points.push((w, eval(w)?));
+            }
+        }
+        points.sort_by(|a, b| a.0.total_cmp(&b.0));
+        points.dedup_by(|a, b| a.0 == b.0);
+        let (grid, values): (Vec<f64>, Vec<f64>) = points.into_iter().unzip();
+        refine_peaks(
+            &eval,
+            &grid,
+            &values,
+            sigma_max_real(&(&self.d - &gr.d)),
+            &self.settings,
+        )
+    }
+}
+
+/// Pole magnitudes and imaginary parts (the natural and damped frequencies).
+fn pole_points(sys: &StateSpace) -> Vec<f64> {
     let poles = sys.poles();
-    let mags: Vec<f64> = poles
+    poles
         .iter()
         .map(|p| p.norm())
-        .filter(|m| *m > 0.0)
-        .collect();
-    let lo = mags.iter().copied().fold(f64::INFINITY, f64::min).min(1.0) / 100.0;
-    let hi = mags.iter().copied().fold(0.0, f64::max).max(1.0) * 100.0;
-    let mut grid: Vec<f64> = crate::lti::logspace(lo, hi, settings.points.max(2));
-    grid.extend(mags.iter().copied());
-    grid.extend(poles.iter().map(|p| p.im.abs()).filter(|w| *w > 0.0));
+        .chain(poles.iter().map(|p| p.im.abs()))
+        .filter(|w| *w > 0.0 && w.is_finite())
+        .collect()
+}
+
+/// Log grid from `min|λ|/100` to `max|λ|·100` (at least 0.01 to 100 rad/s) with the pole
+/// points added, sorted.
+fn pole_grid(sys: &StateSpace, points: usize) -> Vec<f64> {
+    let extra = pole_points(sys);
+    let lo = extra.iter().copied().fold(1.0, f64::min) / 100.0;
+    let hi = extra.iter().copied().fold(1.0, f64::max) * 100.0;
+    let mut grid = crate::lti::logspace(lo, hi, points.max(2));
+    grid.extend(extra);
     grid.sort_by(f64::total_cmp);
     grid.dedup();
-    let values: Vec<f64> = grid.iter().map(|&w| eval(w)).collect::<Result<_, _>>()?;
+    grid
+}
+
+/// Best of `ω = ∞`, `ω = 0` and the grid, then golden-section refinement between the
+/// neighbours of the largest local maxima of `values`.
+fn refine_peaks<F>(
+    eval: &F,
+    grid: &[f64],
+    values: &[f64],
+    at_inf: f64,
+    settings: &SweepSettings,
+) -> Result<SweepResult, ReduceError>
+where
+    F: Fn(f64) -> Result<f64, ReduceError>,
+{
     let mut best = SweepResult {
-        norm: sigma_at_inf,
+        norm: at_inf,
         omega: f64::INFINITY,
     };
     let at_zero = eval(0.0)?;
@@ -94,6 +195,9 @@ pub fn sweep_hinf_norm(
             norm: at_zero,
             omega: 0.0,
         };
+    }
+    if grid.is_empty() {
+        return Ok(best);
     }
     let mut peaks: Vec<usize> = (0..grid.len())
         .filter(|&i| {
@@ -116,12 +220,20 @@ pub fn sweep_hinf_norm(
         }
         let a = grid[i.saturating_sub(1)].ln();
         let b = grid[(i + 1).min(grid.len() - 1)].ln();
-        let (w, v) = golden_max(&eval, a, b, settings.tol)?;
+        let (w, v) = golden_max(eval, a, b, settings.tol)?;
         if v > best.norm {
             best = SweepResult { norm: v, omega: w };
         }
     }
     Ok(best)
+}
+
+fn sigma_max(m: &CMatrix) -> f64 {
+    if m.is_empty() {
+        0.0
+    } else {
+        m.singular_values().iter().copied().fold(0.0, f64::max)
+    }
 }
 
 /// Golden-section search for a maximum of `f(e^x)` on `[a, b]`.
