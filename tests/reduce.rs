@@ -10,8 +10,8 @@ use serde_json::Value;
 use suspmu::lti::StateSpace;
 use suspmu::reduce::{
     balanced_truncation, difference, hankel_norm_approx, hankel_singular_values, hinf_error,
-    stable_antistable_split, sweep_hinf_norm, ReduceError, Reduced, SweepSettings,
-    DEFAULT_STABILITY_MARGIN,
+    stable_antistable_split, sweep_hinf_norm, ErrorSweep, ReduceError, Reduced, Reducer,
+    SweepSettings, DEFAULT_STABILITY_MARGIN,
 };
 use suspmu::rng::SplitMix64;
 
@@ -267,4 +267,60 @@ fn full_order_returns_the_system() {
     assert_eq!(red.error_bound, 0.0);
     let red = hankel_norm_approx(&sys, 9).unwrap();
     assert_eq!(red.sys, sys);
+}
+
+#[test]
+fn order_search_on_a_68_state_system_with_one_reducer() {
+    // The size of the paper's mixed-μ controller: every order 1..=20 by both methods from
+    // one balancing, errors within the bounds, models stable.
+    let sys = random_stable(68, 68, 2, 2);
+    let reducer = Reducer::new(&sys).unwrap();
+    let hsv = reducer.hsv().to_vec();
+    let sweep = ErrorSweep::new(&sys, &SweepSettings::default()).unwrap();
+    let tol = 1e-10 * hinf(&sys);
+    for r in 1..=20 {
+        for red in [
+            reducer.balanced_truncation(r).unwrap(),
+            reducer.hankel_norm_approx(r).unwrap(),
+        ] {
+            check_reduced(&red, r);
+            let err = sweep.error(&red.sys).unwrap().norm;
+            assert!(
+                err >= hsv[r] - tol && err <= red.error_bound + tol,
+                "{:?} r {r}: {err} outside [{}, {}]",
+                red.method,
+                hsv[r],
+                red.error_bound
+            );
+        }
+    }
+}
+
+#[test]
+fn repeated_hankel_singular_values() {
+    // diag(g, g): every Hankel singular value is double. Hankel-norm approximation of
+    // order 3 (σ_3 = σ_4) falls back to order 2 with error σ_3, and order 2 removes the
+    // pair σ_3 = σ_4 with the multiple-value formulas (U from a pseudo-inverse).
+    let g = random_stable(21, 5, 1, 1);
+    let gg = g.append(&g);
+    let hsv = hankel_singular_values(&gg).unwrap();
+    for i in 0..5 {
+        assert!((hsv[2 * i] - hsv[2 * i + 1]).abs() <= 1e-12 * hsv[0]);
+    }
+    let tol = 1e-10 * hinf(&gg);
+    let red3 = hankel_norm_approx(&gg, 3).unwrap();
+    assert_eq!(red3.order, 2);
+    for red in [red3, hankel_norm_approx(&gg, 2).unwrap()] {
+        assert_eq!(red.sys.nstates(), 2);
+        assert!(red.sys.is_stable(0.0));
+        let e = difference(&gg, &red.sys).unwrap();
+        let err = hinf(&e);
+        assert!(err >= hsv[2] - tol && err <= red.error_bound + tol, "{err}");
+        let hn = hankel_norm(&e);
+        assert!((hn - hsv[2]).abs() <= 5e-8 * hsv[0], "{hn} vs {}", hsv[2]);
+    }
+    // Balanced truncation keeps the requested order; its bound holds.
+    let bt = balanced_truncation(&gg, 4).unwrap();
+    assert_eq!(bt.order, 4);
+    assert!(hinf(&difference(&gg, &bt.sys).unwrap()) <= bt.error_bound + tol);
 }
