@@ -105,8 +105,18 @@ fn check_case(name: &str) {
             "{name} r={r}: balanced error {err} vs SLICOT {err_ref}"
         );
         assert!(err <= bt.error_bound && err >= bt.lower_bound - 1e-10 * norm);
-        // The cached error sweep (one G, many G_r) agrees with the direct sweep.
-        let cached = hinf_error(&case.sys, &bt.sys).unwrap();
+        // The certified norm (Bruinsma–Steinbuch) and the cached error sweep (one G, many
+        // G_r) agree with the direct sweep.
+        let certified = hinf_error(&case.sys, &bt).unwrap();
+        assert!(
+            (certified - err).abs() <= 2e-9 * err,
+            "{certified} vs {err}"
+        );
+        let cached = ErrorSweep::new(&case.sys, &SweepSettings::default())
+            .unwrap()
+            .error(&bt.sys)
+            .unwrap()
+            .norm;
         assert!((cached - err).abs() <= 1e-10 * norm, "{cached} vs {err}");
 
         let hk = hankel_norm_approx(&case.sys, r).unwrap();

@@ -45,6 +45,7 @@ pub use sweep::{
 };
 
 use crate::linalg::LinalgError;
+use crate::lti::norm::{hinf_norm, NormError};
 use crate::lti::{LtiError, StateSpace};
 
 /// Errors of the reduction kernels.
@@ -64,6 +65,9 @@ pub enum ReduceError {
         /// Dimension of the antistable part.
         unstable: usize,
     },
+    /// The H∞ norm of an error system could not be computed.
+    #[error("H-infinity norm: {0}")]
+    Norm(#[from] NormError),
     /// An SVD did not converge.
     #[error("singular value decomposition did not converge ({0})")]
     SvdNoConvergence(&'static str),
@@ -89,6 +93,8 @@ pub enum Method {
 pub struct Reduced {
     /// The reduced system (stable reduced part plus the exact antistable part).
     pub sys: StateSpace,
+    /// The reduced stable part alone (`sys` = `stable` + the antistable part of `G`).
+    pub stable: StateSpace,
     /// Order of `sys`, which can be below the requested one when the system has fewer
     /// numerically non-zero Hankel singular values, or (Hankel-norm method) when
     /// `σ_r = σ_{r+1}` forces the next lower order.
@@ -139,15 +145,23 @@ pub fn difference(g1: &StateSpace, g2: &StateSpace) -> Result<StateSpace, Reduce
     Ok(g1.parallel(&neg)?)
 }
 
-/// The actual error `‖G − G_r‖∞` by a frequency sweep with default settings
-/// ([`ErrorSweep`]; antistable parts kept exactly by the reduction cancel in the frequency
-/// response, which is all the sweep evaluates). For many `G_r` of one `G` keep one
-/// [`ErrorSweep`].
+/// The actual error `‖G − G_r‖∞` of a reduction of `sys`, by the Bruinsma–Steinbuch
+/// algorithm ([`crate::lti::norm::hinf_norm`], relative accuracy 1e-9, certified upper
+/// bound): since the antistable part is kept exactly, `G − G_r = G_s − G_{r,s}`, a stable
+/// system whose norm is taken.
 ///
 /// # Errors
-/// [`ReduceError::Lti`] if the shapes differ or a pole lies on the imaginary axis.
-pub fn hinf_error(sys: &StateSpace, reduced: &StateSpace) -> Result<f64, ReduceError> {
-    Ok(ErrorSweep::new(sys, &SweepSettings::default())?
-        .error(reduced)?
-        .norm)
+/// [`ReduceError::Norm`] if the norm computation fails; split failures.
+pub fn hinf_error(sys: &StateSpace, reduced: &Reduced) -> Result<f64, ReduceError> {
+    let stable = if reduced.n_unstable == 0 {
+        sys.clone()
+    } else {
+        stable_antistable_split(sys, DEFAULT_STABILITY_MARGIN)?.stable
+    };
+    stable_hinf_error(&stable, &reduced.stable)
+}
+
+/// `‖G_s − G_{r,s}‖∞` of two stable parts.
+fn stable_hinf_error(gs: &StateSpace, grs: &StateSpace) -> Result<f64, ReduceError> {
+    Ok(hinf_norm(&difference(gs, grs)?)?.value)
 }

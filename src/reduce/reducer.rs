@@ -73,6 +73,7 @@ impl Reducer {
             _ => {
                 return Ok(Reduced {
                     sys: self.sys.clone(),
+                    stable: self.split.stable.clone(),
                     order: self.sys.nstates(),
                     method,
                     hsv,
@@ -87,7 +88,7 @@ impl Reducer {
             Method::Hankel => hankel_of_balanced(bal, r - nu)?,
         };
         let reduced = if nu == 0 {
-            gs
+            gs.clone()
         } else {
             gs.parallel(&self.split.unstable)
                 .expect("stable and antistable parts of one system have equal shapes")
@@ -95,12 +96,22 @@ impl Reducer {
         Ok(Reduced {
             order: reduced.nstates(),
             sys: reduced,
+            stable: gs,
             method,
             hsv,
             n_unstable: nu,
             lower_bound,
             error_bound,
         })
+    }
+
+    /// The actual error `‖G − G_r‖∞` of a model cut by this reducer, by
+    /// [`super::hinf_error`]'s method without repeating the split.
+    ///
+    /// # Errors
+    /// [`ReduceError::Norm`] if the norm computation fails.
+    pub fn hinf_error(&self, reduced: &Reduced) -> Result<f64, ReduceError> {
+        super::stable_hinf_error(&self.split.stable, &reduced.stable)
     }
 
     /// [`Reducer::reduce`] with [`Method::Balanced`].
