@@ -334,3 +334,31 @@ fn repeated_hankel_singular_values() {
     assert_eq!(bt.order, 4);
     assert!(hinf(&difference(&gg, &bt.sys).unwrap()) <= bt.error_bound + tol);
 }
+
+#[test]
+fn integrator_is_kept_in_the_antistable_part() {
+    // A pole at s = 0 (integral action in a controller) is not reduced: it lands in the
+    // kept part, and the reduced model still has it.
+    let gs = random_stable(31, 8, 1, 1);
+    let integ = StateSpace::new(
+        DMatrix::zeros(1, 1),
+        DMatrix::from_element(1, 1, 1.0),
+        DMatrix::from_element(1, 1, 2.0),
+        DMatrix::zeros(1, 1),
+    )
+    .unwrap();
+    let g = gs.parallel(&integ).unwrap();
+    let hsv = hankel_singular_values(&gs).unwrap();
+    for red in [
+        balanced_truncation(&g, 4).unwrap(),
+        hankel_norm_approx(&g, 4).unwrap(),
+    ] {
+        assert_eq!(red.n_unstable, 1);
+        assert_eq!(red.order, 4);
+        assert!(red.sys.poles().iter().any(|l| l.norm() <= 1e-12));
+        assert!(red.stable.is_stable(0.0));
+        let err = hinf_error(&g, &red).unwrap();
+        let tol = 1e-10 * hinf(&gs);
+        assert!(err >= hsv[3] - tol && err <= red.error_bound + tol, "{err}");
+    }
+}
