@@ -15,8 +15,10 @@
 //! - [`stable_antistable_split`]: `G = G_s + G_u` with `G_s` stable, `G_u` antistable; an
 //!   unstable system is reduced on `G_s` only and `G_u` is kept exactly, so the error
 //!   bounds above refer to the Hankel singular values of `G_s`;
-//! - [`sweep_hinf_norm`]: `‖E‖∞` of an error system by a dense frequency sweep with local
-//!   refinement (a lower bound that is tight to the refinement tolerance at the peak).
+//! - [`Reducer`]: split and balance once, then cut models of any order (order searches);
+//! - [`sweep_hinf_norm`], [`ErrorSweep`], [`hinf_error`]: `‖E‖∞` of an error system by a
+//!   dense frequency sweep with local refinement (a lower bound that is tight to the
+//!   refinement tolerance at the peak; not a certified H∞ norm).
 //!
 //! The Gramians, their factors and the ordered Schur form come from [`crate::linalg`].
 //!
@@ -29,15 +31,21 @@
 
 mod balanced;
 mod hankel;
+mod reducer;
 mod split;
 mod sweep;
 
 pub use balanced::{balanced_realization, balanced_truncation, Balanced};
 pub use hankel::hankel_norm_approx;
+pub use reducer::Reducer;
 pub use split::{stable_antistable_split, StableSplit, DEFAULT_STABILITY_MARGIN};
-pub use sweep::{sweep_hinf_norm, SweepResult, SweepSettings};
+pub use sweep::{
+    sweep_hinf_norm, ErrorSweep, SweepResult, SweepSettings, DEFAULT_SWEEP_POINTS,
+    DEFAULT_SWEEP_REFINE, DEFAULT_SWEEP_TOL,
+};
 
 use crate::linalg::LinalgError;
+use crate::lti::norm::{hinf_norm, NormError};
 use crate::lti::{LtiError, StateSpace};
 
 /// Errors of the reduction kernels.
@@ -57,6 +65,9 @@ pub enum ReduceError {
         /// Dimension of the antistable part.
         unstable: usize,
     },
+    /// The H∞ norm of an error system could not be computed.
+    #[error("H-infinity norm: {0}")]
+    Norm(#[from] NormError),
     /// An SVD did not converge.
     #[error("singular value decomposition did not converge ({0})")]
     SvdNoConvergence(&'static str),
@@ -82,6 +93,8 @@ pub enum Method {
 pub struct Reduced {
     /// The reduced system (stable reduced part plus the exact antistable part).
     pub sys: StateSpace,
+    /// The reduced stable part alone (`sys` = `stable` + the antistable part of `G`).
+    pub stable: StateSpace,
     /// Order of `sys`, which can be below the requested one when the system has fewer
     /// numerically non-zero Hankel singular values, or (Hankel-norm method) when
     /// `σ_r = σ_{r+1}` forces the next lower order.
@@ -114,10 +127,7 @@ pub fn hankel_singular_values(sys: &StateSpace) -> Result<Vec<f64>, ReduceError>
 /// # Errors
 /// As the chosen method.
 pub fn reduce(sys: &StateSpace, r: usize, method: Method) -> Result<Reduced, ReduceError> {
-    match method {
-        Method::Balanced => balanced_truncation(sys, r),
-        Method::Hankel => hankel_norm_approx(sys, r),
-    }
+    Reducer::new(sys)?.reduce(r, method)
 }
 
 /// Sum of the Hankel singular values past index `r` (with multiplicity).
@@ -133,4 +143,25 @@ pub fn difference(g1: &StateSpace, g2: &StateSpace) -> Result<StateSpace, Reduce
         ..g2.clone()
     };
     Ok(g1.parallel(&neg)?)
+}
+
+/// The actual error `‖G − G_r‖∞` of a reduction of `sys`, by the Bruinsma–Steinbuch
+/// algorithm ([`crate::lti::norm::hinf_norm`], relative accuracy 1e-9, certified upper
+/// bound): since the antistable part is kept exactly, `G − G_r = G_s − G_{r,s}`, a stable
+/// system whose norm is taken.
+///
+/// # Errors
+/// [`ReduceError::Norm`] if the norm computation fails; split failures.
+pub fn hinf_error(sys: &StateSpace, reduced: &Reduced) -> Result<f64, ReduceError> {
+    let stable = if reduced.n_unstable == 0 {
+        sys.clone()
+    } else {
+        stable_antistable_split(sys, DEFAULT_STABILITY_MARGIN)?.stable
+    };
+    stable_hinf_error(&stable, &reduced.stable)
+}
+
+/// `‖G_s − G_{r,s}‖∞` of two stable parts.
+fn stable_hinf_error(gs: &StateSpace, grs: &StateSpace) -> Result<f64, ReduceError> {
+    Ok(hinf_norm(&difference(gs, grs)?)?.value)
 }
