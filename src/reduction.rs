@@ -1,0 +1,953 @@
+//! Controller order reduction that keeps robust performance (issue 6, item 2).
+//!
+//! For a controller `K` of order `n_k` closing the generalized plant as
+//! `M = F_l(P, K)` (`u = K y`), find the smallest order `r` and a reduced controller
+//! `K_r` (balanced truncation or optimal Hankel-norm approximation of the stable part of
+//! `K`, the antistable part kept exactly) such that
+//!
+//! ```text
+//!   F_l(P, K_r) is stable   and   μ_RP(K_r) = sup_ω μ_Δ(F_l(P, K_r)(jω)) meets the criterion:
+//!     μ_RP(K_r) < μ_target                 if the full-order μ_RP(K) < μ_target,
+//!     μ_RP(K_r) ≤ (1 + tol) · μ_RP(K)      otherwise (tol = 2 %),
+//! ```
+//!
+//! where `Δ` is the plant's block structure with the performance block `Δ_p` last. The
+//! second form is for weights that make `μ_RP < 1` impossible for every controller (the
+//! paper's mixed design, DESIGN.md §3): the reduced controller must then lose no more than
+//! 2 % of robust performance. Every candidate also reports
+//!
+//! ```text
+//!   μ_NP = sup_ω σ̄(M_pp(jω))            (nominal performance, the w,n → z block),
+//!   μ_RS = sup_ω μ_Δu(M_uu(jω))         (robust stability, Δ without Δ_p),
+//! ```
+//!
+//! both lower bounds of `μ_RP` (`μ_Δ(M) ≥ μ` of any principal sub-structure, obtained by
+//! setting the other blocks to zero).
+//!
+//! # Method
+//! 1. One [`Reducer`] per controller (split and balancing done once), orders going up from
+//!    `max(1, n_unstable)` to `min(max_order, n_k)`, every configured method at each order
+//!    (or only the fixed order).
+//! 2. A *search grid*: [`OrderSearchSettings::coarse_points`] frequencies taken from the
+//!    design grid, plus the points that the peak refinement of the full-order controller's
+//!    μ sweep adds there, so the search sees the full-order peak. The full-order sweep's
+//!    D,G scalings warm-start every candidate's bound at the same frequency.
+//! 3. Per candidate, cheapest test first: closed-loop poles (stability); `μ_NP` on the
+//!    search grid (if `μ_NP` already violates the criterion so does `μ_RP`); then the
+//!    certified `μ_RP` upper bound at the search frequencies in order of decreasing
+//!    full-order μ, in parallel batches of [`OrderSearchSettings::batch`], stopping as soon
+//!    as the bound exceeds the criterion (the row then reports the partial peak and
+//!    `mu_rp_complete = false`); `μ_RS` at the same frequencies.
+//! 4. Re-verification of a candidate that passes: a full μ sweep (design grid, peak and
+//!    jump refinement, [`mu_sweep`]) of `μ_RP` and `μ_RS`, and the certified H∞ norm of
+//!    the performance block for `μ_NP` ([`hinf_norm`]). A candidate that fails the
+//!    re-verification is marked and the search goes on.
+//!
+//! The result is deterministic for any number of threads: the batches and their warm
+//! starts do not depend on the scheduling.
+//!
+//! References: K. Zhou, J. C. Doyle & K. Glover, *Robust and Optimal Control*, 1996,
+//! ch. 7, 8 (reduction, error bounds) and ch. 19 (controller reduction); B. D. O. Anderson
+//! & Y. Liu, "Controller reduction: concepts and approaches", IEEE Trans. Automat. Control
+//! 34(8), 1989; G. J. Balas et al., *μ-Analysis and Synthesis Toolbox*, 1991 (NP, RS, RP
+//! tests); Gáspár, Szászi & Bokor, §4 (68 → 20 states).
+
+use crate::analysis::mu::{
+    mu_sweep, mu_upper_warm, MuError, MuOptions, MuScaling, SweepOptions,
+};
+use crate::analysis::{BlockError, BlockStructure};
+use crate::config::{ReductionMethod, ReductionSpec};
+use crate::lti::{CMatrix, FrequencyEvaluator, LtiError, StateSpace};
+use crate::plant::GeneralizedPlant;
+use crate::reduce::{
+    sweep_hinf_norm, Method, ReduceError, Reduced, Reducer, SweepSettings as ErrorSweepSettings,
+};
+use rayon::prelude::*;
+use std::fmt::Write as _;
+
+/// Default number of design-grid frequencies of the search grid.
+pub const DEFAULT_COARSE_POINTS: usize = 40;
+/// Default relative loss of robust performance allowed when the full-order controller
+/// misses the μ target (`μ_RP(K_r) ≤ (1 + tol) μ_RP(K)`, the issue's 2 %).
+pub const DEFAULT_RELATIVE_TOLERANCE: f64 = 0.02;
+/// Default stability margin: the closed loop counts as stable when its spectral abscissa
+/// is below `−margin` (rad/s).
+pub const DEFAULT_STABILITY_MARGIN: f64 = 1e-9;
+/// Default BFGS iterations per smoothing stage of the μ_RS bounds (informative figures,
+/// cheaper than the μ_RP bounds that decide; still certified upper bounds).
+pub const DEFAULT_RS_ITERATIONS: usize = 60;
+/// Default smoothing stages of the μ_RS bounds.
+pub const DEFAULT_RS_SMOOTHING: [f64; 2] = [1e-2, 1e-4];
+/// Default number of frequencies whose μ bounds are computed in parallel before the
+/// early-stop test.
+pub const DEFAULT_BATCH: usize = 8;
+
+/// Settings of [`order_search_with`]. Every default is a named constant of this module.
+#[derive(Debug, Clone, PartialEq)]
+pub struct OrderSearchSettings {
+    /// Design-grid frequencies of the search grid ([`DEFAULT_COARSE_POINTS`]).
+    pub coarse_points: usize,
+    /// Allowed relative loss of μ_RP when the target is out of reach
+    /// ([`DEFAULT_RELATIVE_TOLERANCE`]).
+    pub relative_tolerance: f64,
+    /// Closed-loop stability margin ([`DEFAULT_STABILITY_MARGIN`]).
+    pub stability_margin: f64,
+    /// Frequencies per parallel batch of the candidate tests ([`DEFAULT_BATCH`]).
+    pub batch: usize,
+    /// Settings of the μ_RP bounds of the candidate tests and the verification.
+    pub mu: MuOptions,
+    /// Settings of the μ_RS bounds ([`DEFAULT_RS_ITERATIONS`], [`DEFAULT_RS_SMOOTHING`]).
+    pub rs_mu: MuOptions,
+    /// Sweep of the full-order controller on the search grid (peak refinement on, lower
+    /// bounds off).
+    pub search_sweep: SweepOptions,
+    /// Re-verification sweep on the design grid (peak and jump refinement, lower bounds off).
+    pub verify_sweep: SweepOptions,
+}
+
+impl Default for OrderSearchSettings {
+    fn default() -> Self {
+        let sweep = SweepOptions {
+            lower: false,
+            ..SweepOptions::default()
+        };
+        Self {
+            coarse_points: DEFAULT_COARSE_POINTS,
+            relative_tolerance: DEFAULT_RELATIVE_TOLERANCE,
+            stability_margin: DEFAULT_STABILITY_MARGIN,
+            batch: DEFAULT_BATCH,
+            mu: MuOptions::default(),
+            rs_mu: MuOptions {
+                upper_iterations: DEFAULT_RS_ITERATIONS,
+                smoothing: DEFAULT_RS_SMOOTHING.to_vec(),
+                ..MuOptions::default()
+            },
+            search_sweep: SweepOptions {
+                jump_points: 0,
+                ..sweep.clone()
+            },
+            verify_sweep: sweep,
+        }
+    }
+}
+
+impl OrderSearchSettings {
+    /// Checks the settings.
+    ///
+    /// # Errors
+    /// [`ReductionError::InvalidSettings`] naming the first bad field.
+    pub fn validate(&self) -> Result<(), ReductionError> {
+        let bad = |s: &str| Err(ReductionError::InvalidSettings(s.to_string()));
+        if self.coarse_points < 2 {
+            return bad("coarse_points must be at least 2");
+        }
+        if !(self.relative_tolerance.is_finite() && self.relative_tolerance >= 0.0) {
+            return bad("relative_tolerance must be finite and non-negative");
+        }
+        if !(self.stability_margin.is_finite() && self.stability_margin >= 0.0) {
+            return bad("stability_margin must be finite and non-negative");
+        }
+        if self.batch == 0 {
+            return bad("batch must be positive");
+        }
+        self.mu.validate()?;
+        self.rs_mu.validate()?;
+        Ok(())
+    }
+}
+
+/// Bad input or a failure that leaves no search at all (the full-order closed loop cannot
+/// be analysed). Failures of single candidates are row verdicts, not errors.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ReductionError {
+    /// The controller does not fit the plant's measurement/control partition.
+    #[error(
+        "controller has {inputs} inputs and {outputs} outputs; the plant has {n_meas} \
+         measurements and {n_ctrl} controls"
+    )]
+    ControllerShape {
+        /// Controller inputs.
+        inputs: usize,
+        /// Controller outputs.
+        outputs: usize,
+        /// Plant measurements.
+        n_meas: usize,
+        /// Plant controls.
+        n_ctrl: usize,
+    },
+    /// `full_mu_peak` or `mu_target` is not a positive finite number.
+    #[error("{name} must be positive and finite, found {value}")]
+    InvalidBound {
+        /// Which argument.
+        name: &'static str,
+        /// Value found.
+        value: f64,
+    },
+    /// The frequency grid is empty or holds a negative or non-finite frequency.
+    #[error("frequency grid: {0}")]
+    InvalidGrid(String),
+    /// The reduction settings ask for nothing (no method, zero order).
+    #[error("reduction settings: {0}")]
+    InvalidSpec(String),
+    /// Invalid search settings.
+    #[error("order-search settings: {0}")]
+    InvalidSettings(String),
+    /// The full-order closed loop is unstable: there is no robust performance to keep.
+    #[error("the full-order closed loop is unstable (spectral abscissa {abscissa:.3e})")]
+    FullOrderUnstable {
+        /// Largest real part of the closed-loop poles.
+        abscissa: f64,
+    },
+    /// The split or balancing of the controller failed.
+    #[error("controller reduction: {0}")]
+    Reduce(#[from] ReduceError),
+    /// Closing the loop failed.
+    #[error("closed loop: {0}")]
+    Lti(#[from] LtiError),
+    /// A μ computation on the full-order loop failed.
+    #[error("mu: {0}")]
+    Mu(#[from] MuError),
+    /// The block structure does not fit the plant.
+    #[error("block structure: {0}")]
+    Blocks(#[from] BlockError),
+}
+
+/// The robust-performance criterion a reduced controller must meet.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum Criterion {
+    /// The full-order controller reaches the target: `μ_RP(K_r) < target`.
+    BelowTarget {
+        /// The μ target.
+        target: f64,
+    },
+    /// The target is out of reach: `μ_RP(K_r) ≤ bound = (1 + tol) μ_RP(K)`.
+    WithinFullOrder {
+        /// μ_RP of the full-order controller.
+        full_mu_peak: f64,
+        /// The bound `(1 + tol) μ_RP(K)`.
+        bound: f64,
+    },
+}
+
+impl Criterion {
+    /// The criterion for a full-order peak, a target and a relative tolerance.
+    pub fn new(full_mu_peak: f64, mu_target: f64, relative_tolerance: f64) -> Self {
+        if full_mu_peak < mu_target {
+            Self::BelowTarget { target: mu_target }
+        } else {
+            Self::WithinFullOrder {
+                full_mu_peak,
+                bound: (1.0 + relative_tolerance) * full_mu_peak,
+            }
+        }
+    }
+
+    /// True if a peak μ meets the criterion.
+    pub fn accepts(&self, mu: f64) -> bool {
+        match *self {
+            Self::BelowTarget { target } => mu < target,
+            Self::WithinFullOrder { bound, .. } => mu <= bound,
+        }
+    }
+}
+
+/// What became of one candidate.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Verdict {
+    /// Passed the search and the re-verification: the chosen controller.
+    Accepted,
+    /// Passed on the search grid; not re-verified because another candidate of the same
+    /// order (lower search μ_RP) was verified and chosen.
+    SearchPassed,
+    /// The closed loop is unstable.
+    Unstable,
+    /// μ_NP already violates the criterion (so does μ_RP, which was not computed).
+    NominalPerformance,
+    /// μ_RP on the search grid violates the criterion.
+    RobustPerformance,
+    /// Passed on the search grid, failed on the refined design grid.
+    Verification,
+    /// A kernel failed for this candidate (message kept).
+    Failed(String),
+}
+
+impl Verdict {
+    fn label(&self) -> &'static str {
+        match self {
+            Self::Accepted => "accepted",
+            Self::SearchPassed => "search_passed",
+            Self::Unstable => "unstable",
+            Self::NominalPerformance => "nominal_performance",
+            Self::RobustPerformance => "robust_performance",
+            Self::Verification => "verification",
+            Self::Failed(_) => "failed",
+        }
+    }
+}
+
+/// One tried (order, method).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct ReductionRow {
+    /// Requested order.
+    pub order: usize,
+    /// States of the reduced controller (below `order` when the Hankel-norm method must
+    /// drop a repeated singular value, or `K` has fewer non-zero Hankel singular values).
+    pub reduced_order: usize,
+    /// Method.
+    pub method: Method,
+    /// A-priori bound on `‖K − K_r‖∞`.
+    pub error_bound: f64,
+    /// Actual `‖K − K_r‖∞` (certified Bruinsma–Steinbuch), `None` if it failed.
+    pub hinf_error: Option<f64>,
+    /// The closed loop `F_l(P, K_r)` is stable.
+    pub stable: bool,
+    /// Largest real part of the closed-loop poles.
+    pub max_real_part: f64,
+    /// Peak μ_RP upper bound on the search grid (`None`: not computed).
+    pub mu_rp: Option<f64>,
+    /// `false` if the μ_RP evaluation stopped early because the bound already violated
+    /// the criterion: `mu_rp` is then the largest value found so far.
+    pub mu_rp_complete: bool,
+    /// Peak `σ̄` of the performance block on the search grid (`None`: unstable).
+    pub mu_np: Option<f64>,
+    /// Peak μ_RS upper bound at the frequencies where μ_RP was evaluated.
+    pub mu_rs: Option<f64>,
+    /// Outcome.
+    pub verdict: Verdict,
+}
+
+/// Robust-performance figures of a closed loop on the refined design grid.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct Verification {
+    /// Peak certified μ_RP upper bound.
+    pub mu_rp: f64,
+    /// Frequency of the μ_RP peak [rad/s].
+    pub mu_rp_omega: f64,
+    /// `‖M_pp‖∞` (certified H∞ norm of the performance block).
+    pub mu_np: f64,
+    /// Peak μ_RS upper bound.
+    pub mu_rs: f64,
+    /// Frequencies of the μ_RP sweep (grid and refinement).
+    pub points: usize,
+    /// Peak `σ̄` of the performance block over *all* frequencies (dense sweep with
+    /// refinement, `ω = 0` and the pole frequencies included). Above `mu_rp` it shows a
+    /// peak of `F_l(P, K_r)` outside the design grid, which the grid's μ_RP misses
+    /// (`μ_RP ≥ μ_NP` at every frequency).
+    pub np_all_frequencies: f64,
+    /// Frequency of that peak [rad/s] (`f64::INFINITY` if at `ω → ∞`).
+    pub np_all_omega: f64,
+}
+
+/// The chosen reduced controller.
+#[derive(Debug, Clone)]
+pub struct ChosenController {
+    /// `K_r`, `u = K_r y`, with the names of `K`.
+    pub controller: StateSpace,
+    /// Its states.
+    pub order: usize,
+    /// Method.
+    pub method: Method,
+    /// A-priori bound on `‖K − K_r‖∞`.
+    pub error_bound: f64,
+    /// Actual `‖K − K_r‖∞`.
+    pub hinf_error: Option<f64>,
+    /// Re-verified figures.
+    pub verification: Verification,
+}
+
+/// How the search ended (a search without a result is a status, not an error).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ReductionStatus {
+    /// A controller meeting the criterion was found (the smallest order, or the fixed one).
+    Found,
+    /// Fixed order: no method meets the criterion; the stable candidate with the lowest
+    /// verified μ_RP is returned anyway.
+    FixedOrderMissesCriterion,
+    /// No order up to the limit gives a stable loop meeting the criterion (or, with a fixed
+    /// order, no stable loop at all): no controller.
+    NoOrderFound,
+}
+
+/// Result of [`order_search`].
+#[derive(Debug, Clone)]
+pub struct ReductionOutcome {
+    /// How the search ended.
+    pub status: ReductionStatus,
+    /// The criterion applied.
+    pub criterion: Criterion,
+    /// States of the full-order controller.
+    pub full_order: usize,
+    /// Hankel singular values of its stable part.
+    pub hsv: Vec<f64>,
+    /// Its antistable states (kept by every reduced controller).
+    pub n_unstable: usize,
+    /// μ_RP of the full-order controller on the search grid (with peak refinement).
+    pub full_mu_search: f64,
+    /// Every tried candidate, in order.
+    pub rows: Vec<ReductionRow>,
+    /// The chosen controller (`None` with [`ReductionStatus::NoOrderFound`]).
+    pub chosen: Option<ChosenController>,
+}
+
+/// The `reduced` entry of `summary.json` (DESIGN.md §5).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct ReducedSummary {
+    /// Search status.
+    pub status: ReductionStatus,
+    /// Method of the chosen controller.
+    pub method: Option<Method>,
+    /// Its order.
+    pub order: Option<usize>,
+    /// Its re-verified μ_RP.
+    pub mu_peak: Option<f64>,
+}
+
+impl ReductionOutcome {
+    /// The `reduced` entry of `summary.json`.
+    pub fn summary(&self) -> ReducedSummary {
+        ReducedSummary {
+            status: self.status,
+            method: self.chosen.as_ref().map(|c| c.method),
+            order: self.chosen.as_ref().map(|c| c.order),
+            mu_peak: self.chosen.as_ref().map(|c| c.verification.mu_rp),
+        }
+    }
+
+    /// `reduction_<design>.csv`: header `order,method,reduced_order,error_bound,
+    /// hinf_error,stable,max_real_part,mu_rp,mu_rp_complete,mu_np,mu_rs,verdict`, one line
+    /// per row. Values not computed are empty fields (never NaN); `stable` and
+    /// `mu_rp_complete` are `true`/`false`, `method` and `verdict` words.
+    pub fn csv(&self) -> String {
+        let mut out = String::from(
+            "order,method,reduced_order,error_bound,hinf_error,stable,max_real_part,mu_rp,\
+             mu_rp_complete,mu_np,mu_rs,verdict\n",
+        );
+        let num = |v: Option<f64>| match v {
+            Some(x) if x.is_finite() => crate::report::format_number(x),
+            _ => String::new(),
+        };
+        for r in &self.rows {
+            let method = match r.method {
+                Method::Balanced => "balanced",
+                Method::Hankel => "hankel",
+            };
+            // Writing to a String cannot fail.
+            let _ = writeln!(
+                out,
+                "{},{method},{},{},{},{},{},{},{},{},{},{}",
+                r.order,
+                r.reduced_order,
+                num(Some(r.error_bound)),
+                num(r.hinf_error),
+                r.stable,
+                num(Some(r.max_real_part)),
+                num(r.mu_rp),
+                r.mu_rp_complete,
+                num(r.mu_np),
+                num(r.mu_rs),
+                r.verdict.label()
+            );
+        }
+        out
+    }
+}
+
+/// [`order_search_with`] with default [`OrderSearchSettings`].
+///
+/// # Errors
+/// As [`order_search_with`].
+pub fn order_search(
+    plant: &GeneralizedPlant,
+    k: &StateSpace,
+    full_mu_peak: f64,
+    spec: &ReductionSpec,
+    omegas: &[f64],
+    mu_target: f64,
+) -> Result<ReductionOutcome, ReductionError> {
+    order_search_with(
+        plant,
+        k,
+        full_mu_peak,
+        spec,
+        omegas,
+        mu_target,
+        &OrderSearchSettings::default(),
+    )
+}
+
+/// The smallest-order reduced controller that keeps the closed loop `F_l(P, K_r)` stable
+/// and robust performance within the [`Criterion`] built from `full_mu_peak` (μ_RP of `K`
+/// on the design grid), `mu_target` and `settings.relative_tolerance`; see the module
+/// documentation for the mathematics and the method.
+///
+/// `omegas` is the design grid (rad/s) used for the re-verification; the search grid is
+/// taken from it. With `spec.order = Some(r)` only order `r` is tried.
+///
+/// # Errors
+/// [`ReductionError::ControllerShape`], [`ReductionError::InvalidBound`],
+/// [`ReductionError::InvalidGrid`], [`ReductionError::InvalidSpec`],
+/// [`ReductionError::InvalidSettings`] for bad input;
+/// [`ReductionError::FullOrderUnstable`] if `K` does not stabilize `P`;
+/// [`ReductionError::Reduce`], [`ReductionError::Lti`], [`ReductionError::Mu`] if the
+/// full-order controller cannot be split, balanced or analysed. A search that finds no
+/// order is [`ReductionStatus::NoOrderFound`], not an error.
+pub fn order_search_with(
+    plant: &GeneralizedPlant,
+    k: &StateSpace,
+    full_mu_peak: f64,
+    spec: &ReductionSpec,
+    omegas: &[f64],
+    mu_target: f64,
+    settings: &OrderSearchSettings,
+) -> Result<ReductionOutcome, ReductionError> {
+    settings.validate()?;
+    check_input(plant, k, full_mu_peak, spec, omegas, mu_target)?;
+    let criterion = Criterion::new(full_mu_peak, mu_target, settings.relative_tolerance);
+    let parts = Partition::of(plant)?;
+    let full_cl = plant.sys.lft_lower(k)?;
+    let abscissa = full_cl.spectral_abscissa();
+    if !(abscissa < -settings.stability_margin) {
+        return Err(ReductionError::FullOrderUnstable { abscissa });
+    }
+    let grid = SearchGrid::new(&full_cl, &plant.blocks, omegas, settings)?;
+    let reducer = Reducer::new(k)?;
+    let n_k = k.nstates();
+    let n_unstable = reducer.n_unstable();
+    let orders: Vec<usize> = match spec.order {
+        Some(r) => vec![r],
+        None => (1.max(n_unstable)..=spec.max_order.min(n_k)).collect(),
+    };
+    let methods: Vec<Method> = spec.methods.iter().map(|m| method_of(*m)).collect();
+    let fixed = spec.order.is_some();
+    let mut rows: Vec<ReductionRow> = Vec::new();
+    let mut chosen: Option<ChosenController> = None;
+    let mut fallback: Option<ChosenController> = None;
+    for &r in &orders {
+        let mut candidates: Vec<(usize, Candidate)> = Vec::new();
+        for &method in &methods {
+            let (row, candidate) = screen(plant, &parts, &reducer, r, method, &grid, criterion, settings);
+            if let Some(c) = candidate {
+                candidates.push((rows.len(), c));
+            }
+            rows.push(row);
+        }
+        // Verify the search winners in order of their search μ_RP; with a fixed order
+        // every stable candidate is verified so that a fallback exists.
+        candidates.retain(|(_, c)| fixed || c.passed);
+        candidates.sort_by(|a, b| {
+            b.1.passed
+                .cmp(&a.1.passed)
+                .then(a.1.search_mu.total_cmp(&b.1.search_mu))
+                .then(a.0.cmp(&b.0))
+        });
+        for (index, c) in candidates {
+            let v = match verify(plant, &parts, &c.reduced.sys, omegas, settings) {
+                Ok(v) => v,
+                Err(e) => {
+                    rows[index].verdict = Verdict::Failed(e.to_string());
+                    continue;
+                }
+            };
+            let meets = c.passed && criterion.accepts(v.mu_rp);
+            let controller = ChosenController {
+                controller: c.reduced.sys.clone(),
+                order: c.reduced.order,
+                method: c.reduced.method,
+                error_bound: c.reduced.error_bound,
+                hinf_error: rows[index].hinf_error,
+                verification: v,
+            };
+            if meets {
+                rows[index].verdict = Verdict::Accepted;
+                chosen = Some(controller);
+                break;
+            }
+            if c.passed {
+                rows[index].verdict = Verdict::Verification;
+            }
+            if fallback
+                .as_ref()
+                .map_or(true, |f| v.mu_rp < f.verification.mu_rp)
+            {
+                fallback = Some(controller);
+            }
+        }
+        if chosen.is_some() {
+            break;
+        }
+    }
+    let (status, chosen) = match (chosen, fixed, fallback) {
+        (Some(c), _, _) => (ReductionStatus::Found, Some(c)),
+        (None, true, Some(f)) => (ReductionStatus::FixedOrderMissesCriterion, Some(f)),
+        _ => (ReductionStatus::NoOrderFound, None),
+    };
+    Ok(ReductionOutcome {
+        status,
+        criterion,
+        full_order: n_k,
+        hsv: reducer.hsv().to_vec(),
+        n_unstable,
+        full_mu_search: grid.full_peak,
+        rows,
+        chosen,
+    })
+}
+
+fn method_of(m: ReductionMethod) -> Method {
+    match m {
+        ReductionMethod::Balanced => Method::Balanced,
+        ReductionMethod::Hankel => Method::Hankel,
+    }
+}
+
+fn check_input(
+    plant: &GeneralizedPlant,
+    k: &StateSpace,
+    full_mu_peak: f64,
+    spec: &ReductionSpec,
+    omegas: &[f64],
+    mu_target: f64,
+) -> Result<(), ReductionError> {
+    if k.ninputs() != plant.n_meas || k.noutputs() != plant.n_ctrl {
+        return Err(ReductionError::ControllerShape {
+            inputs: k.ninputs(),
+            outputs: k.noutputs(),
+            n_meas: plant.n_meas,
+            n_ctrl: plant.n_ctrl,
+        });
+    }
+    for (name, value) in [("full_mu_peak", full_mu_peak), ("mu_target", mu_target)] {
+        if !(value.is_finite() && value > 0.0) {
+            return Err(ReductionError::InvalidBound { name, value });
+        }
+    }
+    if omegas.len() < 2 {
+        return Err(ReductionError::InvalidGrid(format!(
+            "need at least 2 frequencies, found {}",
+            omegas.len()
+        )));
+    }
+    if let Some(w) = omegas.iter().find(|w| !(w.is_finite() && **w >= 0.0)) {
+        return Err(ReductionError::InvalidGrid(format!(
+            "frequency {w} is not a finite non-negative number"
+        )));
+    }
+    if spec.methods.is_empty() {
+        return Err(ReductionError::InvalidSpec("no reduction method".into()));
+    }
+    if spec.order == Some(0) || (spec.order.is_none() && spec.max_order == 0) {
+        return Err(ReductionError::InvalidSpec(
+            "the order (or max_order) must be at least 1".into(),
+        ));
+    }
+    Ok(())
+}
+
+/// Index ranges of `M = F_l(P, K)`: the uncertainty channels first, the performance block
+/// (rows `z`, columns `w, n`) last.
+struct Partition {
+    /// Rows of the uncertainty blocks.
+    delta_rows: Vec<usize>,
+    /// Columns of the uncertainty blocks.
+    delta_cols: Vec<usize>,
+    /// Rows of the performance block.
+    perf_rows: Vec<usize>,
+    /// Columns of the performance block.
+    perf_cols: Vec<usize>,
+    /// The structure without the performance block.
+    rs_blocks: BlockStructure,
+}
+
+impl Partition {
+    fn of(plant: &GeneralizedPlant) -> Result<Self, ReductionError> {
+        let blocks = &plant.blocks.blocks;
+        if blocks.len() < 2 {
+            return Err(ReductionError::InvalidSpec(
+                "the plant's block structure needs uncertainty blocks besides the \
+                 performance block"
+                    .into(),
+            ));
+        }
+        let rows = plant.blocks.rows();
+        let cols = plant.blocks.cols();
+        let (pr, pc) = (plant.n_perf_outputs(), plant.n_perf_inputs());
+        plant.blocks.check_matrix(
+            plant.sys.noutputs() - plant.n_meas,
+            plant.sys.ninputs() - plant.n_ctrl,
+        )?;
+        Ok(Self {
+            delta_rows: (0..rows - pr).collect(),
+            delta_cols: (0..cols - pc).collect(),
+            perf_rows: (rows - pr..rows).collect(),
+            perf_cols: (cols - pc..cols).collect(),
+            rs_blocks: BlockStructure::new(blocks[..blocks.len() - 1].to_vec())?,
+        })
+    }
+
+    /// Upper bound of μ_RS at one frequency: the D,G bound of the uncertainty block
+    /// `M_uu`, capped by `σ̄(M_uu)` (itself an upper bound of μ for any structure); exactly
+    /// `σ̄(M_uu)` when the uncertainty is a single full block.
+    fn rs_upper(
+        &self,
+        m: &CMatrix,
+        opts: &MuOptions,
+        rp_scaling: Option<&MuScaling>,
+    ) -> Result<f64, MuError> {
+        let muu = Self::sub(m, &self.delta_rows, &self.delta_cols);
+        let sigma = sigma_max(&muu);
+        let single_full = self.rs_blocks.blocks.len() == 1
+            && self.rs_blocks.blocks[0].kind == crate::analysis::BlockKind::Full;
+        if single_full {
+            return Ok(sigma);
+        }
+        let n = self.rs_blocks.blocks.len();
+        let warm = rp_scaling
+            .filter(|sc| sc.dhat.len() > n && sc.h.len() > n)
+            .map(|sc| MuScaling {
+                dhat: sc.dhat[..n].to_vec(),
+                h: sc.h[..n].to_vec(),
+            });
+        Ok(mu_upper_warm(&muu, &self.rs_blocks, opts, warm.as_ref())?
+            .value
+            .min(sigma))
+    }
+
+    fn sub(m: &CMatrix, rows: &[usize], cols: &[usize]) -> CMatrix {
+        CMatrix::from_fn(rows.len(), cols.len(), |i, j| m[(rows[i], cols[j])])
+    }
+}
+
+/// Frequencies of the candidate tests with the full-order controller's μ and scalings.
+struct SearchGrid {
+    /// Frequencies, in order of decreasing full-order μ_RP.
+    omega: Vec<f64>,
+    /// Warm starts of the μ_RP bound (full-order scalings) per frequency.
+    warm: Vec<MuScaling>,
+    /// Full-order μ_RP peak on the search grid.
+    full_peak: f64,
+}
+
+impl SearchGrid {
+    fn new(
+        full_cl: &StateSpace,
+        blocks: &BlockStructure,
+        omegas: &[f64],
+        settings: &OrderSearchSettings,
+    ) -> Result<Self, ReductionError> {
+        let n = omegas.len();
+        let c = settings.coarse_points.min(n);
+        let mut coarse: Vec<f64> = (0..c)
+            .map(|i| omegas[(i * (n - 1) + (c - 1) / 2) / (c - 1)])
+            .collect();
+        coarse.sort_by(f64::total_cmp);
+        coarse.dedup();
+        let opts = SweepOptions {
+            mu: settings.mu.clone(),
+            ..settings.search_sweep.clone()
+        };
+        let sweep = mu_sweep(full_cl, blocks, &coarse, &opts)?;
+        let mut idx: Vec<usize> = (0..sweep.omega.len()).collect();
+        idx.sort_by(|&a, &b| sweep.upper[b].total_cmp(&sweep.upper[a]).then(a.cmp(&b)));
+        Ok(Self {
+            omega: idx.iter().map(|&i| sweep.omega[i]).collect(),
+            warm: idx
+                .iter()
+                .map(|&i| sweep.points[i].upper.scaling.clone())
+                .collect(),
+            full_peak: sweep.peak_upper().1,
+        })
+    }
+}
+
+/// A stable candidate after the search-grid tests.
+struct Candidate {
+    /// The reduced controller.
+    reduced: Reduced,
+    /// It met the criterion on the search grid.
+    passed: bool,
+    /// Its search μ_RP (partial when it failed early).
+    search_mu: f64,
+}
+
+/// Reduces and tests one candidate on the search grid. Returns the row and, for a stable
+/// closed loop, the candidate.
+#[allow(clippy::too_many_arguments)]
+fn screen(
+    plant: &GeneralizedPlant,
+    parts: &Partition,
+    reducer: &Reducer,
+    r: usize,
+    method: Method,
+    grid: &SearchGrid,
+    criterion: Criterion,
+    settings: &OrderSearchSettings,
+) -> (ReductionRow, Option<Candidate>) {
+    let mut row = ReductionRow {
+        order: r,
+        reduced_order: 0,
+        method,
+        error_bound: 0.0,
+        hinf_error: None,
+        stable: false,
+        max_real_part: 0.0,
+        mu_rp: None,
+        mu_rp_complete: false,
+        mu_np: None,
+        mu_rs: None,
+        verdict: Verdict::Unstable,
+    };
+    let reduced = match reducer.reduce(r, method) {
+        Ok(x) => x,
+        Err(e) => {
+            row.verdict = Verdict::Failed(e.to_string());
+            return (row, None);
+        }
+    };
+    row.reduced_order = reduced.order;
+    row.error_bound = reduced.error_bound;
+    row.hinf_error = reducer.hinf_error(&reduced).ok();
+    match test_candidate(plant, parts, &reduced, grid, criterion, settings, &mut row) {
+        Ok(passed) if row.stable => {
+            let search_mu = row.mu_rp.or(row.mu_np).unwrap_or(f64::INFINITY);
+            (
+                row,
+                Some(Candidate {
+                    reduced,
+                    passed,
+                    search_mu,
+                }),
+            )
+        }
+        Ok(_) => (row, None),
+        Err(e) => {
+            row.verdict = Verdict::Failed(e.to_string());
+            (row, None)
+        }
+    }
+}
+
+/// Stability, μ_NP and μ_RP/μ_RS on the search grid; `Ok(true)` if the candidate passes.
+fn test_candidate(
+    plant: &GeneralizedPlant,
+    parts: &Partition,
+    reduced: &Reduced,
+    grid: &SearchGrid,
+    criterion: Criterion,
+    settings: &OrderSearchSettings,
+    row: &mut ReductionRow,
+) -> Result<bool, ReductionError> {
+    let cl = plant.sys.lft_lower(&reduced.sys)?;
+    row.max_real_part = cl.spectral_abscissa();
+    row.stable = row.max_real_part < -settings.stability_margin;
+    if !row.stable {
+        row.verdict = Verdict::Unstable;
+        return Ok(false);
+    }
+    let ev = FrequencyEvaluator::new(&cl);
+    let ms: Vec<CMatrix> = grid
+        .omega
+        .iter()
+        .map(|&w| ev.eval(w))
+        .collect::<Result<_, _>>()?;
+    let mut np = 0.0f64;
+    for m in &ms {
+        let mpp = Partition::sub(m, &parts.perf_rows, &parts.perf_cols);
+        np = np.max(sigma_max(&mpp));
+    }
+    row.mu_np = Some(np);
+    if !criterion.accepts(np) {
+        row.verdict = Verdict::NominalPerformance;
+        return Ok(false);
+    }
+    let mut rp = 0.0f64;
+    let mut rs = 0.0f64;
+    let mut complete = true;
+    let idx: Vec<usize> = (0..ms.len()).collect();
+    for batch in idx.chunks(settings.batch) {
+        let values: Vec<Result<(f64, f64), MuError>> = batch
+            .par_iter()
+            .map(|&i| {
+                let up = mu_upper_warm(&ms[i], &plant.blocks, &settings.mu, Some(&grid.warm[i]))?;
+                let rs = parts.rs_upper(&ms[i], &settings.rs_mu, Some(&up.scaling))?;
+                Ok((up.value, rs))
+            })
+            .collect();
+        for v in values {
+            let (a, b) = v?;
+            rp = rp.max(a);
+            rs = rs.max(b);
+        }
+        if !criterion.accepts(rp) {
+            complete = batch.last() == idx.last();
+            break;
+        }
+    }
+    row.mu_rp = Some(rp);
+    row.mu_rp_complete = complete;
+    row.mu_rs = Some(rs);
+    if !criterion.accepts(rp) {
+        row.verdict = Verdict::RobustPerformance;
+        return Ok(false);
+    }
+    row.verdict = Verdict::SearchPassed;
+    Ok(true)
+}
+
+/// Figures of `F_l(P, K_r)` on the refined design grid: the μ_RP sweep, then μ_NP and
+/// μ_RS at the sweep's frequencies, and the performance block's peak over all
+/// frequencies by a dense sweep.
+fn verify(
+    plant: &GeneralizedPlant,
+    parts: &Partition,
+    kr: &StateSpace,
+    omegas: &[f64],
+    settings: &OrderSearchSettings,
+) -> Result<Verification, ReductionError> {
+    let cl = plant.sys.lft_lower(kr)?;
+    let opts = SweepOptions {
+        mu: settings.mu.clone(),
+        ..settings.verify_sweep.clone()
+    };
+    let rp = mu_sweep(&cl, &plant.blocks, omegas, &opts)?;
+    let ev = FrequencyEvaluator::new(&cl);
+    let figures: Vec<Result<(f64, f64), ReductionError>> = rp
+        .omega
+        .par_iter()
+        .zip(rp.points.par_iter())
+        .map(|(&w, point)| {
+            let m = ev.eval(w)?;
+            let np = sigma_max(&Partition::sub(&m, &parts.perf_rows, &parts.perf_cols));
+            let rs = parts.rs_upper(&m, &settings.rs_mu, Some(&point.upper.scaling))?;
+            Ok((np, rs))
+        })
+        .collect();
+    let (mut np, mut rs) = (0.0f64, 0.0f64);
+    for f in figures {
+        let (a, b) = f?;
+        np = np.max(a);
+        rs = rs.max(b);
+    }
+    let np_sys = cl.select(&parts.perf_cols, &parts.perf_rows)?;
+    let all = sweep_hinf_norm(&np_sys, &ErrorSweepSettings::default())?;
+    let (w, mu) = rp.peak_upper();
+    Ok(Verification {
+        mu_rp: mu,
+        mu_rp_omega: w,
+        mu_np: np,
+        mu_rs: rs,
+        points: rp.omega.len(),
+        np_all_frequencies: all.norm,
+        np_all_omega: all.omega,
+    })
+}
+
+fn sigma_max(m: &CMatrix) -> f64 {
+    if m.is_empty() {
+        0.0
+    } else {
+        m.singular_values().iter().copied().fold(0.0, f64::max)
+    }
+}
