@@ -62,14 +62,6 @@ pub enum SimulateError {
     /// The vehicle or flexible-body data are invalid.
     #[error("vehicle: {0}")]
     Vehicle(#[from] VehicleError),
-    /// A perturbed vehicle of the sampled set cannot be built.
-    #[error("sampled vehicle with delta {delta:?}: {source}")]
-    Sample {
-        /// The normalised parameters.
-        delta: [f64; 5],
-        /// Why.
-        source: VehicleError,
-    },
     /// The actuated vehicle cannot be assembled.
     #[error("actuated vehicle: {0}")]
     Plant(#[from] PlantError),
@@ -459,25 +451,38 @@ pub struct WorstSample {
 /// One design in `robustness.json`.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct DesignRobustness {
-    /// Fraction of the vehicles (samples and vertices) with a stable closed loop.
+    /// Fraction of the checked vehicles (samples and vertices) with a stable closed loop.
     pub fraction_stable: f64,
     /// Number of stable vehicles.
     pub stable: usize,
-    /// The vehicle with the largest closed-loop pole real part (the first on ties).
-    pub worst: WorstSample,
+    /// The vehicle with the largest closed-loop pole real part (the first on ties);
+    /// `None` only if no vehicle could be built.
+    pub worst: Option<WorstSample>,
+}
+
+/// A sampled vehicle whose flexible model could not be built (not counted in `samples`).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct ModelFailure {
+    /// Its normalised parameters.
+    pub delta: [f64; 5],
+    /// Why the model failed.
+    pub message: String,
 }
 
 /// `robustness.json`: closed-loop stability of each design over sampled vehicles.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct Robustness {
-    /// Vehicles checked: the random samples plus the 32 vertices.
+    /// Vehicles checked: the random samples plus the 32 vertices, less the model failures.
     pub samples: usize,
-    /// Random samples among them.
+    /// Random samples drawn.
     pub random_samples: usize,
-    /// Vertices among them.
+    /// Vertices of the box.
     pub vertices: usize,
     /// Seed of the random samples.
     pub seed: u64,
+    /// Vehicles whose flexible model could not be built (a status, not an error: the
+    /// others are still checked).
+    pub model_failures: Vec<ModelFailure>,
     /// Per design name.
     pub designs: BTreeMap<String, DesignRobustness>,
 }
@@ -514,9 +519,9 @@ pub fn sample_deltas(n: usize, seed: u64) -> Vec<[f64; 5]> {
 ///
 /// # Errors
 /// [`SimulateError::ControllerShape`] or [`SimulateError::DuplicateName`] for bad
-/// controllers; [`SimulateError::Sample`] if a perturbed vehicle cannot be built (e.g.
-/// its nodal masses cannot reproduce `I_θ`); [`SimulateError::Plant`] or
-/// [`SimulateError::Lti`] if a loop cannot be closed.
+/// controllers; [`SimulateError::Plant`] or [`SimulateError::Lti`] if a loop cannot be
+/// closed. A perturbed vehicle whose flexible model cannot be built (e.g. nodal masses
+/// that cannot reproduce `I_θ`) is listed in [`Robustness::model_failures`].
 pub fn sampled_vehicles(
     spec: &Spec,
     controllers: &[(String, StateSpace)],
@@ -526,55 +531,67 @@ pub fn sampled_vehicles(
     let unc = uncertainty(spec);
     let n = spec.simulation.samples;
     let deltas = sample_deltas(n, spec.simulation.seed);
-    let abscissas: Vec<Vec<f64>> = deltas
+    let results: Vec<Result<Vec<f64>, VehicleError>> = deltas
         .par_iter()
         .map(|delta| {
             let perturbed = car.perturbed(&unc, delta);
-            let g = actuated_flexible(spec, &perturbed).map_err(|e| match e {
-                SimulateError::Vehicle(source) => SimulateError::Sample {
-                    delta: *delta,
-                    source,
-                },
-                other => other,
-            })?;
+            let g = match actuated_flexible(spec, &perturbed) {
+                Ok(g) => g,
+                Err(SimulateError::Vehicle(e)) => return Ok(Err(e)),
+                Err(e) => return Err(e),
+            };
             controllers
                 .iter()
                 .map(|(_, k)| Ok(closed_loop(&g, Some(k))?.spectral_abscissa()))
                 .collect::<Result<Vec<f64>, SimulateError>>()
+                .map(Ok)
         })
         .collect::<Result<_, _>>()?;
+    let mut model_failures = Vec::new();
+    let mut checked: Vec<([f64; 5], Vec<f64>)> = Vec::with_capacity(deltas.len());
+    for (delta, r) in deltas.iter().zip(results) {
+        match r {
+            Ok(a) => checked.push((*delta, a)),
+            Err(e) => model_failures.push(ModelFailure {
+                delta: *delta,
+                message: e.to_string(),
+            }),
+        }
+    }
     let mut designs = BTreeMap::new();
     for (j, (name, _)) in controllers.iter().enumerate() {
         let mut stable = 0;
-        let mut worst = WorstSample {
-            delta: deltas[0],
-            max_real_part: f64::NEG_INFINITY,
-        };
-        for (delta, a) in deltas.iter().zip(&abscissas) {
+        let mut worst: Option<WorstSample> = None;
+        for (delta, a) in &checked {
             if a[j] < -DEFAULT_STABILITY_MARGIN {
                 stable += 1;
             }
-            if a[j] > worst.max_real_part {
-                worst = WorstSample {
+            if worst.map_or(true, |w| a[j] > w.max_real_part) {
+                worst = Some(WorstSample {
                     delta: *delta,
                     max_real_part: a[j],
-                };
+                });
             }
         }
         designs.insert(
             name.clone(),
             DesignRobustness {
-                fraction_stable: stable as f64 / deltas.len() as f64,
+                fraction_stable: if checked.is_empty() {
+                    0.0
+                } else {
+                    stable as f64 / checked.len() as f64
+                },
                 stable,
                 worst,
             },
         );
     }
     Ok(Robustness {
-        samples: deltas.len(),
+        samples: checked.len(),
         random_samples: n,
         vertices: VERTICES,
         seed: spec.simulation.seed,
+        model_failures,
         designs,
     })
 }
