@@ -37,11 +37,21 @@
 //!    certified `μ_RP` upper bound at the search frequencies in order of decreasing
 //!    full-order μ, in parallel batches of [`OrderSearchSettings::batch`], stopping as soon
 //!    as the bound exceeds the criterion (the row then reports the partial peak and
-//!    `mu_rp_complete = false`); `μ_RS` at the same frequencies.
-//! 4. Re-verification of a candidate that passes: a full μ sweep (design grid, peak and
-//!    jump refinement, [`mu_sweep`]) of `μ_RP` and `μ_RS`, and the certified H∞ norm of
-//!    the performance block for `μ_NP` ([`hinf_norm`]). A candidate that fails the
-//!    re-verification is marked and the search goes on.
+//!    `mu_rp_complete = false`); `μ_RS` at the same frequencies, each point's bound
+//!    capped by `σ̄(M_uu)` (also an upper bound) and computed with cheaper settings
+//!    ([`OrderSearchSettings::rs_mu`]): it is reported, it decides nothing.
+//! 4. Re-verification of the candidates that pass, best search `μ_RP` first: a full μ
+//!    sweep of `μ_RP` on the design grid with peak and jump refinement ([`mu_sweep`]),
+//!    `μ_NP` and `μ_RS` at the sweep's frequencies, and the performance block's peak over
+//!    *all* frequencies by a dense sweep ([`sweep_hinf_norm`]), which exposes a peak the
+//!    design grid misses. The first candidate that meets the criterion on the design grid
+//!    is chosen; one that fails is marked and the search goes on. With a fixed order,
+//!    every stable candidate is verified and the lowest `μ_RP` is returned even if it
+//!    misses the criterion ([`ReductionStatus::FixedOrderMissesCriterion`]).
+//!
+//! The search grid is a subset of the design grid plus refinement points, so its peaks
+//! are (up to the refinement) below the design-grid peaks: the early rejections are
+//! sound, and a too-optimistic search is caught by the re-verification.
 //!
 //! The result is deterministic for any number of threads: the batches and their warm
 //! starts do not depend on the scheduling.
@@ -52,9 +62,7 @@
 //! 34(8), 1989; G. J. Balas et al., *μ-Analysis and Synthesis Toolbox*, 1991 (NP, RS, RP
 //! tests); Gáspár, Szászi & Bokor, §4 (68 → 20 states).
 
-use crate::analysis::mu::{
-    mu_sweep, mu_upper_warm, MuError, MuOptions, MuScaling, SweepOptions,
-};
+use crate::analysis::mu::{mu_sweep, mu_upper_warm, MuError, MuOptions, MuScaling, SweepOptions};
 use crate::analysis::{BlockError, BlockStructure};
 use crate::config::{ReductionMethod, ReductionSpec};
 use crate::lti::{CMatrix, FrequencyEvaluator, LtiError, StateSpace};
@@ -509,7 +517,8 @@ pub fn order_search_with(
     let parts = Partition::of(plant)?;
     let full_cl = plant.sys.lft_lower(k)?;
     let abscissa = full_cl.spectral_abscissa();
-    if !(abscissa < -settings.stability_margin) {
+    let stable = abscissa < -settings.stability_margin;
+    if !stable {
         return Err(ReductionError::FullOrderUnstable { abscissa });
     }
     let grid = SearchGrid::new(&full_cl, &plant.blocks, omegas, settings)?;
@@ -528,7 +537,9 @@ pub fn order_search_with(
     for &r in &orders {
         let mut candidates: Vec<(usize, Candidate)> = Vec::new();
         for &method in &methods {
-            let (row, candidate) = screen(plant, &parts, &reducer, r, method, &grid, criterion, settings);
+            let (row, candidate) = screen(
+                plant, &parts, &reducer, r, method, &grid, criterion, settings,
+            );
             if let Some(c) = candidate {
                 candidates.push((rows.len(), c));
             }

@@ -417,7 +417,8 @@ fn run_one(
         outputs: None,
         metrics: Vec::new(),
     };
-    if !(max_real_part < -DEFAULT_STABILITY_MARGIN) {
+    let stable = max_real_part < -DEFAULT_STABILITY_MARGIN;
+    if !stable {
         return Ok(run);
     }
     let response = match sim::simulate(cl, dt, inputs, None) {

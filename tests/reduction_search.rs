@@ -32,7 +32,9 @@ fn padded_controller(p: &GeneralizedPlant) -> (StateSpace, StateSpace) {
         .controller;
     let mut r = SplitMix64::new(11);
     let pad = StateSpace::new(
-        DMatrix::from_diagonal(&nalgebra::DVector::from_row_slice(&[-3.0, -5.0, -7.0, -11.0])),
+        DMatrix::from_diagonal(&nalgebra::DVector::from_row_slice(&[
+            -3.0, -5.0, -7.0, -11.0,
+        ])),
         DMatrix::from_fn(PAD_STATES, 2, |_, _| PAD_GAIN * r.normal()),
         DMatrix::from_fn(2, PAD_STATES, |_, _| PAD_GAIN * r.normal()),
         DMatrix::zeros(2, 2),
@@ -151,7 +153,11 @@ fn mixed_design_stays_within_two_percent_of_the_full_order() {
     }
     assert_eq!(out.status, ReductionStatus::Found);
     let c = out.chosen.as_ref().unwrap();
-    assert!(c.order <= k0.nstates(), "the padding is removed: {}", c.order);
+    assert!(
+        c.order <= k0.nstates(),
+        "the padding is removed: {}",
+        c.order
+    );
     let again = full_mu(p, &c.controller, &omegas);
     assert!(again <= 1.02 * full, "{again} vs {full}");
     // Every order below the chosen one failed for every method.

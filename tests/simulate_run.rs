@@ -54,7 +54,10 @@ fn passive_vehicle_returns_to_rest_after_the_bump() {
         assert!(peak > 0.0, "{name} never moves");
         // Static equilibrium after the bump is the origin (zero road, zero force).
         let tail = y[n - 500..].iter().fold(0.0f64, |a, v| a.max(v.abs()));
-        assert!(tail < 1e-4 * peak, "{name}: tail {tail:.3e} vs peak {peak:.3e}");
+        assert!(
+            tail < 1e-4 * peak,
+            "{name}: tail {tail:.3e} vs peak {peak:.3e}"
+        );
         // Settling within the record, after the rear wheel has left the bump.
         let settle = passive.metrics[j].settling_time_s;
         assert!(
@@ -125,8 +128,14 @@ fn a_zero_controller_reproduces_the_passive_vehicle() {
     // u = 0·acc closes the same loop as the passive vehicle: identical samples, no force.
     let s = spec(&[]);
     let zero = StateSpace::gain(DMatrix::zeros(2, 2));
-    let run = bump_run(&s, &[("zero".to_string(), zero), ("gain".to_string(), small_gain())])
-        .unwrap();
+    let run = bump_run(
+        &s,
+        &[
+            ("zero".to_string(), zero),
+            ("gain".to_string(), small_gain()),
+        ],
+    )
+    .unwrap();
     let (passive, zero, gain) = (&run.designs[0], &run.designs[1], &run.designs[2]);
     for name in BUMP_SIGNALS {
         let (p, z) = (passive.signal(name).unwrap(), zero.signal(name).unwrap());
