@@ -112,11 +112,9 @@ pub enum SimulateError {
 pub enum RunStatus {
     /// Simulated; its signals are in the table and the summary.
     Simulated,
-    /// The closed loop on the flexible model is unstable: not simulated.
-    Unstable {
-        /// Largest real part of the closed-loop poles [1/s].
-        max_real_part: f64,
-    },
+    /// The closed loop on the flexible model is unstable (see
+    /// [`DesignRun::max_real_part`]): not simulated.
+    Unstable,
     /// The simulation left the divergence limit (a loop stable only to rounding).
     Diverged {
         /// Time of the divergence [s].
@@ -218,7 +216,7 @@ pub struct BumpSummary {
 /// One design in `bump_summary.json`.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct DesignSummary {
-    /// Outcome (`"status"`, and `max_real_part` or `time` when not simulated).
+    /// Outcome (`"status"`, and `time` when diverged).
     #[serde(flatten)]
     pub status: RunStatus,
     /// Largest real part of the closed-loop poles.
@@ -411,7 +409,7 @@ fn run_one(
     let max_real_part = cl.spectral_abscissa();
     let mut run = DesignRun {
         name: name.to_string(),
-        status: RunStatus::Unstable { max_real_part },
+        status: RunStatus::Unstable,
         max_real_part,
         order: cl.nstates(),
         outputs: None,

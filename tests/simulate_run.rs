@@ -100,12 +100,12 @@ fn unstable_design_is_a_status_and_the_others_are_still_simulated() {
     ];
     let run = bump_run(&s, &ctrls).unwrap();
     let bad = run.designs.iter().find(|d| d.name == "bad").unwrap();
-    match bad.status {
-        RunStatus::Unstable { max_real_part } => {
-            assert!((max_real_part - 1.0).abs() < 1e-3, "{max_real_part}")
-        }
-        other => panic!("expected Unstable, got {other:?}"),
-    }
+    assert_eq!(bad.status, RunStatus::Unstable);
+    assert!(
+        (bad.max_real_part - 1.0).abs() < 1e-3,
+        "{}",
+        bad.max_real_part
+    );
     assert!(bad.outputs.is_none() && bad.metrics.is_empty());
     let gain = run.designs.iter().find(|d| d.name == "gain").unwrap();
     assert_eq!(gain.status, RunStatus::Simulated);
@@ -117,6 +117,7 @@ fn unstable_design_is_a_status_and_the_others_are_still_simulated() {
     assert!(table.to_csv("bump.csv").is_ok(), "no NaN in the table");
     let summary = serde_json::to_value(run.summary()).unwrap();
     assert_eq!(summary["designs"]["bad"]["status"], "unstable");
+    assert!(summary["designs"]["bad"]["max_real_part"].as_f64().unwrap() > 0.9);
     assert_eq!(summary["designs"]["gain"]["status"], "simulated");
     assert!(summary["designs"]["gain"]["signals"]["heave_acc"]["rms"].is_number());
     let dir = tempfile::tempdir().unwrap();
