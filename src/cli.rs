@@ -84,6 +84,12 @@ pub struct SimulateArgs {
     /// Folder holding the designed controllers (default: the output folder).
     #[arg(long, value_name = "DIR")]
     pub from: Option<PathBuf>,
+    /// Use the full-order controllers instead of the reduced ones.
+    #[arg(long)]
+    pub full: bool,
+    /// Run `design` first (into the same folder) when it holds no design.
+    #[arg(long)]
+    pub design: bool,
 }
 
 /// An error that ends the program, with its exit code.
@@ -187,20 +193,35 @@ pub fn run(cli: Cli) -> Result<(), AppError> {
             crate::design::run_design(&raw, &spec, &opts, &console)
         }
         Command::Simulate(args) => {
-            let (_raw, _spec) = config::load(args.config.as_deref(), &cli.set)?;
-            let from = args
-                .from
-                .or(cli.out)
+            let (raw, mut spec) = config::load(args.config.as_deref(), &cli.set)?;
+            if let Some(h) = args.bump {
+                if !(h.is_finite() && h > 0.0) {
+                    return Err(AppError::BadInput(format!(
+                        "--bump: the bump height must be a positive number of metres, found {h}"
+                    )));
+                }
+                spec.simulation.bump_height = h;
+            }
+            let out = cli
+                .out
+                .clone()
                 .unwrap_or_else(|| default_out_dir(args.config.as_deref()));
-            if !from.join("summary.json").is_file() {
+            let from = args.from.clone().unwrap_or_else(|| out.clone());
+            let has_design = from.join("summary.json").is_file();
+            if !has_design && args.design {
+                let opts = crate::design::DesignOptions {
+                    out_dir: from.clone(),
+                    strict: false,
+                    progress: !cli.no_progress && !cli.quiet,
+                };
+                crate::design::run_design(&raw, &spec, &opts, &console)?;
+            } else if !has_design {
                 return Err(AppError::BadInput(format!(
-                    "'{}' holds no design (no summary.json): run `suspmu design` first",
+                    "'{}' holds no design (no summary.json): run `suspmu design` first, or pass --design",
                     from.display()
                 )));
             }
-            Err(AppError::Failed(
-                "simulation is not available in this build yet: the bump simulation of the flexible model lands with the reduction/simulation stage".into(),
-            ))
+            crate::simulate::run_simulation(&spec, &from, &out, args.full, &console)
         }
     }
 }

@@ -464,6 +464,9 @@ pub struct DesignSummary {
     pub robust_stability_peak_mixed: f64,
     /// All bounds of the final sweeps certified.
     pub certified: bool,
+    /// The reduced controller (μ designs only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub reduced: Option<crate::reduction::ReducedSummary>,
 }
 
 /// `summary.json`.
@@ -540,6 +543,7 @@ struct MuDesign {
     dk: DkResult,
     own: Analysis,
     mixed: Analysis,
+    reduction: Option<crate::reduction::ReductionOutcome>,
 }
 
 fn run_mu_design(
@@ -612,12 +616,41 @@ fn run_mu_design(
             .map_err(|e| AppError::Failed(format!("{name} on the mixed structure: {e}")))?
     };
     timings.insert(format!("{name}_analysis"), t.elapsed().as_secs_f64());
+    let t = Instant::now();
+    let reduction = match crate::reduction::order_search(
+        p,
+        &dk.controller,
+        own.mu_peak,
+        &spec.reduction,
+        &grid,
+        target,
+    ) {
+        Ok(r) => {
+            match &r.chosen {
+                Some(c) => console.line(&format!(
+                    "{name}: reduced controller of order {} ({:?}), peak mu {:.4} re-verified",
+                    c.order, c.method, c.verification.mu_rp
+                )),
+                None => console.line(&format!(
+                    "{name}: no reduced order up to {} keeps robust performance ({:?})",
+                    spec.reduction.max_order, r.status
+                )),
+            }
+            Some(r)
+        }
+        Err(e) => {
+            console.line(&format!("{name}: reduction failed: {e}"));
+            None
+        }
+    };
+    timings.insert(format!("{name}_reduction"), t.elapsed().as_secs_f64());
     Ok(MuDesign {
         method,
         floor: fl,
         dk,
         own,
         mixed,
+        reduction,
     })
 }
 
@@ -707,8 +740,22 @@ pub fn run_design(
                 robust_stability_peak: d.own.robust_stability_peak,
                 robust_stability_peak_mixed: d.mixed.robust_stability_peak,
                 certified: d.own.certified && d.mixed.certified,
+                reduced: d.reduction.as_ref().map(|r| r.summary()),
             },
         );
+        if let Some(r) = &d.reduction {
+            atomic_write(
+                &dir.join(format!("reduction_{name}.csv")),
+                r.csv().as_bytes(),
+            )?;
+            if let Some(c) = &r.chosen {
+                report::write_json(
+                    dir,
+                    &format!("controller_{name}_reduced.json"),
+                    &controller_json(&c.controller),
+                )?;
+            }
+        }
         let mut it = Table::new(&[
             "iteration",
             "controller_order",
@@ -773,6 +820,7 @@ pub fn run_design(
                     robust_stability_peak: own.robust_stability_peak,
                     robust_stability_peak_mixed: mixed.robust_stability_peak,
                     certified: own.certified && mixed.certified,
+                    reduced: None,
                 },
             );
             report::write_json(dir, "controller_lqg.json", &controller_json(&k))?;

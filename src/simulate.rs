@@ -662,3 +662,44 @@ pub fn load_controllers(
         })
         .collect()
 }
+
+/// `suspmu simulate`: loads the controllers in `from` (reduced ones unless `full`), runs
+/// the bump and the sampled vehicles, and writes `bump.csv`, `bump_summary.json` and
+/// `robustness.json` into `out`.
+///
+/// # Errors
+/// [`crate::cli::AppError::BadInput`] for a folder without a design or unreadable files,
+/// [`crate::cli::AppError::Failed`] if the simulation fails.
+pub fn run_simulation(
+    spec: &Spec,
+    from: &Path,
+    out: &Path,
+    full: bool,
+    console: &crate::cli::Console,
+) -> Result<(), crate::cli::AppError> {
+    use crate::cli::AppError;
+    let choice = if full {
+        ControllerChoice::Full
+    } else {
+        ControllerChoice::Reduced
+    };
+    let ctrls = load_controllers(from, choice).map_err(|e| AppError::BadInput(e.to_string()))?;
+    let run = bump_run(spec, &ctrls).map_err(|e| AppError::Failed(e.to_string()))?;
+    let robustness = sampled_vehicles(spec, &ctrls).map_err(|e| AppError::Failed(e.to_string()))?;
+    crate::report::ensure_dir(out)?;
+    run.table().write(out, "bump.csv")?;
+    crate::report::write_json(out, "bump_summary.json", &run.summary())?;
+    crate::report::write_json(out, "robustness.json", &robustness)?;
+    for d in &run.designs {
+        console.line(&format!("bump: {}: {:?}", d.name, d.status));
+    }
+    for (name, r) in &robustness.designs {
+        console.line(&format!(
+            "sampled vehicles: {name}: {:.1} % of {} stable",
+            100.0 * r.fraction_stable,
+            robustness.samples
+        ));
+    }
+    console.line(&format!("wrote {}", out.display()));
+    Ok(())
+}

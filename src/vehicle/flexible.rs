@@ -11,6 +11,10 @@ use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 /// default overhangs and 8 nodes it puts the first free–free bending mode of the body at
 /// ≈ 11.9 Hz, inside the 8–25 Hz band of passenger-car bodies (the paper gives no value).
 pub const DEFAULT_EI: f64 = 7.5e5;
+/// Largest relative residual of the nodal-mass moment equations accepted. Newton's method
+/// reaches 1e-14 on most layouts; on some perturbed vehicles the line search stalls near
+/// 1e-11 from rounding in the dual objective, which is physically irrelevant.
+pub const MASS_SOLVE_TOL: f64 = 1e-9;
 /// Default number of beam nodes (the paper's 8, giving the 10-DOF model).
 pub const DEFAULT_NODES: usize = 8;
 /// Default body length ahead of the front axle, m.
@@ -207,7 +211,7 @@ fn nodal_masses(x: &[f64], m_s: f64, i_theta: f64) -> Result<Vec<f64>, VehicleEr
         }
         lam += t * step;
     }
-    if residual > 1e-12 {
+    if residual > MASS_SOLVE_TOL {
         return Err(VehicleError::MassSolve { residual });
     }
     Ok(masses_of(&lam).iter().map(|v| v * m_s).collect())

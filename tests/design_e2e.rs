@@ -1,0 +1,193 @@
+//! End to end on the paper's example: `suspmu design` and `suspmu simulate` write the
+//! output contract of DESIGN.md §5, the iteration tables obey their order identity, the
+//! designs reach the acceptance figures of issue 5 (read against the controller-independent
+//! floors), μ recomputed from the exported plant and controller files on a denser grid
+//! agrees with `summary.json`, and a second run on one thread gives the same bytes.
+use assert_cmd::Command;
+use std::path::Path;
+use suspmu::analysis::mu::{mu_bounds, MuOptions};
+use suspmu::analysis::BlockStructure;
+use suspmu::lti::{logspace, FrequencyEvaluator};
+use suspmu::report::SystemJson;
+
+fn read_json(path: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
+fn load_system(path: &Path) -> (suspmu::lti::StateSpace, SystemJson) {
+    let j = SystemJson::parse(&std::fs::read_to_string(path).unwrap(), "x").unwrap();
+    (j.to_system("x").unwrap(), j)
+}
+
+/// Peak of the certified μ upper bound of `F_l(P, K)` from the exported files, on a grid
+/// denser than the tool's (and with ω = 0), each point solved cold.
+fn independent_peak(dir: &Path, design: &str) -> f64 {
+    let (p, pj) = load_system(&dir.join(format!("plant_{design}.json")));
+    let (k, _) = load_system(&dir.join(format!("controller_{design}.json")));
+    let blocks: BlockStructure = pj.blocks.unwrap();
+    let cl = p.lft_lower(&k).unwrap();
+    assert!(
+        cl.spectral_abscissa() < 0.0,
+        "{design}: unstable closed loop"
+    );
+    let ev = FrequencyEvaluator::new(&cl);
+    let mut grid = logspace(0.01, 1e4, 500);
+    grid.push(0.0);
+    let mut peak = 0.0f64;
+    for w in grid {
+        let m = ev.eval(w).unwrap();
+        let b = mu_bounds(&m, &blocks, &MuOptions::default()).unwrap();
+        assert!(b.upper.certified, "{design}: uncertified bound at {w}");
+        assert!(b.lower.value <= b.upper.value * (1.0 + 1e-9));
+        peak = peak.max(b.upper.value);
+    }
+    peak
+}
+
+fn comparable_files(dir: &Path) -> Vec<(String, Vec<u8>)> {
+    let mut v: Vec<(String, Vec<u8>)> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .map(|p| {
+            let name = p.file_name().unwrap().to_string_lossy().into_owned();
+            let mut bytes = std::fs::read(&p).unwrap();
+            if name == "summary.json" {
+                let mut j: serde_json::Value = serde_json::from_slice(&bytes).unwrap();
+                j.as_object_mut().unwrap().remove("timings_s");
+                bytes = serde_json::to_vec(&j).unwrap();
+            }
+            (name, bytes)
+        })
+        .collect();
+    v.sort();
+    v
+}
+
+#[test]
+fn paper_example_end_to_end() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("run");
+    let out = Command::cargo_bin("suspmu")
+        .unwrap()
+        .args(["--no-progress", "--out", dir.to_str().unwrap(), "design"])
+        .assert()
+        .success();
+    let stderr = String::from_utf8_lossy(&out.get_output().stderr).into_owned();
+    assert!(stderr.contains("controller-independent floor"), "{stderr}");
+    assert!(
+        stderr.contains("is impossible with these weights"),
+        "{stderr}"
+    );
+
+    for f in [
+        "manifest.toml",
+        "openloop.csv",
+        "weights.csv",
+        "plant_complex.json",
+        "plant_mixed.json",
+        "summary.json",
+        "iterations_complex.csv",
+        "iterations_mixed.csv",
+        "mu_complex.csv",
+        "mu_mixed.csv",
+        "closedloop.csv",
+        "controller_complex.json",
+        "controller_mixed.json",
+        "controller_lqg.json",
+        "controller_complex_reduced.json",
+        "controller_mixed_reduced.json",
+    ] {
+        assert!(dir.join(f).is_file(), "missing {f}");
+    }
+    let s = read_json(&dir.join("summary.json"));
+    for name in ["complex", "mixed"] {
+        let d = &s["designs"][name];
+        let floor = d["mu_floor"].as_f64().unwrap();
+        let peak = d["mu_peak"].as_f64().unwrap();
+        assert!(
+            peak >= floor * (1.0 - 1e-6),
+            "{name}: mu {peak} below its floor {floor}"
+        );
+        let rows = d["iterations"].as_array().unwrap();
+        assert_eq!(rows[0]["controller_order"], 16);
+        assert_eq!(rows[0]["d_scale_order"], 0);
+        for r in rows {
+            let order = r["controller_order"].as_u64().unwrap();
+            let dd = r["d_scale_order"].as_u64().unwrap();
+            let gg = r["g_scale_order"].as_u64().unwrap();
+            assert_eq!(order, 16 + dd + gg, "{name}: {r}");
+        }
+        let reduced = d["reduced"]["order"].as_u64().unwrap();
+        assert!(reduced <= 20, "{name}: reduced order {reduced}");
+        // The peak is not an artefact of the tool's grid.
+        let independent = independent_peak(&dir, name);
+        assert!(
+            (independent - peak).abs() <= 2e-3 * peak,
+            "{name}: summary {peak}, recomputed {independent}"
+        );
+    }
+    let complex = &s["designs"]["complex"];
+    assert!(complex["mu_peak"].as_f64().unwrap() <= 0.73);
+    assert_eq!(complex["robust_performance"], true);
+    let mixed = &s["designs"]["mixed"];
+    let rows = mixed["iterations"].as_array().unwrap();
+    assert!(rows[0]["mu_peak"].as_f64().unwrap() > 20.0);
+    assert!(rows
+        .iter()
+        .any(|r| r["g_scale_order"].as_u64().unwrap() > 0));
+    assert!(mixed["mu_peak"].as_f64().unwrap() <= 1.045, "{mixed}");
+    assert_eq!(mixed["robust_performance"], false);
+
+    // Simulation of the flexible vehicle with the reduced controllers.
+    Command::cargo_bin("suspmu")
+        .unwrap()
+        .args([
+            "--no-progress",
+            "--out",
+            dir.to_str().unwrap(),
+            "simulate",
+            "--bump",
+            "0.03",
+        ])
+        .assert()
+        .success();
+    for f in ["bump.csv", "bump_summary.json", "robustness.json"] {
+        assert!(dir.join(f).is_file(), "missing {f}");
+    }
+    let bump = std::fs::read_to_string(dir.join("bump.csv")).unwrap();
+    assert!(bump.starts_with("time_s,w_f,w_r,"));
+    assert!(!bump.to_lowercase().contains("nan") && !bump.contains("inf"));
+
+    // Same config, one thread: the same bytes (timings aside).
+    let dir2 = tmp.path().join("run1");
+    Command::cargo_bin("suspmu")
+        .unwrap()
+        .env("RAYON_NUM_THREADS", "1")
+        .args(["--quiet", "--out", dir2.to_str().unwrap(), "design"])
+        .assert()
+        .success();
+    let a: Vec<_> = comparable_files(&dir)
+        .into_iter()
+        .filter(|(n, _)| !n.starts_with("bump") && n != "robustness.json")
+        .collect();
+    let b = comparable_files(&dir2);
+    assert_eq!(
+        a.iter().map(|x| &x.0).collect::<Vec<_>>(),
+        b.iter().map(|x| &x.0).collect::<Vec<_>>()
+    );
+    for ((name, x), (_, y)) in a.iter().zip(&b) {
+        assert!(x == y, "{name} differs between runs");
+    }
+}
+
+#[test]
+fn simulate_without_design_says_what_to_do() {
+    let tmp = tempfile::tempdir().unwrap();
+    let a = Command::cargo_bin("suspmu")
+        .unwrap()
+        .args(["--out", tmp.path().to_str().unwrap(), "simulate"])
+        .assert()
+        .code(2);
+    let stderr = String::from_utf8_lossy(&a.get_output().stderr).into_owned();
+    assert!(stderr.contains("run `suspmu design` first"), "{stderr}");
+}
