@@ -18,7 +18,8 @@ use std::path::PathBuf;
 #[derive(Debug, Parser)]
 #[command(name = "suspmu", version, about, long_about = None)]
 pub struct Cli {
-    /// Output folder (default: out/<config stem>/).
+    /// Output folder of design/simulate (default: out/<config stem>/); output file of the
+    /// kernels hinfsyn, mu and reduce.
     #[arg(long, global = true, value_name = "DIR")]
     pub out: Option<PathBuf>,
     /// Override a config value: key.path=value (value in TOML syntax). Repeatable.
@@ -58,6 +59,75 @@ pub enum Command {
         /// Config file (default: the embedded paper example).
         config: Option<PathBuf>,
     },
+    /// H-infinity synthesis on a plant in the JSON system format (a, b, c, d, n_meas,
+    /// n_ctrl): prints gamma, the controller and its certificates as JSON; --out FILE
+    /// writes the controller.
+    Hinfsyn(HinfsynArgs),
+    /// Structured singular value bounds of a matrix (re, im, blocks) as JSON, or a
+    /// frequency sweep of a system (--system) as CSV omega_rad_s,mu_upper,mu_lower.
+    Mu(MuArgs),
+    /// Reduce a system (balanced truncation or Hankel-norm approximation): prints the
+    /// Hankel singular values, error bound, actual H-infinity error and the reduced model
+    /// as JSON; --out FILE writes the reduced system.
+    Reduce(ReduceArgs),
+}
+
+/// Arguments of `hinfsyn`.
+#[derive(Debug, Args)]
+pub struct HinfsynArgs {
+    /// Plant file (JSON system format with n_meas and n_ctrl).
+    pub plant: PathBuf,
+    /// Relative tolerance of the gamma bracket (default 1e-4).
+    #[arg(long, value_name = "T")]
+    pub tol: Option<f64>,
+}
+
+/// Arguments of `mu`.
+#[derive(Debug, Args)]
+pub struct MuArgs {
+    /// Matrix file: {"re": [[..]], "im": [[..]], "blocks": [..]}.
+    #[arg(required_unless_present = "system", conflicts_with = "system")]
+    pub matrix: Option<PathBuf>,
+    /// Sweep a stable system (JSON system format) instead of one matrix.
+    #[arg(long, value_name = "SYS.json")]
+    pub system: Option<PathBuf>,
+    /// Close the plant given by --system with this controller first (F_l(P, K), u = K y).
+    #[arg(long, value_name = "K.json")]
+    pub controller: Option<PathBuf>,
+    /// Block structure: JSON text or a file (default: the 'blocks' field of the input).
+    #[arg(long, value_name = "BLOCKS")]
+    pub blocks: Option<String>,
+    /// Lowest sweep frequency [rad/s] (default 0.01).
+    #[arg(long)]
+    pub omega_min: Option<f64>,
+    /// Highest sweep frequency [rad/s] (default 1000).
+    #[arg(long)]
+    pub omega_max: Option<f64>,
+    /// Number of log-spaced sweep frequencies (default 200; refinement points are added).
+    #[arg(long)]
+    pub points: Option<usize>,
+}
+
+/// Reduction method of `reduce`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum ReduceMethodArg {
+    /// Square-root balanced truncation (bound 2 * sum of the discarded HSVs).
+    Balanced,
+    /// Optimal Hankel-norm approximation (bound: sum of the discarded HSVs).
+    Hankel,
+}
+
+/// Arguments of `reduce`.
+#[derive(Debug, Args)]
+pub struct ReduceArgs {
+    /// System file (JSON system format).
+    pub system: PathBuf,
+    /// Order of the reduced model.
+    #[arg(long, value_name = "R")]
+    pub order: usize,
+    /// Reduction method.
+    #[arg(long, value_enum, default_value = "balanced")]
+    pub method: ReduceMethodArg,
 }
 
 /// Arguments of `design`.
@@ -117,6 +187,28 @@ impl From<ConfigError> for AppError {
     }
 }
 
+impl From<crate::kernels::KernelError> for AppError {
+    fn from(e: crate::kernels::KernelError) -> Self {
+        if e.is_bad_input() {
+            Self::BadInput(e.to_string())
+        } else if e.is_internal() {
+            Self::Internal(e.to_string())
+        } else {
+            Self::Failed(e.to_string())
+        }
+    }
+}
+
+/// Writes a kernel's file atomically, then prints its stdout and summary.
+fn emit(output: crate::kernels::KernelOutput, console: &Console) -> Result<(), AppError> {
+    if let Some((path, text)) = &output.file {
+        crate::report::atomic_write(path, text.as_bytes())?;
+    }
+    print!("{}", output.stdout);
+    console.line(&output.summary);
+    Ok(())
+}
+
 impl From<OutputError> for AppError {
     fn from(e: OutputError) -> Self {
         match e {
@@ -160,6 +252,63 @@ pub fn default_out_dir(config: Option<&std::path::Path>) -> PathBuf {
 pub fn run(cli: Cli) -> Result<(), AppError> {
     let console = Console::new(cli.quiet);
     match cli.command {
+        Command::Hinfsyn(args) => {
+            let out = crate::kernels::hinfsyn_command(&args.plant, args.tol, cli.out.as_deref())?;
+            emit(out, &console)
+        }
+        Command::Mu(args) => {
+            let out = match (&args.system, &args.matrix) {
+                (Some(system), _) => {
+                    let d = crate::kernels::SweepGrid::default();
+                    let grid = crate::kernels::SweepGrid {
+                        omega_min: args.omega_min.unwrap_or(d.omega_min),
+                        omega_max: args.omega_max.unwrap_or(d.omega_max),
+                        points: args.points.unwrap_or(d.points),
+                    };
+                    crate::kernels::mu_sweep_command(
+                        system,
+                        args.controller.as_deref(),
+                        args.blocks.as_deref(),
+                        &grid,
+                        cli.out.as_deref(),
+                    )?
+                }
+                (None, Some(_))
+                    if args.controller.is_some()
+                        || args.omega_min.is_some()
+                        || args.omega_max.is_some()
+                        || args.points.is_some() =>
+                {
+                    return Err(AppError::BadInput(
+                        "mu: --controller, --omega-min, --omega-max and --points apply to a sweep (--system SYS.json), not to MATRIX.json".into(),
+                    ))
+                }
+                (None, Some(matrix)) => crate::kernels::mu_matrix_command(
+                    matrix,
+                    args.blocks.as_deref(),
+                    cli.out.as_deref(),
+                )?,
+                (None, None) => {
+                    return Err(AppError::BadInput(
+                        "mu: give MATRIX.json or --system SYS.json".into(),
+                    ))
+                }
+            };
+            emit(out, &console)
+        }
+        Command::Reduce(args) => {
+            let method = match args.method {
+                ReduceMethodArg::Balanced => crate::reduce::Method::Balanced,
+                ReduceMethodArg::Hankel => crate::reduce::Method::Hankel,
+            };
+            let out = crate::kernels::reduce_command(
+                &args.system,
+                args.order,
+                method,
+                cli.out.as_deref(),
+            )?;
+            emit(out, &console)
+        }
         Command::Check { config } => {
             let (raw, _spec) = config::load(config.as_deref(), &cli.set)?;
             let text = raw

@@ -11,6 +11,7 @@ pub mod analysis;
 pub mod cli;
 pub mod config;
 pub mod design;
+pub mod kernels;
 pub mod linalg;
 pub mod lti;
 pub mod plant;
