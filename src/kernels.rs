@@ -681,6 +681,14 @@ pub fn hinfsyn_command(
     let src = plant_path.display().to_string();
     let file = read_system(plant_path)?;
     let (n_meas, n_ctrl) = file.json.plant_partition(&file.sys, &src)?;
+    if file.sys.nstates() == 0 {
+        // `synth::hinf` assumes at least one state (its LU solves panic on 0×0 blocks).
+        return Err(field_err(
+            &src,
+            "a",
+            "the plant has no states; hinfsyn needs a dynamic plant (for a static plant the optimum is a Parrott matrix-dilation problem, which this command does not solve)",
+        ));
+    }
     let report = hinfsyn_report(&file.sys, n_meas, n_ctrl, tol)?;
     let summary = format!(
         "hinfsyn: gamma = {:.6e} (bracket [{:.6e}, {:.6e}], {} tests), controller order {}, closed-loop norm {:.6e}",
