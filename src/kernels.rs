@@ -1189,3 +1189,234 @@ pub fn reduce_command(
         summary,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::analysis::blocks::BlockKind;
+    use crate::rng::SplitMix64;
+    use nalgebra::DMatrix;
+
+    #[test]
+    fn messages_name_file_field_row_and_column() {
+        let e = parse_system(
+            r#"{"a": [[1, "x"]], "b": [[1]], "c": [[1]], "d": [[0]]}"#,
+            "p.json",
+        )
+        .unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "p.json: field 'a': row 0, column 1: expected a number, found a string"
+        );
+        assert!(e.is_bad_input());
+        let e = parse_system(
+            r#"{"a": [[1]], "b": [[1, 2]], "c": [[1]], "d": [[0]]}"#,
+            "p.json",
+        )
+        .unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "p.json: field 'b': row 0: expected 1 columns, found 2"
+        );
+        let e = parse_mu_matrix(r#"{"re": [[1, 2]], "im": [[1]]}"#, "m.json").unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "m.json: field 'im': row 0: expected 2 columns, found 1"
+        );
+    }
+
+    #[test]
+    fn to_json_refuses_non_finite_but_keeps_optional_nulls() {
+        #[derive(Serialize)]
+        struct R {
+            x: f64,
+            rho_xy: Option<f64>,
+        }
+        let text = to_json(
+            &R {
+                x: 1.0,
+                rho_xy: None,
+            },
+            "t",
+        )
+        .unwrap();
+        assert!(text.contains("\"rho_xy\": null"));
+        let e = to_json(
+            &R {
+                x: f64::NAN,
+                rho_xy: None,
+            },
+            "t",
+        )
+        .unwrap_err();
+        assert!(
+            matches!(e, KernelError::NonFinite { ref field } if field == "x"),
+            "{e}"
+        );
+        let e = to_json(&vec![1.0, f64::INFINITY], "t").unwrap_err();
+        assert!(
+            matches!(e, KernelError::NonFinite { ref field } if field == "[1]"),
+            "{e}"
+        );
+        assert!(matches!(
+            fin("g", f64::NEG_INFINITY),
+            Err(KernelError::NonFinite { .. })
+        ));
+    }
+
+    #[test]
+    fn one_full_block_gives_sigma_max_of_a_real_matrix() {
+        // `im` omitted: a real matrix; with one full block μ = σ̄(M) exactly.
+        let mm = parse_mu_matrix(
+            r#"{"re": [[1, 2, 0], [0.5, -1, 3]], "blocks": [{"kind": "full", "inputs": 3, "outputs": 2}]}"#,
+            "m.json",
+        )
+        .unwrap();
+        let blocks = mm.blocks.clone().unwrap();
+        let r = mu_report(&mm.m, &blocks).unwrap();
+        let sigma = DMatrix::<f64>::from_row_slice(2, 3, &[1.0, 2.0, 0.0, 0.5, -1.0, 3.0])
+            .singular_values()
+            .max();
+        let tol = 8.0 * f64::EPSILON * sigma;
+        assert!((r.upper - sigma).abs() <= tol, "{} vs {sigma}", r.upper);
+        assert!((r.lower - sigma).abs() <= tol, "{} vs {sigma}", r.lower);
+        assert_eq!(r.status, "certified");
+        assert_eq!((r.delta.re.len(), r.delta.re[0].len()), (3, 2));
+    }
+
+    #[test]
+    fn sweep_grid_is_validated() {
+        let g = SweepGrid::default();
+        let w = g.omegas().unwrap();
+        assert_eq!(w.len(), DEFAULT_SWEEP_POINTS);
+        assert!(
+            (w[0] - DEFAULT_OMEGA_MIN).abs() <= 1e-15
+                && (w[w.len() - 1] / DEFAULT_OMEGA_MAX - 1.0).abs() <= 1e-12
+        );
+        for bad in [
+            SweepGrid {
+                omega_min: 0.0,
+                ..g
+            },
+            SweepGrid {
+                omega_max: g.omega_min,
+                ..g
+            },
+            SweepGrid {
+                points: MAX_SWEEP_POINTS + 1,
+                ..g
+            },
+            SweepGrid {
+                omega_max: f64::INFINITY,
+                ..g
+            },
+        ] {
+            assert!(
+                matches!(bad.omegas(), Err(KernelError::Input(_))),
+                "{bad:?}"
+            );
+        }
+    }
+
+    /// A random entry: mostly normal, sometimes exactly zero or widely scaled.
+    fn entry(r: &mut SplitMix64) -> f64 {
+        let u = r.uniform();
+        if u < 0.2 {
+            0.0
+        } else if u < 0.3 {
+            r.normal() * 10f64.powi((r.uniform() * 16.0) as i32 - 8)
+        } else {
+            r.normal()
+        }
+    }
+
+    fn random_matrix(r: &mut SplitMix64, p: usize, q: usize) -> DMatrix<f64> {
+        DMatrix::from_fn(p, q, |_, _| entry(r))
+    }
+
+    fn random_blocks(r: &mut SplitMix64) -> BlockStructure {
+        let count = 1 + (r.uniform() * 4.0) as usize;
+        let blocks = (0..count)
+            .map(|_| {
+                let k = 1 + (r.uniform() * 2.0) as usize;
+                match (r.uniform() * 3.0) as usize {
+                    0 => Block::real(k),
+                    1 => Block::complex(k),
+                    _ => Block::full(k, 1 + (r.uniform() * 3.0) as usize),
+                }
+            })
+            .collect();
+        BlockStructure::new(blocks).unwrap()
+    }
+
+    /// Seeded random (often degenerate) problems: every kernel returns a result that
+    /// serializes without non-finite numbers, or a typed error; none panics.
+    #[test]
+    fn random_degenerate_inputs_give_results_or_errors() {
+        let mut r = SplitMix64::new(0x6B65_726E);
+        let (mut reduce_ok, mut hinf_runs, mut hinf_ok, mut mu_ok) = (0, 0, 0, 0);
+        for _ in 0..150 {
+            let n = (r.uniform() * 6.0) as usize;
+            let (m, p) = (
+                1 + (r.uniform() * 3.0) as usize,
+                1 + (r.uniform() * 3.0) as usize,
+            );
+            let sys = StateSpace::new(
+                random_matrix(&mut r, n, n),
+                random_matrix(&mut r, n, m),
+                random_matrix(&mut r, p, n),
+                random_matrix(&mut r, p, m),
+            )
+            .unwrap();
+            for order in 0..=n {
+                for method in [Method::Balanced, Method::Hankel] {
+                    if let Ok(rep) = reduce_report(&sys, order, method) {
+                        reduce_ok += 1;
+                        to_json(&rep, "reduce").unwrap();
+                        assert!(rep.order <= order.max(rep.n_unstable));
+                    }
+                }
+            }
+            if n > 0 && m > 1 && p > 1 {
+                hinf_runs += 1;
+                if let Ok(rep) = hinfsyn_report(&sys, 1, 1, None) {
+                    hinf_ok += 1;
+                    to_json(&rep, "hinfsyn").unwrap();
+                    assert!(rep.closed_loop_hinf_norm <= rep.gamma_controller * (1.0 + 1e-6));
+                }
+            }
+        }
+        for _ in 0..150 {
+            let s = random_blocks(&mut r);
+            let (p, q) = (s.rows(), s.cols());
+            let re = random_matrix(&mut r, p, q);
+            let im = if r.uniform() < 0.3 {
+                DMatrix::zeros(p, q)
+            } else {
+                random_matrix(&mut r, p, q)
+            };
+            let m = CMatrix::from_fn(p, q, |i, j| Complex64::new(re[(i, j)], im[(i, j)]));
+            if let Ok(rep) = mu_report(&m, &s) {
+                mu_ok += 1;
+                to_json(&rep, "mu").unwrap();
+                // Both bounds carry rounding errors of order ε·σ̄(M)·(p + q).
+                let slack = 8.0 * f64::EPSILON * rep.sigma_max * (p + q) as f64;
+                assert!(
+                    rep.lower <= rep.upper * (1.0 + 1e-9) + slack,
+                    "{} > {}",
+                    rep.lower,
+                    rep.upper
+                );
+                let full_only = s.blocks.iter().all(|b| b.kind == BlockKind::Full);
+                if s.blocks.len() == 1 && full_only {
+                    assert!((rep.upper - rep.sigma_max).abs() <= 1e-12 * rep.sigma_max.max(1e-300));
+                }
+            }
+        }
+        // The seeded sample must exercise every kernel, not only their error paths.
+        assert!(
+            reduce_ok >= 400 && hinf_runs >= 40 && hinf_ok >= 20 && mu_ok >= 120,
+            "reduce ok {reduce_ok}, hinfsyn ok {hinf_ok} of {hinf_runs}, mu ok {mu_ok}"
+        );
+    }
+}
