@@ -59,16 +59,27 @@ pub enum Command {
         /// Config file (default: the embedded paper example).
         config: Option<PathBuf>,
     },
-    /// H-infinity synthesis on a plant in the JSON system format (a, b, c, d, n_meas,
-    /// n_ctrl): prints gamma, the controller and its certificates as JSON; --out FILE
-    /// writes the controller.
+    /// H-infinity synthesis on a plant (JSON system format): gamma and controller as JSON.
+    ///
+    /// The plant holds a, b, c, d, n_meas and n_ctrl (the last n_ctrl inputs are u, the
+    /// last n_meas outputs are y; u = K y). Prints gamma, its bracket, the controller, the
+    /// independently computed closed-loop H-infinity norm, the Riccati residuals and the
+    /// status; --out FILE also writes the controller in the system format.
     Hinfsyn(HinfsynArgs),
-    /// Structured singular value bounds of a matrix (re, im, blocks) as JSON, or a
-    /// frequency sweep of a system (--system) as CSV omega_rad_s,mu_upper,mu_lower.
+    /// Structured singular value bounds of a matrix (JSON), or a frequency sweep (CSV).
+    ///
+    /// MATRIX.json holds re, im (row-major) and blocks; prints upper and lower bounds, the
+    /// D,G certificate, the destabilising delta and the status. With --system SYS.json
+    /// (and --controller K.json to close a plant's loop first) sweeps the stable system
+    /// and prints the CSV omega_rad_s,mu_upper,mu_lower. --out FILE writes the result to
+    /// FILE instead of stdout.
     Mu(MuArgs),
-    /// Reduce a system (balanced truncation or Hankel-norm approximation): prints the
-    /// Hankel singular values, error bound, actual H-infinity error and the reduced model
-    /// as JSON; --out FILE writes the reduced system.
+    /// Reduce a system's order: Hankel singular values, error bounds and model as JSON.
+    ///
+    /// Balanced truncation or optimal Hankel-norm approximation of the stable part (an
+    /// antistable part is kept exactly); prints the Hankel singular values, the a-priori
+    /// error bound, the actual H-infinity error and the reduced model; --out FILE also
+    /// writes the reduced system in the system format.
     Reduce(ReduceArgs),
 }
 
@@ -251,6 +262,15 @@ pub fn default_out_dir(config: Option<&std::path::Path>) -> PathBuf {
 /// An [`AppError`] carrying the exit code.
 pub fn run(cli: Cli) -> Result<(), AppError> {
     let console = Console::new(cli.quiet);
+    let kernel = matches!(
+        cli.command,
+        Command::Hinfsyn(_) | Command::Mu(_) | Command::Reduce(_)
+    );
+    if kernel && !cli.set.is_empty() {
+        return Err(AppError::BadInput(
+            "--set overrides config values and applies to design, simulate and check, not to the kernels hinfsyn, mu and reduce".into(),
+        ));
+    }
     match cli.command {
         Command::Hinfsyn(args) => {
             let out = crate::kernels::hinfsyn_command(&args.plant, args.tol, cli.out.as_deref())?;

@@ -1040,7 +1040,10 @@ pub fn mu_sweep_command(
     )?;
     let blocks = sweep_blocks(blocks_arg, &file, &src, &sys)?;
     let (table, w, peak) = mu_sweep_table(&sys, &blocks, grid)?;
-    let text = table.to_csv("stdout")?;
+    let text = table.to_csv("stdout").map_err(|e| match e {
+        OutputError::NonFinite { column, .. } => KernelError::NonFinite { field: column },
+        other => KernelError::Output(other),
+    })?;
     let summary = format!(
         "mu sweep: {} points, peak upper bound {peak:.6} at {w:.6e} rad/s",
         table.rows.len()

@@ -496,6 +496,10 @@ fn kernel_failures_and_bad_arguments() {
     let (code, _, stderr) = run(&["mu", &m, "--points", "10"]);
     assert_eq!(code, 2);
     assert!(stderr.contains("apply to a sweep"), "{stderr}");
+    // Config overrides do not apply to the kernels.
+    let (code, _, stderr) = run(&["reduce", &s, "--order", "1", "--set", "a.b=1"]);
+    assert_eq!(code, 2);
+    assert!(stderr.contains("--set overrides config values"), "{stderr}");
     // The unstable part cannot be reduced below its order.
     let (code, _, stderr) = run(&["reduce", &u, "--order", "0"]);
     assert_eq!(code, 2);
