@@ -1321,6 +1321,58 @@ mod tests {
         }
     }
 
+    #[test]
+    fn antistable_part_is_kept_and_does_not_change_the_error() {
+        // G = G_s + G_u: reducing G to r keeps G_u, so ‖G − G_r‖∞ equals the error of
+        // reducing G_s alone to r − 1, and the Hankel singular values are those of G_s.
+        let mut r = SplitMix64::new(17);
+        let n = 8;
+        let mut a = DMatrix::from_fn(n, n, |_, _| r.normal());
+        let shift = a
+            .complex_eigenvalues()
+            .iter()
+            .map(|l| l.re)
+            .fold(f64::MIN, f64::max);
+        for i in 0..n {
+            a[(i, i)] -= shift + 0.5;
+        }
+        let gs = StateSpace::new(
+            a,
+            DMatrix::from_fn(n, 2, |_, _| r.normal()),
+            DMatrix::from_fn(2, n, |_, _| r.normal()),
+            DMatrix::from_fn(2, 2, |_, _| r.normal()),
+        )
+        .unwrap();
+        let gu = StateSpace::new(
+            DMatrix::from_element(1, 1, 0.7),
+            DMatrix::from_row_slice(1, 2, &[1.0, -0.5]),
+            DMatrix::from_row_slice(2, 1, &[0.3, 2.0]),
+            DMatrix::zeros(2, 2),
+        )
+        .unwrap();
+        let g = gs.parallel(&gu).unwrap();
+        for method in [Method::Balanced, Method::Hankel] {
+            let whole = reduce_report(&g, 4, method).unwrap();
+            let part = reduce_report(&gs, 3, method).unwrap();
+            assert_eq!((whole.n_unstable, whole.order), (1, 4));
+            for (x, y) in whole
+                .hankel_singular_values
+                .iter()
+                .zip(&part.hankel_singular_values)
+            {
+                assert!((x - y).abs() <= 1e-10 * part.hankel_singular_values[0]);
+            }
+            let rel = (whole.hinf_error - part.hinf_error).abs() / part.hinf_error;
+            assert!(
+                rel <= 1e-6,
+                "{method:?}: {} vs {}",
+                whole.hinf_error,
+                part.hinf_error
+            );
+            assert!(whole.bound_holds && part.bound_holds);
+        }
+    }
+
     /// A random entry: mostly normal, sometimes exactly zero or widely scaled.
     fn entry(r: &mut SplitMix64) -> f64 {
         let u = r.uniform();
