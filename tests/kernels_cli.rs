@@ -625,3 +625,47 @@ fn has_null(v: &Value) -> bool {
         _ => false,
     }
 }
+
+#[test]
+fn paper_plant_workflow_hinfsyn_then_mu_sweep_of_the_closed_loop() {
+    // The check users run on exported files: plant_<design>.json (with its blocks) and a
+    // controller, here the H∞ controller of the complex-design plant of the default config.
+    let (_raw, spec) = suspmu::config::load(None, &[]).unwrap();
+    let models = suspmu::design::build_models(&spec).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let plant_path = dir.path().join("plant_complex.json");
+    let text = serde_json::to_string(&suspmu::design::plant_json(&models.plant_complex)).unwrap();
+    std::fs::write(&plant_path, text).unwrap();
+    let k_path = dir.path().join("controller.json");
+    let r = ok_json(&[
+        "hinfsyn",
+        plant_path.to_str().unwrap(),
+        "--out",
+        k_path.to_str().unwrap(),
+        "--quiet",
+    ]);
+    let norm = f(&r["closed_loop_hinf_norm"]);
+    let (code, stdout, stderr) = run(&[
+        "mu",
+        "--system",
+        plant_path.to_str().unwrap(),
+        "--controller",
+        k_path.to_str().unwrap(),
+        "--points",
+        "80",
+        "--quiet",
+    ]);
+    assert_eq!(code, 0, "{stderr}");
+    let mut peak = 0.0f64;
+    for line in stdout.lines().skip(1) {
+        let v: Vec<f64> = line.split(',').map(|x| x.parse().unwrap()).collect();
+        // Full blocks only: lower ≤ μ ≤ upper ≤ σ̄ ≤ ‖F_l(P, K)‖∞.
+        assert!(
+            v[2] <= v[1] * (1.0 + 1e-9) && v[1] <= norm * (1.0 + 1e-6),
+            "{line}"
+        );
+        peak = peak.max(v[1]);
+    }
+    // DESIGN.md §3: no controller gets robust performance below the floor ≈ 0.711.
+    assert!(peak >= 0.70, "peak {peak}");
+}
