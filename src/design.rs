@@ -698,7 +698,12 @@ pub fn run_design(
     let mut designs = Vec::new();
     for &method in &spec.synthesis.designs {
         match run_mu_design(spec, &models, method, opts, console, &mut timings) {
-            Ok(d) => designs.push(d),
+            Ok(d) => {
+                if d.dk.status == DkStatus::Failed {
+                    failures.push(format!("{}: {}", method.name(), d.dk.reason));
+                }
+                designs.push(d);
+            }
             Err(e) => {
                 console.line(&format!("error: {e}"));
                 failures.push(e.to_string());

@@ -52,7 +52,7 @@ pub fn eigenvalues(m: &DMatrix<f64>) -> Result<Vec<Complex64>, LinalgError> {
         return Ok(Vec::new());
     }
     let mut b = m.clone();
-    nalgebra::linalg::balancing::balance_parlett_reinsch(&mut b);
+    crate::linalg::balance(&mut b);
     let mut h = if n > 2 {
         nalgebra::linalg::Hessenberg::new(b).unpack_h()
     } else {

@@ -124,3 +124,86 @@ pub(crate) fn inverse_with_rcond(
 pub(crate) fn symmetrize(m: &nalgebra::DMatrix<f64>) -> nalgebra::DMatrix<f64> {
     (m + m.transpose()) * 0.5
 }
+
+/// Sweeps of [`balance`] at most (each sweep is `O(n²)`).
+const BALANCE_MAX_SWEEPS: usize = 64;
+
+/// Diagonal similarity balancing `D⁻¹ M D` by powers of 2 (Parlett & Reinsch 1969, as in
+/// LAPACK's `gebal` without permutations): row and column off-diagonal 1-norms of each
+/// index are brought within a factor 2 of each other. The eigenvalues are unchanged and
+/// computed more accurately. Unlike `nalgebra::linalg::balancing::balance_parlett_reinsch`
+/// the iteration is bounded (that one can loop forever on matrices with entries near the
+/// over- and underflow limits), and scaling factors are confined to `2^±512`.
+pub fn balance(m: &mut nalgebra::DMatrix<f64>) {
+    let n = m.nrows();
+    if n != m.ncols() || n < 2 || !m.iter().all(|x| x.is_finite()) {
+        return;
+    }
+    let mut total = vec![0i32; n];
+    for _ in 0..BALANCE_MAX_SWEEPS {
+        let mut changed = false;
+        for i in 0..n {
+            let c: f64 = (0..n).filter(|&k| k != i).map(|k| m[(k, i)].abs()).sum();
+            let r: f64 = (0..n).filter(|&k| k != i).map(|k| m[(i, k)].abs()).sum();
+            if c == 0.0 || r == 0.0 || !(c.is_finite() && r.is_finite()) {
+                continue;
+            }
+            let mut e = 0i32;
+            let (mut cc, mut rr) = (c, r);
+            while cc < rr / 2.0 && total[i] + e < 512 {
+                cc *= 2.0;
+                rr /= 2.0;
+                e += 1;
+            }
+            while cc >= rr * 2.0 && total[i] + e > -512 {
+                cc /= 2.0;
+                rr *= 2.0;
+                e -= 1;
+            }
+            if e != 0 && cc + rr < 0.95 * (c + r) {
+                changed = true;
+                total[i] += e;
+                let f = 2f64.powi(e);
+                for k in 0..n {
+                    m[(k, i)] *= f;
+                }
+                for k in 0..n {
+                    m[(i, k)] /= f;
+                }
+            }
+        }
+        if !changed {
+            break;
+        }
+    }
+}
+
+#[cfg(test)]
+mod balance_tests {
+    use super::*;
+    use nalgebra::DMatrix;
+
+    #[test]
+    fn balance_keeps_the_spectrum_and_terminates_on_extreme_entries() {
+        let m = DMatrix::from_row_slice(3, 3, &[1.0, 1e6, 0.0, 1e-6, 2.0, 1e4, 0.0, 1e-4, 3.0]);
+        let mut b = m.clone();
+        balance(&mut b);
+        assert!(b.norm() < 1e-2 * m.norm());
+        // Diagonal entries (a similarity by a diagonal matrix keeps them) and the trace.
+        for i in 0..3 {
+            assert_eq!(b[(i, i)], m[(i, i)]);
+        }
+        let ev = |x: &DMatrix<f64>| {
+            let mut v: Vec<f64> = eigenvalues(x).unwrap().iter().map(|z| z.re).collect();
+            v.sort_by(f64::total_cmp);
+            v
+        };
+        for (a, c) in ev(&m).iter().zip(ev(&b)) {
+            assert!((a - c).abs() <= 1e-9 * (1.0 + a.abs()));
+        }
+        let mut extreme =
+            DMatrix::from_row_slice(2, 2, &[1e-300, 1e300, 1e-300, f64::MIN_POSITIVE]);
+        balance(&mut extreme);
+        assert!(extreme.iter().all(|x| x.is_finite()));
+    }
+}

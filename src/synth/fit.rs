@@ -360,7 +360,7 @@ pub fn poly_roots(p: &[f64]) -> Result<Vec<Complex64>, FitError> {
     if !comp.iter().all(|v| v.is_finite()) {
         return Err(FitError::RootsNotConverged { degree: n });
     }
-    nalgebra::linalg::balancing::balance_parlett_reinsch(&mut comp);
+    crate::linalg::balance(&mut comp);
     let schur = nalgebra::linalg::Schur::try_new(comp, f64::EPSILON, 1000 * n)
         .ok_or(FitError::RootsNotConverged { degree: n })?;
     let eig = schur.complex_eigenvalues();
