@@ -152,6 +152,10 @@ pub struct DesignArgs {
     /// Exit with code 3 when a design misses its μ target.
     #[arg(long)]
     pub strict: bool,
+    /// Wall-time budget in seconds: no D–K iteration starts after it; the best result so
+    /// far is written with status `time_limit`.
+    #[arg(long, value_name = "SECONDS")]
+    pub time_limit: Option<f64>,
 }
 
 /// Arguments of `simulate`.
@@ -354,10 +358,20 @@ pub fn run(cli: Cli) -> Result<(), AppError> {
                 .out
                 .clone()
                 .unwrap_or_else(|| default_out_dir(args.config.as_deref()));
+            if let Some(t) = args.time_limit {
+                if !(t.is_finite() && t > 0.0) {
+                    return Err(AppError::BadInput(format!(
+                        "--time-limit: expected a positive number of seconds, found {t}"
+                    )));
+                }
+            }
             let opts = crate::design::DesignOptions {
                 out_dir: out,
                 strict: args.strict,
                 progress: !cli.no_progress && !cli.quiet,
+                deadline: args
+                    .time_limit
+                    .map(|t| std::time::Instant::now() + std::time::Duration::from_secs_f64(t)),
             };
             crate::design::run_design(&raw, &spec, &opts, &console)
         }
@@ -382,6 +396,7 @@ pub fn run(cli: Cli) -> Result<(), AppError> {
                     out_dir: from.clone(),
                     strict: false,
                     progress: !cli.no_progress && !cli.quiet,
+                    deadline: None,
                 };
                 crate::design::run_design(&raw, &spec, &opts, &console)?;
             } else if !has_design {

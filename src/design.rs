@@ -27,6 +27,8 @@ pub struct DesignOptions {
     pub strict: bool,
     /// Show progress bars on a terminal.
     pub progress: bool,
+    /// No D–K iteration starts after this instant (`--time-limit`).
+    pub deadline: Option<Instant>,
 }
 
 /// The vehicle of a validated spec.
@@ -585,6 +587,7 @@ fn run_mu_design(
     settings.stall_tolerance = spec.synthesis.stall_tolerance;
     settings.max_fit_order = spec.synthesis.max_fit_order;
     settings.gamma_tolerance = spec.synthesis.gamma_tolerance;
+    settings.deadline = opts.deadline;
     console.line(&format!(
         "{} iteration ({name}):\n  iteration controller order D-scale order G-scale order gamma achieved  peak mu value",
         if p.blocks.has_real() { "D,G-K" } else { "D-K" }
