@@ -77,6 +77,54 @@ fn rotate(t: &mut DMatrix<f64>, q: &mut DMatrix<f64>, i: usize, c: f64, s: f64) 
     }
 }
 
+/// Random orthogonal similarities tried when the Francis iteration stalls.
+const SCHUR_RESTARTS: usize = 4;
+
+/// `M = Q T Qᵀ` by nalgebra's Francis double-shift QR, with a bounded number of sweeps.
+///
+/// nalgebra's iteration has no exceptional shifts, so it can cycle on some matrices
+/// (e.g. with a near-symmetric block structure of Hamiltonians). When it does, the
+/// decomposition is retried on similarities `M' = Wᵀ M W` with
+/// `W = H₁ H₂` a product of two Householder reflections from random vectors (fixed seeds,
+/// [`crate::rng::SplitMix64`]): `M' = Q' T Q'ᵀ` gives `M = (W Q') T (W Q')ᵀ`. This plays
+/// the role of LAPACK's exceptional shifts (Golub & Van Loan §7.5.7).
+///
+/// # Errors
+/// [`LinalgError::SchurNoConvergence`] after [`SCHUR_RESTARTS`] failed restarts.
+fn francis_with_restarts(m: &DMatrix<f64>) -> Result<(DMatrix<f64>, DMatrix<f64>), LinalgError> {
+    let n = m.nrows();
+    let max_iter = SCHUR_MAX_ITER_PER_DIM * n.max(10);
+    if let Some(s) = nalgebra::linalg::Schur::try_new(m.clone(), 4.0 * f64::EPSILON, max_iter) {
+        return Ok(s.unpack());
+    }
+    let mut rng = crate::rng::SplitMix64::new(0x5c4u64);
+    for _ in 0..SCHUR_RESTARTS {
+        let mut w = DMatrix::<f64>::identity(n, n);
+        for _ in 0..2 {
+            let v = nalgebra::DVector::<f64>::from_fn(n, |_, _| rng.normal());
+            let vv = v.norm_squared();
+            if vv > 0.0 {
+                let wv = &w * &v;
+                w -= (2.0 / vv) * wv * v.transpose();
+            }
+        }
+        let mp = w.transpose() * m * &w;
+        if let Some(s) = nalgebra::linalg::Schur::try_new(mp, 4.0 * f64::EPSILON, max_iter) {
+            let (q, t) = s.unpack();
+            return Ok((w * q, t));
+        }
+    }
+    Err(LinalgError::SchurNoConvergence { n })
+}
+
+/// Eigenvalues of a real square matrix from its real Schur form ([`RealSchur::new`]).
+///
+/// # Errors
+/// Those of [`RealSchur::new`].
+pub fn eigenvalues(m: &DMatrix<f64>) -> Result<Vec<Complex64>, LinalgError> {
+    Ok(RealSchur::new(m)?.eigenvalues())
+}
+
 impl RealSchur {
     /// Real Schur decomposition of `m`.
     ///
@@ -101,13 +149,7 @@ impl RealSchur {
                 blocks: Vec::new(),
             });
         }
-        let schur = nalgebra::linalg::Schur::try_new(
-            m.clone(),
-            4.0 * f64::EPSILON,
-            SCHUR_MAX_ITER_PER_DIM * n.max(10),
-        )
-        .ok_or(LinalgError::SchurNoConvergence { n })?;
-        let (mut q, mut t) = schur.unpack();
+        let (mut q, mut t) = francis_with_restarts(m)?;
         let scale = t.norm().max(f64::MIN_POSITIVE);
         let mut blocks = Vec::with_capacity(n);
         let mut k = 0;

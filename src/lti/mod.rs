@@ -551,21 +551,30 @@ impl StateSpace {
         }
     }
 
-    /// Eigenvalues of `A` (the poles of the realization), from the real Schur form.
+    /// Eigenvalues of `A` (the poles of the realization), from the real Schur form
+    /// ([`crate::linalg::schur::eigenvalues`], a bounded Francis iteration). If that does
+    /// not converge every pole is returned as NaN, so that [`Self::is_stable`] is false.
     pub fn poles(&self) -> Vec<Complex64> {
         if self.nstates() == 0 {
             return Vec::new();
         }
-        let schur = nalgebra::linalg::Schur::new(self.a.clone());
-        schur.complex_eigenvalues().iter().copied().collect()
+        crate::linalg::schur::eigenvalues(&self.a)
+            .unwrap_or_else(|_| vec![Complex64::new(f64::NAN, f64::NAN); self.nstates()])
     }
 
-    /// Largest real part of the poles (−∞ for a static gain).
+    /// Largest real part of the poles (−∞ for a static gain, NaN if the poles could not
+    /// be computed).
     pub fn spectral_abscissa(&self) -> f64 {
         self.poles()
             .iter()
             .map(|p| p.re)
-            .fold(f64::NEG_INFINITY, f64::max)
+            .fold(f64::NEG_INFINITY, |acc, r| {
+                if r.is_nan() || acc.is_nan() {
+                    f64::NAN
+                } else {
+                    acc.max(r)
+                }
+            })
     }
 
     /// True if every pole has a real part below `-tol`.

@@ -194,10 +194,9 @@ pub fn hinf_norm_tol(sys: &StateSpace, tol: f64) -> Result<HinfNorm, NormError> 
         h.view_mut((n, 0), (n, n)).copy_from(&h21);
         h.view_mut((n, n), (n, n)).copy_from(&(-a11.transpose()));
         let hn = h.norm();
-        let schur = nalgebra::linalg::Schur::try_new(h, f64::EPSILON, 60 * 2 * n.max(10))
-            .ok_or(NormError::EigenNoConvergence { n: 2 * n })?;
-        let mut omegas: Vec<f64> = schur
-            .complex_eigenvalues()
+        let eigs = crate::linalg::schur::eigenvalues(&h)
+            .map_err(|_| NormError::EigenNoConvergence { n: 2 * n })?;
+        let mut omegas: Vec<f64> = eigs
             .iter()
             .filter(|l| l.im >= 0.0 && l.re.abs() <= AXIS_TOL * (hn + l.norm()))
             .map(|l| l.im)
