@@ -24,11 +24,13 @@
 //! Control 65(3), 1996; Gáspár, Szászi & Bokor §3.
 
 use super::fit::{fit_g, fit_magnitude, FitOptions, GFitOptions};
-use super::hinf::{hinfsyn, HinfOptions};
+use super::hinf::{hinfsyn, HinfOptions, HinfSolution};
 use super::scale::scaled_plant;
 use crate::analysis::mu::{mu_sweep, MuSweep, SweepOptions};
 use crate::analysis::{BlockKind, BlockStructure};
-use crate::lti::{StateSpace, TransferFunction};
+use crate::lti::{CMatrix, FrequencyEvaluator, StateSpace, TransferFunction};
+use num_complex::Complex64;
+use rayon::prelude::*;
 use std::time::Instant;
 
 /// Settings of a D–K / D,G–K run. Defaults are the named constants below.
@@ -52,6 +54,14 @@ pub struct DkSettings {
     pub sweep: SweepOptions,
     /// Stop (status `TimeLimit`) when an iteration would start after this instant.
     pub deadline: Option<Instant>,
+    /// The G-scales are fitted at `β = (1 + beta_margin)·μ̄_peak`
+    /// ([`DEFAULT_BETA_MARGIN`]).
+    pub beta_margin: f64,
+    /// Most fit rounds per iteration ([`DEFAULT_REFIT_ROUNDS`]).
+    pub refit_rounds: usize,
+    /// Stop refitting when the fitted scalings' bound on the current closed loop is within
+    /// this relative margin of the data's ([`DEFAULT_REFIT_TOLERANCE`]).
+    pub refit_tolerance: f64,
 }
 
 /// Default μ target.
@@ -64,10 +74,22 @@ pub const DEFAULT_STALL_TOLERANCE: f64 = 0.005;
 pub const DEFAULT_MAX_FIT_ORDER: usize = 4;
 /// Default γ tolerance of the K-steps.
 pub const DEFAULT_GAMMA_TOLERANCE: f64 = 1e-4;
-/// Exponent of the fit weights `(μ(ω)/μ_peak)^p`: the fit matters most near the peak.
-pub const FIT_WEIGHT_EXPONENT: f64 = 1.0;
-/// Smallest fit weight: every frequency keeps some say in the fit.
-pub const FIT_WEIGHT_FLOOR: f64 = 0.05;
+/// Bisection steps of the sensitivity of `Γ` to one datum.
+pub const SENSITIVITY_BISECTIONS: usize = 12;
+/// Largest step (natural-log units for `d`, relative for `g`) the sensitivity looks at.
+pub const SENSITIVITY_MAX_LOG_STEP: f64 = 4.0;
+/// Smallest allowed step: bounds the fit weights.
+pub const SENSITIVITY_MIN_STEP: f64 = 1e-3;
+/// Default relative margin of `β` over the current peak for the G-scales.
+pub const DEFAULT_BETA_MARGIN: f64 = 0.0;
+/// Default number of fit rounds per iteration.
+pub const DEFAULT_REFIT_ROUNDS: usize = 4;
+/// Default relative tolerance of the fitted scalings' bound.
+pub const DEFAULT_REFIT_TOLERANCE: f64 = 0.02;
+/// Exponent of the Lawson-style weight update of the refits.
+pub const REFIT_WEIGHT_EXPONENT: f64 = 2.0;
+/// Largest ratio `Γ_fit/τ` counted by one weight update.
+pub const REFIT_WEIGHT_STEP: f64 = 4.0;
 
 impl DkSettings {
     /// Default settings on a frequency grid.
@@ -86,6 +108,9 @@ impl DkSettings {
             use_g: true,
             sweep,
             deadline: None,
+            beta_margin: DEFAULT_BETA_MARGIN,
+            refit_rounds: DEFAULT_REFIT_ROUNDS,
+            refit_tolerance: DEFAULT_REFIT_TOLERANCE,
         }
     }
 }
@@ -182,79 +207,380 @@ struct Scalings {
     d: Vec<TransferFunction>,
     g: Option<Vec<Option<(TransferFunction, TransferFunction)>>>,
     beta: f64,
+    /// `max_ω Γ_fit(ω)` of the chosen fits on the current closed loop (see
+    /// [`scaled_objective`]): the `γ` the current controller already achieves on the
+    /// next scaled plant.
+    bound: f64,
     note: String,
 }
 
-fn fit_weights(sweep: &MuSweep) -> Vec<f64> {
-    let (_, peak) = sweep.peak_upper();
-    sweep
-        .upper
-        .iter()
-        .map(|u| (u / peak).powf(FIT_WEIGHT_EXPONENT).max(FIT_WEIGHT_FLOOR))
+/// Largest singular value of a complex matrix (`NaN` if the SVD fails).
+fn sigma_max(m: &CMatrix) -> f64 {
+    m.clone()
+        .try_svd(
+            false,
+            false,
+            f64::EPSILON,
+            1000 * m.nrows().max(m.ncols()).max(1),
+        )
+        .map_or(f64::NAN, |s| s.singular_values.max())
+}
+
+/// The scaled closed loop at every grid frequency, for given rational scalings:
+///
+/// ```text
+///   Γ_fit(ω) = σ̄( (D_r(jω) M(jω) D_c(jω)⁻¹ / β − Ĝ_h(jω)) Ĝ_s(jω) ),
+/// ```
+///
+/// with `D_r`, `D_c`, `Ĝ_h`, `Ĝ_s` placed as in [`super::scale`] (`Ĝ_h = 0`, `Ĝ_s = I`
+/// without G-scales). This is `|F_l(P_DG, K)(jω)|` for the current controller `K`
+/// (the all-pass factor `Û` of the para-skew form does not change `σ̄`), so
+/// `max_ω Γ_fit(ω)` bounds the `γ` of the next K-step from above on the grid.
+fn scaled_objective(
+    ms: &[CMatrix],
+    omega: &[f64],
+    blocks: &BlockStructure,
+    d: &[TransferFunction],
+    g: Option<&[Option<(TransferFunction, TransferFunction)>]>,
+    beta: f64,
+) -> Vec<f64> {
+    let (ro, co) = (blocks.row_offsets(), blocks.col_offsets());
+    ms.par_iter()
+        .zip(omega.par_iter())
+        .map(|(m, &w)| {
+            let s = Complex64::new(0.0, w);
+            let mut k = m / Complex64::new(beta, 0.0);
+            for (i, b) in blocks.blocks.iter().enumerate() {
+                let di = d[i].eval(s);
+                for a in 0..b.outputs {
+                    k.row_mut(ro[i] + a).iter_mut().for_each(|x| *x *= di);
+                }
+                let dinv = Complex64::new(1.0, 0.0) / di;
+                for a in 0..b.inputs {
+                    k.column_mut(co[i] + a).iter_mut().for_each(|x| *x *= dinv);
+                }
+            }
+            if let Some(g) = g {
+                for (i, b) in blocks.blocks.iter().enumerate() {
+                    if let Some((gh, gs)) = &g[i] {
+                        let (h, f) = (gh.eval(s), gs.eval(s));
+                        for a in 0..b.inputs.min(b.outputs) {
+                            k[(ro[i] + a, co[i] + a)] -= h;
+                        }
+                        for a in 0..b.inputs {
+                            k.column_mut(co[i] + a).iter_mut().for_each(|x| *x *= f);
+                        }
+                    }
+                }
+            }
+            sigma_max(&k)
+        })
         .collect()
 }
 
-fn fit_scalings(sweep: &MuSweep, blocks: &BlockStructure, settings: &DkSettings) -> Scalings {
-    let weights = fit_weights(sweep);
-    let nb = blocks.blocks.len();
-    let opts = FitOptions {
-        max_order: settings.max_fit_order,
-        ..FitOptions::default()
-    };
-    let mut notes = Vec::new();
-    let mut d = Vec::with_capacity(nb);
-    for b in 0..nb {
-        if b + 1 == nb {
-            d.push(TransferFunction::constant(1.0));
-            continue;
+/// Maximum of a series, `NaN` (and so never chosen) if any entry is `NaN`.
+fn max_of(v: &[f64]) -> f64 {
+    v.iter().fold(f64::NEG_INFINITY, |a, &x| {
+        if x.is_nan() || a.is_nan() {
+            f64::NAN
+        } else {
+            a.max(x)
         }
-        let mag: Vec<f64> = sweep.block_d.iter().map(|v| v[b]).collect();
-        match fit_magnitude(&sweep.omega, &mag, Some(&weights), &opts) {
-            Ok(f) => d.push(f.tf),
-            Err(e) => {
-                notes.push(format!("D fit of block {} failed ({e}); D = 1 used", b + 1));
-                d.push(TransferFunction::constant(1.0));
+    })
+}
+
+/// `Γ(ω)` of one frequency for constant scalings: `d[i] > 0` per block and `g[i]` (the
+/// value of `G_h(jω)/j`, `0` where none) per block.
+fn gamma_point(m: &CMatrix, blocks: &BlockStructure, beta: f64, d: &[f64], g: &[f64]) -> f64 {
+    let (ro, co) = (blocks.row_offsets(), blocks.col_offsets());
+    let mut k = m / Complex64::new(beta, 0.0);
+    for (i, b) in blocks.blocks.iter().enumerate() {
+        for a in 0..b.outputs {
+            k.row_mut(ro[i] + a).iter_mut().for_each(|x| *x *= d[i]);
+        }
+        for a in 0..b.inputs {
+            k.column_mut(co[i] + a).iter_mut().for_each(|x| *x /= d[i]);
+        }
+    }
+    for (i, b) in blocks.blocks.iter().enumerate() {
+        if g[i] != 0.0 {
+            let f = 1.0 / (1.0 + g[i] * g[i]).sqrt();
+            for a in 0..b.inputs.min(b.outputs) {
+                k[(ro[i] + a, co[i] + a)] -= Complex64::new(0.0, g[i]);
+            }
+            for a in 0..b.inputs {
+                k.column_mut(co[i] + a).iter_mut().for_each(|x| *x *= f);
             }
         }
     }
-    let (_, beta) = sweep.peak_upper();
-    let g = if settings.use_g && blocks.has_real() {
-        let gopts = GFitOptions {
-            max_order: settings.max_fit_order,
-            ..GFitOptions::default()
-        };
-        let mut list = Vec::with_capacity(nb);
-        let mut failed = false;
-        for (b, block) in blocks.blocks.iter().enumerate() {
-            if block.kind != BlockKind::Real {
-                list.push(None);
-                continue;
+    sigma_max(&k)
+}
+
+/// Largest `e ∈ [0, e_max]` with `f(±e) ≤ level` for both signs (bisection, `f(0)` is
+/// assumed to be within the level).
+fn allowed_step(f: impl Fn(f64) -> f64, level: f64, e_max: f64) -> f64 {
+    let ok = |e: f64| f(e) <= level && f(-e) <= level;
+    if ok(e_max) {
+        return e_max;
+    }
+    let (mut lo, mut hi) = (0.0, e_max);
+    for _ in 0..SENSITIVITY_BISECTIONS {
+        let mid = 0.5 * (lo + hi);
+        if ok(mid) {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    lo
+}
+
+/// Fits the scalings for the next K-step *to the objective*, not only to the data.
+///
+/// The frequency-wise data of the μ upper bound (`d_i(ω)`, `g_i(ω)` in the Γ form at
+/// `β_ω = μ̄(ω)`) are converted to the common level `β = (1 + beta_margin)·μ̄_peak`
+/// (`d` unchanged, `g ← g β_ω/β`, which keeps the LMI of the bound feasible, so the data
+/// satisfy `Γ(ω) ≤ 1`). The weights come from the sensitivity of `Γ` to each datum:
+/// at every frequency and for every block, the largest relative change `e` of `d_i`
+/// (and absolute change of `g_i`, relative to `√(1 + g_i²)`) that keeps `Γ ≤ L = 1 +
+/// refit_tolerance` is found by bisection, and the block's fit gets weight `1/e` there
+/// with tolerance `1/max w` (so every point is allowed its own error; a real block whose
+/// `g` is large is insensitive to its `d`, and μ far below the peak leaves a wide
+/// margin). Each round fits every block in parallel ([`fit_magnitude`], [`fit_g`]), then
+/// evaluates `Γ_fit(ω)` on the current closed loop ([`scaled_objective`]); where it
+/// exceeds `L` all weights at that frequency grow by `(Γ_fit/L)²` (capped,
+/// Lawson-style), which also raises the order the fits need. Rounds stop when
+/// `max_ω Γ_fit ≤ L` or after `refit_rounds`. Every round's fits are candidates with
+/// and without their G-scales; the smallest `max_ω Γ_fit` wins: the current controller
+/// achieves that `γ` on the next scaled plant.
+fn fit_scalings(
+    sweep: &MuSweep,
+    ms: &[CMatrix],
+    blocks: &BlockStructure,
+    settings: &DkSettings,
+) -> Scalings {
+    let nb = blocks.blocks.len();
+    let nw = sweep.omega.len();
+    let (_, peak) = sweep.peak_upper();
+    let beta = peak * (1.0 + settings.beta_margin);
+    let level = 1.0 + settings.refit_tolerance;
+    let use_g = settings.use_g && blocks.has_real();
+    let is_real: Vec<bool> = blocks
+        .blocks
+        .iter()
+        .map(|b| b.kind == BlockKind::Real)
+        .collect();
+    // Data at level β, normalised by the last block.
+    let d_data: Vec<Vec<f64>> = (0..nb)
+        .map(|b| {
+            (0..nw)
+                .map(|k| sweep.block_d[k][b] / sweep.block_d[k][nb - 1])
+                .collect()
+        })
+        .collect();
+    let g_data: Vec<Vec<f64>> = (0..nb)
+        .map(|b| {
+            (0..nw)
+                .map(|k| {
+                    if use_g && is_real[b] {
+                        sweep.block_g[k][b] * sweep.upper[k] / beta
+                    } else {
+                        0.0
+                    }
+                })
+                .collect()
+        })
+        .collect();
+    // Sensitivity weights per block and frequency.
+    let sens: Vec<(Vec<f64>, Vec<f64>)> = (0..nw)
+        .into_par_iter()
+        .map(|k| {
+            let d: Vec<f64> = (0..nb).map(|b| d_data[b][k]).collect();
+            let g: Vec<f64> = (0..nb).map(|b| g_data[b][k]).collect();
+            let lev = level.max(gamma_point(&ms[k], blocks, beta, &d, &g) * level);
+            let mut wd = vec![0.0; nb];
+            let mut wg = vec![0.0; nb];
+            for b in 0..nb.saturating_sub(1) {
+                let e = allowed_step(
+                    |e| {
+                        let mut dd = d.clone();
+                        dd[b] *= e.exp();
+                        gamma_point(&ms[k], blocks, beta, &dd, &g)
+                    },
+                    lev,
+                    SENSITIVITY_MAX_LOG_STEP,
+                );
+                wd[b] = 1.0 / e.max(SENSITIVITY_MIN_STEP);
+                if use_g && is_real[b] {
+                    let scale = (1.0 + g[b] * g[b]).sqrt();
+                    let e = allowed_step(
+                        |e| {
+                            let mut gg = g.clone();
+                            gg[b] += e * scale;
+                            gamma_point(&ms[k], blocks, beta, &d, &gg)
+                        },
+                        lev,
+                        SENSITIVITY_MAX_LOG_STEP,
+                    );
+                    wg[b] = 1.0 / e.max(SENSITIVITY_MIN_STEP);
+                }
             }
-            let g: Vec<f64> = sweep.block_g.iter().map(|v| v[b]).collect();
-            match fit_g(&sweep.omega, &g, Some(&weights), &gopts) {
-                Ok(f) if f.order == 0 => list.push(None),
-                Ok(f) => list.push(Some((f.gh, f.gs))),
-                Err(e) => {
-                    notes.push(format!("G fit of block {} failed ({e})", b + 1));
-                    failed = true;
-                    list.push(None);
+            (wd, wg)
+        })
+        .collect();
+    let mut wd: Vec<Vec<f64>> = (0..nb)
+        .map(|b| (0..nw).map(|k| sens[k].0[b]).collect())
+        .collect();
+    let mut wg: Vec<Vec<f64>> = (0..nb)
+        .map(|b| (0..nw).map(|k| sens[k].1[b]).collect())
+        .collect();
+    let mut best: Option<Scalings> = None;
+    let mut notes = Vec::new();
+    for round in 0..settings.refit_rounds.max(1) {
+        let fitted: Vec<(
+            TransferFunction,
+            Option<(TransferFunction, TransferFunction)>,
+            Option<String>,
+        )> = (0..nb)
+            .into_par_iter()
+            .map(|b| {
+                if b + 1 == nb {
+                    return (TransferFunction::constant(1.0), None, None);
+                }
+                let wmax = wd[b].iter().copied().fold(0.0, f64::max);
+                let opts = FitOptions {
+                    max_order: settings.max_fit_order,
+                    tol: 1.0 / (wmax * std::f64::consts::LN_10),
+                    ..FitOptions::default()
+                };
+                let mut err = None;
+                let d = match fit_magnitude(&sweep.omega, &d_data[b], Some(&wd[b]), &opts) {
+                    Ok(f) => f.tf,
+                    Err(e) => {
+                        err = Some(format!("D fit of block {} failed ({e})", b + 1));
+                        TransferFunction::constant(1.0)
+                    }
+                };
+                let g = if use_g && is_real[b] {
+                    let wmax = wg[b].iter().copied().fold(0.0, f64::max);
+                    let gopts = GFitOptions {
+                        max_order: settings.max_fit_order,
+                        tol: 1.0 / wmax,
+                        ..GFitOptions::default()
+                    };
+                    match fit_g(&sweep.omega, &g_data[b], Some(&wg[b]), &gopts) {
+                        Ok(f) if f.order > 0 => Some((f.gh, f.gs)),
+                        Ok(_) => None,
+                        Err(e) => {
+                            err = Some(format!("G fit of block {} failed ({e})", b + 1));
+                            None
+                        }
+                    }
+                } else {
+                    None
+                };
+                (d, g, err)
+            })
+            .collect();
+        let d: Vec<TransferFunction> = fitted.iter().map(|f| f.0.clone()).collect();
+        let g: Vec<Option<(TransferFunction, TransferFunction)>> =
+            fitted.iter().map(|f| f.1.clone()).collect();
+        if round == 0 {
+            notes.extend(fitted.iter().filter_map(|f| f.2.clone()));
+        }
+        let obj_d = scaled_objective(ms, &sweep.omega, blocks, &d, None, beta);
+        let mut obj = obj_d.clone();
+        let mut chosen_g = None;
+        if g.iter().any(Option::is_some) {
+            let obj_g = scaled_objective(ms, &sweep.omega, blocks, &d, Some(&g), beta);
+            if max_of(&obj_g) <= max_of(&obj_d) || max_of(&obj_d).is_nan() {
+                obj = obj_g;
+                chosen_g = Some(g);
+            }
+        }
+        let bound = max_of(&obj);
+        if std::env::var("DKDEBUG").is_ok() {
+            eprintln!(
+                "DBG round {round} peak {peak:.4} bound {:.4} (D-only {:.4}) g={} dord={:?}",
+                bound * beta,
+                max_of(&obj_d) * beta,
+                chosen_g.is_some(),
+                d.iter().map(|d| d.order()).collect::<Vec<_>>()
+            );
+        }
+        if best
+            .as_ref()
+            .is_none_or(|b| bound < b.bound || b.bound.is_nan())
+        {
+            best = Some(Scalings {
+                d,
+                g: chosen_g,
+                beta,
+                bound,
+                note: String::new(),
+            });
+        }
+        if bound <= level || !bound.is_finite() {
+            break;
+        }
+        for (k, o) in obj.iter().enumerate() {
+            if *o > level {
+                let f = (o / level)
+                    .min(REFIT_WEIGHT_STEP)
+                    .powf(REFIT_WEIGHT_EXPONENT);
+                for b in 0..nb {
+                    wd[b][k] *= f;
+                    wg[b][k] *= f;
                 }
             }
         }
-        if failed {
-            notes.push("G = 0 used in this iteration (D only)".into());
-            None
-        } else {
-            Some(list)
-        }
-    } else {
-        None
-    };
-    Scalings {
-        d,
-        g,
+    }
+    let mut s = best.unwrap_or_else(|| Scalings {
+        d: vec![TransferFunction::constant(1.0); nb],
+        g: None,
         beta,
-        note: notes.join("; "),
+        bound: f64::NAN,
+        note: String::new(),
+    });
+    if use_g && s.g.is_none() {
+        notes.push("G = 0 used in this iteration (D only)".into());
+    }
+    notes.push(format!("fit bound {:.4}", s.bound * beta));
+    s.note = notes.join("; ");
+    s
+}
+
+/// The K-step on the plant scaled by `s`: H∞ synthesis on `P_DG` (or `P_D`), and, if
+/// that fails with G-scales, once more with the D-scales alone (the returned note says
+/// so). Returns the solution, the D and G orders and the row's note.
+fn scaled_k_step(
+    p: &StateSpace,
+    n_meas: usize,
+    n_ctrl: usize,
+    blocks: &BlockStructure,
+    s: &Scalings,
+    hopts: &HinfOptions,
+) -> Result<(HinfSolution, usize, usize, String), String> {
+    let attempt = |g: Option<&[Option<(TransferFunction, TransferFunction)>]>| {
+        let sp = scaled_plant(p, n_meas, n_ctrl, blocks, &s.d, g, s.beta)
+            .map_err(|e| format!("building the scaled plant failed: {e}"))?;
+        let sol = hinfsyn(&sp.sys.balance_states(), n_meas, n_ctrl, hopts)
+            .map_err(|e| format!("H-infinity synthesis failed: {e}"))?;
+        Ok::<_, String>((sol, sp.d_order, sp.g_order))
+    };
+    match s.g.as_deref() {
+        None => attempt(None).map(|(sol, d, g)| (sol, d, g, s.note.clone())),
+        Some(g) => match attempt(Some(g)) {
+            Ok((sol, d, go)) => Ok((sol, d, go, s.note.clone())),
+            Err(e) => attempt(None).map(|(sol, d, go)| {
+                (
+                    sol,
+                    d,
+                    go,
+                    format!("{}; with G-scales: {e}; G = 0 used (D only)", s.note),
+                )
+            }),
+        },
     }
 }
 
@@ -297,40 +623,29 @@ pub fn dk_iteration(
             }
         }
         observer.iteration_started(it);
-        let (plant_k, d_order, g_order, note) = match &scalings {
-            None => (p.clone(), 0, 0, String::new()),
-            Some(s) => {
-                match scaled_plant(p, n_meas, n_ctrl, blocks, &s.d, s.g.as_deref(), s.beta) {
-                    Ok(sp) => (
-                        sp.sys.balance_states(),
-                        sp.d_order,
-                        sp.g_order,
-                        s.note.clone(),
-                    ),
-                    Err(e) => {
-                        status = DkStatus::Failed;
-                        reason = format!("iteration {it}: building the scaled plant failed: {e}");
-                        break;
-                    }
+        let (sol, d_order, g_order, note) = match &scalings {
+            None => match hinfsyn(p, n_meas, n_ctrl, &hopts) {
+                Ok(sol) => (sol, 0, 0, String::new()),
+                Err(e) => return Err(DkError::FirstSynthesis(e.to_string())),
+            },
+            Some(s) => match scaled_k_step(p, n_meas, n_ctrl, blocks, s, &hopts) {
+                Ok(r) => r,
+                Err(e) => {
+                    status = DkStatus::Failed;
+                    reason = format!("iteration {it}: {e}");
+                    break;
                 }
-            }
-        };
-        let sol = match hinfsyn(&plant_k, n_meas, n_ctrl, &hopts) {
-            Ok(s) => s,
-            Err(e) if it == 1 => return Err(DkError::FirstSynthesis(e.to_string())),
-            Err(e) => {
-                status = DkStatus::Failed;
-                reason = format!("iteration {it}: H-infinity synthesis failed: {e}");
-                break;
-            }
+            },
         };
         let analysed = p
             .lft_lower(&sol.controller)
             .map_err(|e| e.to_string())
             .and_then(|cl| {
-                mu_sweep(&cl, blocks, &settings.omegas, &settings.sweep).map_err(|e| e.to_string())
+                mu_sweep(&cl, blocks, &settings.omegas, &settings.sweep)
+                    .map(|s| (cl, s))
+                    .map_err(|e| e.to_string())
             });
-        let sweep = match analysed {
+        let (cl, sweep) = match analysed {
             Ok(s) => s,
             Err(e) if it == 1 => return Err(DkError::FirstAnalysis(e)),
             Err(e) => {
@@ -379,7 +694,17 @@ pub fn dk_iteration(
         };
         let last = it == settings.max_iterations;
         if stop.is_none() && !last {
-            scalings = Some(fit_scalings(&sweep, blocks, settings));
+            match FrequencyEvaluator::new(&cl).eval_grid(&sweep.omega) {
+                Ok(ms) => scalings = Some(fit_scalings(&sweep, &ms, blocks, settings)),
+                Err(e) => {
+                    status = DkStatus::Failed;
+                    reason = format!("iteration {it}: closed-loop frequency response failed: {e}");
+                    if prev_best.is_none_or(|b| mu_peak < b) {
+                        best = Some((rows.len() - 1, sol.controller, sweep));
+                    }
+                    break;
+                }
+            }
         }
         if prev_best.is_none_or(|b| mu_peak < b) {
             best = Some((rows.len() - 1, sol.controller, sweep));

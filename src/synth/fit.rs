@@ -951,7 +951,13 @@ pub fn fit_magnitude(
                     .total_cmp(&(r[b] * data.w[b]).abs())
             })
             .expect("at least one point");
-        let mut starts = vec![continuation_start(prev, k, data.nu[worst], 0.02, log_span(&data.nu))];
+        let mut starts = vec![continuation_start(
+            prev,
+            k,
+            data.nu[worst],
+            0.02,
+            log_span(&data.nu),
+        )];
         if let Some(t) = sk_start(k, &data, &y) {
             starts.push(t);
         }
