@@ -1,6 +1,8 @@
 //! Runs D–K (complex) or D,G–K (mixed) on the paper's plants and prints the iteration
-//! table with elapsed times: `cargo run --release --example dk -- [complex|mixed] [nog]`
-//! (`nog`: D-scalings only on the mixed structure).
+//! table with elapsed times: `cargo run --release --example dk -- [complex|mixed] [nog] [order=N] [rounds=N]
+//! [margin=x]`
+//! (`nog`: D-scalings only on the mixed structure; `order`, `rounds`, `margin`: the
+//! fit order limit, refit rounds and β margin of [`DkSettings`]).
 use suspmu::synth::dk::{dk_iteration, DkObserver, DkRow, DkSettings};
 
 struct Print(std::time::Instant);
@@ -21,7 +23,19 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         &m.plant_complex
     };
     let mut s = DkSettings::new(spec.synthesis.grid.omegas());
-    s.use_g = std::env::args().nth(2).is_none();
+    let rest: Vec<String> = std::env::args().skip(2).collect();
+    s.use_g = !rest.iter().any(|a| a == "nog");
+    for a in &rest {
+        if let Some(v) = a.strip_prefix("order=") {
+            s.max_fit_order = v.parse()?;
+        }
+        if let Some(v) = a.strip_prefix("rounds=") {
+            s.refit_rounds = v.parse()?;
+        }
+        if let Some(v) = a.strip_prefix("margin=") {
+            s.beta_margin = v.parse()?;
+        }
+    }
     let t = std::time::Instant::now();
     let r = dk_iteration(&p.sys, p.n_meas, p.n_ctrl, &p.blocks, &s, &mut Print(t))?;
     println!(

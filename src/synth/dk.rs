@@ -81,9 +81,9 @@ pub const SENSITIVITY_MAX_LOG_STEP: f64 = 4.0;
 /// Smallest allowed step: bounds the fit weights.
 pub const SENSITIVITY_MIN_STEP: f64 = 1e-3;
 /// Default relative margin of `β` over the current peak for the G-scales.
-pub const DEFAULT_BETA_MARGIN: f64 = 0.0;
+pub const DEFAULT_BETA_MARGIN: f64 = 0.02;
 /// Default number of fit rounds per iteration.
-pub const DEFAULT_REFIT_ROUNDS: usize = 4;
+pub const DEFAULT_REFIT_ROUNDS: usize = 2;
 /// Default relative tolerance of the fitted scalings' bound.
 pub const DEFAULT_REFIT_TOLERANCE: f64 = 0.02;
 /// Exponent of the Lawson-style weight update of the refits.
@@ -499,15 +499,6 @@ fn fit_scalings(
             }
         }
         let bound = max_of(&obj);
-        if std::env::var("DKDEBUG").is_ok() {
-            eprintln!(
-                "DBG round {round} peak {peak:.4} bound {:.4} (D-only {:.4}) g={} dord={:?}",
-                bound * beta,
-                max_of(&obj_d) * beta,
-                chosen_g.is_some(),
-                d.iter().map(|d| d.order()).collect::<Vec<_>>()
-            );
-        }
         if best
             .as_ref()
             .is_none_or(|b| bound < b.bound || b.bound.is_nan())
