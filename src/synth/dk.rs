@@ -351,13 +351,15 @@ fn allowed_step(f: impl Fn(f64) -> f64, level: f64, e_max: f64) -> f64 {
 /// exceeds `L` all weights at that frequency grow by `(Γ_fit/L)²` (capped,
 /// Lawson-style), which also raises the order the fits need. Rounds stop when
 /// `max_ω Γ_fit ≤ L` or after `refit_rounds`. Every round's fits are candidates with
-/// and without their G-scales; the smallest `max_ω Γ_fit` wins: the current controller
-/// achieves that `γ` on the next scaled plant.
+/// and without their G-scales, and so are the previous iteration's scalings (`prev`,
+/// re-evaluated at the new `β`); the smallest `max_ω Γ_fit` wins: the current
+/// controller achieves that `γ` on the next scaled plant.
 fn fit_scalings(
     sweep: &MuSweep,
     ms: &[CMatrix],
     blocks: &BlockStructure,
     settings: &DkSettings,
+    prev: Option<&Scalings>,
 ) -> Scalings {
     let nb = blocks.blocks.len();
     let nw = sweep.omega.len();
@@ -526,6 +528,31 @@ fn fit_scalings(
             }
         }
     }
+    if let Some(p) = prev {
+        let bound = max_of(&scaled_objective(
+            ms,
+            &sweep.omega,
+            blocks,
+            &p.d,
+            p.g.as_deref(),
+            beta,
+        ));
+        if best
+            .as_ref()
+            .is_none_or(|b| bound < b.bound || b.bound.is_nan())
+        {
+            notes.push(
+                "previous iteration's scalings kept (smaller bound than the new fits)".into(),
+            );
+            best = Some(Scalings {
+                d: p.d.clone(),
+                g: p.g.clone(),
+                beta,
+                bound,
+                note: String::new(),
+            });
+        }
+    }
     let mut s = best.unwrap_or_else(|| Scalings {
         d: vec![TransferFunction::constant(1.0); nb],
         g: None,
@@ -686,7 +713,15 @@ pub fn dk_iteration(
         let last = it == settings.max_iterations;
         if stop.is_none() && !last {
             match FrequencyEvaluator::new(&cl).eval_grid(&sweep.omega) {
-                Ok(ms) => scalings = Some(fit_scalings(&sweep, &ms, blocks, settings)),
+                Ok(ms) => {
+                    scalings = Some(fit_scalings(
+                        &sweep,
+                        &ms,
+                        blocks,
+                        settings,
+                        scalings.as_ref(),
+                    ))
+                }
                 Err(e) => {
                     status = DkStatus::Failed;
                     reason = format!("iteration {it}: closed-loop frequency response failed: {e}");
