@@ -75,7 +75,9 @@ pub const DEFAULT_MAX_FIT_ORDER: usize = 4;
 /// Default γ tolerance of the K-steps.
 pub const DEFAULT_GAMMA_TOLERANCE: f64 = 1e-4;
 /// Bisection steps of the sensitivity of `Γ` to one datum.
-pub const SENSITIVITY_BISECTIONS: usize = 12;
+pub const SENSITIVITY_BISECTIONS: usize = 8;
+/// Rungs below `SENSITIVITY_MAX_LOG_STEP` of the sensitivity ladder (factors of 2).
+pub const SENSITIVITY_LADDER: usize = 10;
 /// Largest step (natural-log units for `d`, relative for `g`) the sensitivity looks at.
 pub const SENSITIVITY_MAX_LOG_STEP: f64 = 4.0;
 /// Smallest allowed step: bounds the fit weights.
@@ -202,6 +204,9 @@ pub trait DkObserver {
 pub struct Silent;
 impl DkObserver for Silent {}
 
+/// `(G_h, G_s)` of one block, if any.
+type GPair = Option<(TransferFunction, TransferFunction)>;
+
 /// Fitted scalings for the next K-step.
 struct Scalings {
     d: Vec<TransferFunction>,
@@ -211,6 +216,9 @@ struct Scalings {
     /// [`scaled_objective`]): the `γ` the current controller already achieves on the
     /// next scaled plant.
     bound: f64,
+    /// `true` if these are the previous iteration's scalings (no new fit was better); with
+    /// `g = None` the next K-step would then repeat the last one.
+    reused: bool,
     note: String,
 }
 
@@ -316,23 +324,30 @@ fn gamma_point(m: &CMatrix, blocks: &BlockStructure, beta: f64, d: &[f64], g: &[
     sigma_max(&k)
 }
 
-/// Largest `e ∈ [0, e_max]` with `f(±e) ≤ level` for both signs (bisection, `f(0)` is
-/// assumed to be within the level).
+/// Largest `e ∈ [0, e_max]` such that `f(±e') ≤ level` for every `e'` on the ladder
+/// `e_max 2^−j` (`j = SENSITIVITY_LADDER … 0`) up to `e`: the ladder is climbed from
+/// below (`f` need not be monotone: a step of `g` may cross zero), and the first failing
+/// rung is refined by bisection. `f(0)` is assumed to be within the level.
 fn allowed_step(f: impl Fn(f64) -> f64, level: f64, e_max: f64) -> f64 {
     let ok = |e: f64| f(e) <= level && f(-e) <= level;
-    if ok(e_max) {
-        return e_max;
-    }
-    let (mut lo, mut hi) = (0.0, e_max);
-    for _ in 0..SENSITIVITY_BISECTIONS {
-        let mid = 0.5 * (lo + hi);
-        if ok(mid) {
-            lo = mid;
-        } else {
-            hi = mid;
+    let mut lo = 0.0;
+    for j in (0..=SENSITIVITY_LADDER).rev() {
+        let e = e_max * 0.5f64.powi(j as i32);
+        if !ok(e) {
+            let mut hi = e;
+            for _ in 0..SENSITIVITY_BISECTIONS {
+                let mid = 0.5 * (lo + hi);
+                if ok(mid) {
+                    lo = mid;
+                } else {
+                    hi = mid;
+                }
+            }
+            return lo;
         }
+        lo = e;
     }
-    lo
+    e_max
 }
 
 /// Fits the scalings for the next K-step *to the objective*, not only to the data.
@@ -439,11 +454,7 @@ fn fit_scalings(
     let mut best: Option<Scalings> = None;
     let mut notes = Vec::new();
     for round in 0..settings.refit_rounds.max(1) {
-        let fitted: Vec<(
-            TransferFunction,
-            Option<(TransferFunction, TransferFunction)>,
-            Option<String>,
-        )> = (0..nb)
+        let fitted: Vec<(TransferFunction, GPair, Option<String>)> = (0..nb)
             .into_par_iter()
             .map(|b| {
                 if b + 1 == nb {
@@ -503,13 +514,14 @@ fn fit_scalings(
         let bound = max_of(&obj);
         if best
             .as_ref()
-            .is_none_or(|b| bound < b.bound || b.bound.is_nan())
+            .map_or(true, |b| bound < b.bound || b.bound.is_nan())
         {
             best = Some(Scalings {
                 d,
                 g: chosen_g,
                 beta,
                 bound,
+                reused: false,
                 note: String::new(),
             });
         }
@@ -539,7 +551,7 @@ fn fit_scalings(
         ));
         if best
             .as_ref()
-            .is_none_or(|b| bound < b.bound || b.bound.is_nan())
+            .map_or(true, |b| bound < b.bound || b.bound.is_nan())
         {
             notes.push(
                 "previous iteration's scalings kept (smaller bound than the new fits)".into(),
@@ -549,6 +561,7 @@ fn fit_scalings(
                 g: p.g.clone(),
                 beta,
                 bound,
+                reused: true,
                 note: String::new(),
             });
         }
@@ -558,6 +571,7 @@ fn fit_scalings(
         g: None,
         beta,
         bound: f64::NAN,
+        reused: false,
         note: String::new(),
     });
     if use_g && s.g.is_none() {
@@ -686,7 +700,7 @@ pub fn dk_iteration(
         observer.row(&row);
         rows.push(row);
         let prev_best = best.as_ref().map(|(i, _, _)| rows[*i].mu_peak);
-        let stop = if mu_peak <= settings.mu_target {
+        let mut stop = if mu_peak <= settings.mu_target {
             Some((
                 DkStatus::TargetReached,
                 format!(
@@ -714,25 +728,31 @@ pub fn dk_iteration(
         if stop.is_none() && !last {
             match FrequencyEvaluator::new(&cl).eval_grid(&sweep.omega) {
                 Ok(ms) => {
-                    scalings = Some(fit_scalings(
-                        &sweep,
-                        &ms,
-                        blocks,
-                        settings,
-                        scalings.as_ref(),
-                    ))
+                    let next = fit_scalings(&sweep, &ms, blocks, settings, scalings.as_ref());
+                    // Reused D-only scalings give the same scaled plant again (β only
+                    // enters with G-scales).
+                    if next.reused && next.g.is_none() {
+                        stop = Some((
+                            DkStatus::Stalled,
+                            format!(
+                                "iteration {it}: no new fit bounds the closed loop better than \
+                                 the previous scalings (the next K-step would repeat this one)"
+                            ),
+                        ));
+                    }
+                    scalings = Some(next);
                 }
                 Err(e) => {
                     status = DkStatus::Failed;
                     reason = format!("iteration {it}: closed-loop frequency response failed: {e}");
-                    if prev_best.is_none_or(|b| mu_peak < b) {
+                    if prev_best.map_or(true, |b| mu_peak < b) {
                         best = Some((rows.len() - 1, sol.controller, sweep));
                     }
                     break;
                 }
             }
         }
-        if prev_best.is_none_or(|b| mu_peak < b) {
+        if prev_best.map_or(true, |b| mu_peak < b) {
             best = Some((rows.len() - 1, sol.controller, sweep));
         }
         if let Some((st, why)) = stop {
