@@ -360,6 +360,35 @@ mod tests {
     }
 
     #[test]
+    fn cyclic_permutation_needs_restarts() {
+        // Francis double shifts stagnate on the cyclic shift (eigenvalues: the n-th roots
+        // of unity; nalgebra's iteration alone does not converge for n = 6, 8); the
+        // restarts on a random similarity must recover the form and the spectrum.
+        for n in [4usize, 6, 8] {
+            let m = DMatrix::from_fn(n, n, |i, j| if i == (j + 1) % n { 1.0 } else { 0.0 });
+            let s = RealSchur::new(&m).unwrap();
+            check(&m, &s);
+            let mut args: Vec<f64> = s
+                .eigenvalues()
+                .iter()
+                .map(|l| {
+                    assert!((l.norm() - 1.0).abs() < 1e-12, "n={n} {l}");
+                    l.arg().rem_euclid(std::f64::consts::TAU)
+                })
+                .collect();
+            args.sort_by(f64::total_cmp);
+            for (k, a) in args.iter().enumerate() {
+                let want = std::f64::consts::TAU * k as f64 / n as f64;
+                assert!(
+                    (a - want).abs() < 1e-10
+                        || (k == 0 && (a - std::f64::consts::TAU).abs() < 1e-10),
+                    "n={n}: {args:?}"
+                );
+            }
+        }
+    }
+
+    #[test]
     fn reorder_stable_first_random() {
         for seed in 0..10u64 {
             let n = 5 + (seed as usize * 7) % 30;
