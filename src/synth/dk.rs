@@ -216,9 +216,6 @@ struct Scalings {
     /// [`scaled_objective`]): the `γ` the current controller already achieves on the
     /// next scaled plant.
     bound: f64,
-    /// `true` if these are the previous iteration's scalings (no new fit was better); with
-    /// `g = None` the next K-step would then repeat the last one.
-    reused: bool,
     note: String,
 }
 
@@ -367,7 +364,7 @@ fn allowed_step(f: impl Fn(f64) -> f64, level: f64, e_max: f64) -> f64 {
 /// Lawson-style), which also raises the order the fits need. Rounds stop when
 /// `max_ω Γ_fit ≤ L` or after `refit_rounds`. Every round's fits are candidates with
 /// and without their G-scales, and so are the previous iteration's scalings (`prev`,
-/// re-evaluated at the new `β`); the smallest `max_ω Γ_fit` wins: the current
+/// re-evaluated at the new `β`) when they have G-scales; the smallest `max_ω Γ_fit` wins: the current
 /// controller achieves that `γ` on the next scaled plant.
 fn fit_scalings(
     sweep: &MuSweep,
@@ -521,7 +518,6 @@ fn fit_scalings(
                 g: chosen_g,
                 beta,
                 bound,
-                reused: false,
                 note: String::new(),
             });
         }
@@ -540,7 +536,9 @@ fn fit_scalings(
             }
         }
     }
-    if let Some(p) = prev {
+    // Reused D-only scalings would give the same scaled plant and so the same K-step
+    // again: the previous scalings compete only when they carry G-scales (β moves).
+    if let Some(p) = prev.filter(|p| p.g.is_some()) {
         let bound = max_of(&scaled_objective(
             ms,
             &sweep.omega,
@@ -561,7 +559,6 @@ fn fit_scalings(
                 g: p.g.clone(),
                 beta,
                 bound,
-                reused: true,
                 note: String::new(),
             });
         }
@@ -571,7 +568,6 @@ fn fit_scalings(
         g: None,
         beta,
         bound: f64::NAN,
-        reused: false,
         note: String::new(),
     });
     if use_g && s.g.is_none() {
@@ -700,7 +696,7 @@ pub fn dk_iteration(
         observer.row(&row);
         rows.push(row);
         let prev_best = best.as_ref().map(|(i, _, _)| rows[*i].mu_peak);
-        let mut stop = if mu_peak <= settings.mu_target {
+        let stop = if mu_peak <= settings.mu_target {
             Some((
                 DkStatus::TargetReached,
                 format!(
@@ -728,19 +724,13 @@ pub fn dk_iteration(
         if stop.is_none() && !last {
             match FrequencyEvaluator::new(&cl).eval_grid(&sweep.omega) {
                 Ok(ms) => {
-                    let next = fit_scalings(&sweep, &ms, blocks, settings, scalings.as_ref());
-                    // Reused D-only scalings give the same scaled plant again (β only
-                    // enters with G-scales).
-                    if next.reused && next.g.is_none() {
-                        stop = Some((
-                            DkStatus::Stalled,
-                            format!(
-                                "iteration {it}: no new fit bounds the closed loop better than \
-                                 the previous scalings (the next K-step would repeat this one)"
-                            ),
-                        ));
-                    }
-                    scalings = Some(next);
+                    scalings = Some(fit_scalings(
+                        &sweep,
+                        &ms,
+                        blocks,
+                        settings,
+                        scalings.as_ref(),
+                    ));
                 }
                 Err(e) => {
                     status = DkStatus::Failed;
