@@ -10,11 +10,16 @@
 //! 2. **Analysis**: the *unscaled* closed loop `M = F_l(P, K)` is swept with the certified
 //!    μ upper bound of [`crate::analysis::mu`] on the design's own structure; its peak is
 //!    the table's "Peak μ value".
-//! 3. **Fit**: per block, the frequency-wise scaling magnitude `d_i(ω)` is fitted by a
-//!    stable minimum-phase transfer function of the lowest adequate order (weights favour
-//!    frequencies where μ is near its peak); for real blocks the frequency-wise `g_i(ω)` is
-//!    fitted by `G_h`, `G_s` at the level `β` = the current peak. A G fit that fails falls
-//!    back to `G = 0` for that iteration, and the row says so.
+//! 3. **Fit**, to the objective rather than to the data: per block, the frequency-wise
+//!    scaling `d_i(ω)` is fitted by a stable minimum-phase transfer function and, for real
+//!    blocks, `g_i(ω)` (converted to the common level `β = (1 + beta_margin)·μ̄_peak`) by
+//!    `G_h`, `G_s`, with weights from the sensitivity of `Γ(ω)` to each datum; the fits
+//!    are then judged by `max_ω Γ_fit(ω)` of the *current* closed loop (the `γ` the
+//!    current controller reaches on the next scaled plant), refitted with Lawson-style
+//!    weights where it is exceeded, and the best candidate (with or without its
+//!    G-scales, or the previous iteration's G-scaled set) is used. The row's note states
+//!    that bound (`fit bound`, in μ units) and every fallback: a G fit that fails, or a
+//!    G-scaled K-step that fails, falls back to `G = 0` for that iteration.
 //!
 //! The iteration stops when peak μ reaches the target, when it improves by less than the
 //! stall tolerance (relative) on two consecutive iterations, at the iteration limit, at a
