@@ -579,9 +579,7 @@ fn run_mu_design(
             fl.value, fl.omega
         ));
     }
-    let mut grid = spec.synthesis.grid.omegas();
-    grid.insert(0, 0.0);
-    let mut settings = DkSettings::new(grid);
+    let mut settings = DkSettings::new(spec.synthesis.grid.omegas());
     settings.mu_target = target;
     settings.max_iterations = spec.synthesis.max_iterations;
     settings.stall_tolerance = spec.synthesis.stall_tolerance;

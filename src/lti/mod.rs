@@ -554,8 +554,8 @@ impl StateSpace {
         }
     }
 
-    /// Eigenvalues of `A` (the poles of the realization), by the bounded Francis QR
-    /// iteration of [`crate::linalg::eigenvalues`].
+    /// Eigenvalues of `A` (the poles of the realization), by the bounded real Schur
+    /// iteration with randomized restarts of [`crate::linalg::schur::eigenvalues`].
     ///
     /// # Errors
     /// [`LtiError::Eigenvalues`] if the QR iteration exceeds its sweep limit.
@@ -563,7 +563,7 @@ impl StateSpace {
         if self.nstates() == 0 {
             return Ok(Vec::new());
         }
-        crate::linalg::eigenvalues(&self.a).map_err(|e| LtiError::Eigenvalues(e.to_string()))
+        crate::linalg::schur::eigenvalues(&self.a).map_err(|e| LtiError::Eigenvalues(e.to_string()))
     }
 
     /// Eigenvalues of `A`; if the eigenvalue iteration fails (see [`StateSpace::try_poles`])
