@@ -90,6 +90,9 @@ pub const DEFAULT_RS_SMOOTHING: [f64; 2] = [1e-2, 1e-4];
 /// early-stop test.
 pub const DEFAULT_BATCH: usize = 8;
 
+/// Default cap on design-grid verifications of an order search.
+pub const DEFAULT_MAX_VERIFICATIONS: usize = 6;
+
 /// Settings of [`order_search_with`]. Every default is a named constant of this module.
 #[derive(Debug, Clone, PartialEq)]
 pub struct OrderSearchSettings {
@@ -111,6 +114,10 @@ pub struct OrderSearchSettings {
     pub search_sweep: SweepOptions,
     /// Re-verification sweep on the design grid (peak and jump refinement, lower bounds off).
     pub verify_sweep: SweepOptions,
+    /// Verifications on the design grid at most ([`DEFAULT_MAX_VERIFICATIONS`]): each costs
+    /// a full sweep, and candidates that pass the search grid but fail verification tend
+    /// to come in long runs of orders.
+    pub max_verifications: usize,
 }
 
 impl Default for OrderSearchSettings {
@@ -135,6 +142,7 @@ impl Default for OrderSearchSettings {
                 ..sweep.clone()
             },
             verify_sweep: sweep,
+            max_verifications: DEFAULT_MAX_VERIFICATIONS,
         }
     }
 }
@@ -534,6 +542,7 @@ pub fn order_search_with(
     let mut rows: Vec<ReductionRow> = Vec::new();
     let mut chosen: Option<ChosenController> = None;
     let mut fallback: Option<ChosenController> = None;
+    let mut verifications = 0usize;
     for &r in &orders {
         let mut candidates: Vec<(usize, Candidate)> = Vec::new();
         for &method in &methods {
@@ -555,6 +564,10 @@ pub fn order_search_with(
                 .then(a.0.cmp(&b.0))
         });
         for (index, c) in candidates {
+            if verifications >= settings.max_verifications {
+                break;
+            }
+            verifications += 1;
             let v = match verify(plant, &parts, &c.reduced.sys, omegas, settings) {
                 Ok(v) => v,
                 Err(e) => {
@@ -586,7 +599,7 @@ pub fn order_search_with(
                 fallback = Some(controller);
             }
         }
-        if chosen.is_some() {
+        if chosen.is_some() || verifications >= settings.max_verifications {
             break;
         }
     }
