@@ -765,6 +765,11 @@ pub fn hinf_controller_at(
             "gamma must be positive and finite".into(),
         ));
     }
+    if plant.nstates() == 0 {
+        return Err(HinfError::Dimension(
+            "the plant has no states: the static problem is a Parrott matrix dilation, which hinfsyn does not solve".into(),
+        ));
+    }
     let np = normalize(plant, n_meas, n_ctrl)?;
     h2_riccatis(&np, &fast_care())?;
     let feas = np
@@ -989,6 +994,11 @@ pub fn hinfsyn(
     opts: &HinfOptions,
 ) -> Result<HinfSolution, HinfError> {
     opts.validate()?;
+    if plant.nstates() == 0 {
+        return Err(HinfError::Dimension(
+            "the plant has no states: the static problem is a Parrott matrix dilation, which hinfsyn does not solve".into(),
+        ));
+    }
     let np = normalize(plant, n_meas, n_ctrl)?;
     let (x2, y2) = h2_riccatis(&np, &fast_care())?;
     let care_opts = fast_care();
@@ -1137,6 +1147,15 @@ mod tests {
         for g in [s1.gamma, s2.gamma] {
             assert!((g - g0).abs() <= 2e-4 * g0, "{g} vs {g0}");
         }
+    }
+
+    #[test]
+    fn static_plant_is_a_named_error_not_a_panic() {
+        let p = StateSpace::gain(DMatrix::from_row_slice(2, 2, &[1.0, 1.0, 1.0, 0.0]));
+        assert!(matches!(
+            hinfsyn(&p, 1, 1, &HinfOptions::default()),
+            Err(HinfError::Dimension(_))
+        ));
     }
 
     #[test]
