@@ -594,7 +594,7 @@ pub fn order_search_with(
             }
             if fallback
                 .as_ref()
-                .map_or(true, |f| v.mu_rp < f.verification.mu_rp)
+                .is_none_or(|f| v.mu_rp < f.verification.mu_rp)
             {
                 fallback = Some(controller);
             }

@@ -565,7 +565,7 @@ pub fn sampled_vehicles(
             if a[j] < -DEFAULT_STABILITY_MARGIN {
                 stable += 1;
             }
-            if worst.map_or(true, |w| a[j] > w.max_real_part) {
+            if worst.is_none_or(|w| a[j] > w.max_real_part) {
                 worst = Some(WorstSample {
                     delta: *delta,
                     max_real_part: a[j],

@@ -486,8 +486,8 @@ fn d_scaled_plant_matches_frequency_domain_identity() {
         let mut dc = Vec::new();
         for (b, di) in blocks.blocks.iter().zip(&d) {
             let v = di.eval(jw(w));
-            dr.extend(std::iter::repeat(v).take(b.outputs));
-            dc.extend(std::iter::repeat(1.0 / v).take(b.inputs));
+            dr.extend(std::iter::repeat_n(v, b.outputs));
+            dc.extend(std::iter::repeat_n(1.0 / v, b.inputs));
         }
         let expect = diag_c(&dr) * m * diag_c(&dc);
         let e = rel_err(&md, &expect);
@@ -536,8 +536,8 @@ fn dg_scaled_plant_matches_frequency_domain_identity() {
         let mut dc = Vec::new();
         for (b, di) in blocks.blocks.iter().zip(&d) {
             let v = di.eval(jw(w));
-            dr.extend(std::iter::repeat(v).take(b.outputs));
-            dc.extend(std::iter::repeat(1.0 / v).take(b.inputs));
+            dr.extend(std::iter::repeat_n(v, b.outputs));
+            dc.extend(std::iter::repeat_n(1.0 / v, b.inputs));
         }
         let mut gh = CMatrix::zeros(rows, cols);
         let mut gs = vec![c(1.0, 0.0); cols];
@@ -701,8 +701,8 @@ fn lmi_and_gamma_forms_of_the_mixed_bound_agree() {
         let mut dr = Vec::new();
         let mut dc = Vec::new();
         for (b, di) in blocks.blocks.iter().zip(&d) {
-            dr.extend(std::iter::repeat(c(*di, 0.0)).take(b.outputs));
-            dc.extend(std::iter::repeat(c(*di, 0.0)).take(b.inputs));
+            dr.extend(std::iter::repeat_n(c(*di, 0.0), b.outputs));
+            dc.extend(std::iter::repeat_n(c(*di, 0.0), b.inputs));
         }
         let mut g_cr = CMatrix::zeros(cols, rows);
         let mut g_hat = CMatrix::zeros(rows, cols);
@@ -868,8 +868,8 @@ fn para_skew_dg_scaled_plant_matches_frequency_domain_identity() {
         let mut dc = Vec::new();
         for (b, di) in blocks.blocks.iter().zip(&d) {
             let v = di.eval(jw(w));
-            dr.extend(std::iter::repeat(v).take(b.outputs));
-            dc.extend(std::iter::repeat(1.0 / v).take(b.inputs));
+            dr.extend(std::iter::repeat_n(v, b.outputs));
+            dc.extend(std::iter::repeat_n(1.0 / v, b.inputs));
         }
         let mut gh = CMatrix::zeros(rows, cols);
         let mut gs = vec![c(1.0, 0.0); cols];

@@ -288,6 +288,7 @@ fn order_search_on_a_68_state_system_with_one_reducer() {
     let hsv = reducer.hsv().to_vec();
     let sweep = ErrorSweep::new(&sys, &SweepSettings::default()).unwrap();
     let tol = 1e-10 * hinf(&sys);
+    #[allow(clippy::needless_range_loop)]
     for r in 1..=20 {
         for red in [
             reducer.balanced_truncation(r).unwrap(),

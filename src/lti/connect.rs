@@ -120,11 +120,11 @@ mod tests {
     fn wiring_errors_are_named() {
         let g = random_system(33, 1, 1, 1).named(&["u"], &["y"]).unwrap();
         assert_eq!(
-            connect(&[g.clone()], &["r"], &["y"]).unwrap_err(),
+            connect(std::slice::from_ref(&g), &["r"], &["y"]).unwrap_err(),
             LtiError::UnknownSignal("u".into())
         );
         assert_eq!(
-            connect(&[g.clone()], &["u", "u"], &["y"]).unwrap_err(),
+            connect(std::slice::from_ref(&g), &["u", "u"], &["y"]).unwrap_err(),
             LtiError::DuplicateSignal("u".into())
         );
         assert_eq!(

@@ -523,7 +523,7 @@ fn fit_scalings(
         let bound = max_of(&obj);
         if best
             .as_ref()
-            .map_or(true, |b| bound < b.bound || b.bound.is_nan())
+            .is_none_or(|b| bound < b.bound || b.bound.is_nan())
         {
             best = Some(Scalings {
                 d,
@@ -561,7 +561,7 @@ fn fit_scalings(
         ));
         if best
             .as_ref()
-            .map_or(true, |b| bound < b.bound || b.bound.is_nan())
+            .is_none_or(|b| bound < b.bound || b.bound.is_nan())
         {
             notes.push(
                 "previous iteration's scalings kept (smaller bound than the new fits)".into(),
@@ -747,14 +747,14 @@ pub fn dk_iteration(
                 Err(e) => {
                     status = DkStatus::Failed;
                     reason = format!("iteration {it}: closed-loop frequency response failed: {e}");
-                    if prev_best.map_or(true, |b| mu_peak < b) {
+                    if prev_best.is_none_or(|b| mu_peak < b) {
                         best = Some((rows.len() - 1, sol.controller, sweep));
                     }
                     break;
                 }
             }
         }
-        if prev_best.map_or(true, |b| mu_peak < b) {
+        if prev_best.is_none_or(|b| mu_peak < b) {
             best = Some((rows.len() - 1, sol.controller, sweep));
         }
         if let Some((st, why)) = stop {

@@ -917,7 +917,7 @@ impl GammaSearch {
                 self.lo_untested = false;
                 self.lo = self.lo.max(gamma);
                 if let Some(p) = phi {
-                    if self.lo_pt.map_or(true, |(g, _)| gamma > g) {
+                    if self.lo_pt.is_none_or(|(g, _)| gamma > g) {
                         self.lo_pt = Some((gamma, p));
                     }
                 }

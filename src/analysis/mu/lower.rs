@@ -426,7 +426,7 @@ impl<'a> Ctx<'a> {
                 continue;
             }
             if let Some(cand) = self.polish(&delta, lam)? {
-                if best.as_ref().map_or(true, |b| cand.value > b.value) {
+                if best.as_ref().is_none_or(|b| cand.value > b.value) {
                     best = Some(cand);
                 }
             }
