@@ -381,6 +381,57 @@ impl StateSpace {
         })
     }
 
+    /// Negative feedback `y = G (r − K y)` with `G = self`: the closed loop from `r` to
+    /// `y` is `G (I + K G)⁻¹`. With `E = (I + D_G D_K)⁻¹`,
+    ///
+    /// ```text
+    ///   y = E (C_G x_G − D_G C_K x_K + D_G r),   u = r − C_K x_K − D_K y,
+    ///   ẋ_G = A_G x_G + B_G u,                     ẋ_K = A_K x_K + B_K y.
+    /// ```
+    ///
+    /// State order `[x_G; x_K]`; keeps `G`'s signal names.
+    ///
+    /// # Errors
+    /// [`LtiError::Dimension`] if `K` is not `m × p` for a `p × m` `G`;
+    /// [`LtiError::IllPosed`] if `I + D_G D_K` is singular.
+    pub fn feedback(&self, k: &StateSpace) -> Result<StateSpace, LtiError> {
+        let (p, m) = (self.noutputs(), self.ninputs());
+        if k.ninputs() != p || k.noutputs() != m {
+            return Err(LtiError::Dimension(format!(
+                "feedback: K is {}x{}, expected {m}x{p}",
+                k.noutputs(),
+                k.ninputs()
+            )));
+        }
+        let (n1, n2) = (self.nstates(), k.nstates());
+        let e = inverse_checked(&(DMatrix::identity(p, p) + &self.d * &k.d))
+            .map_err(|rcond| LtiError::IllPosed { rcond })?;
+        // y = Cy [x1; x2] + Dy r,   u = Cu [x1; x2] + Du r.
+        let cy = hstack(&[&(&e * &self.c), &(-(&e * &self.d * &k.c))]);
+        let dy = &e * &self.d;
+        let cu = -(&k.d * &cy) - hstack(&[&DMatrix::zeros(m, n1), &k.c]);
+        let du = DMatrix::identity(m, m) - &k.d * &dy;
+        let mut a = DMatrix::zeros(n1 + n2, n1 + n2);
+        a.view_mut((0, 0), (n1, n1)).copy_from(&self.a);
+        a.view_mut((n1, n1), (n2, n2)).copy_from(&k.a);
+        let top = &self.b * &cu;
+        let bottom = &k.b * &cy;
+        let mut a2 = a.clone();
+        a2.view_mut((0, 0), (n1, n1 + n2))
+            .copy_from(&(a.rows(0, n1) + &top));
+        a2.view_mut((n1, 0), (n2, n1 + n2))
+            .copy_from(&(a.rows(n1, n2) + &bottom));
+        let b = vstack(&[&(&self.b * &du), &(&k.b * &dy)]);
+        Ok(StateSpace {
+            a: a2,
+            b,
+            c: cy,
+            d: dy,
+            input_names: self.input_names.clone(),
+            output_names: self.output_names.clone(),
+        })
+    }
+
     /// Lower linear fractional transformation `F_l(P, K)` with `P = self`: the last
     /// `K.noutputs()` inputs of `P` are driven by `K`, whose inputs are the last
     /// `K.ninputs()` outputs of `P` (`u = K y`).
@@ -728,6 +779,20 @@ mod tests {
                 1e-10
             ));
         }
+    }
+
+    #[test]
+    fn feedback_matches_frequency_domain_formula() {
+        let g = random_system(51, 4, 2, 3);
+        let k = random_system(52, 3, 3, 2);
+        let cl = g.feedback(&k).unwrap();
+        for &w in &[0.0, 0.6, 9.0] {
+            let gf = g.freq_response(w).unwrap();
+            let kf = k.freq_response(w).unwrap();
+            let inv = (CMatrix::identity(2, 2) + &kf * &gf).try_inverse().unwrap();
+            assert!(close(&cl.freq_response(w).unwrap(), &(&gf * inv), 1e-10));
+        }
+        assert!(matches!(g.feedback(&g), Err(LtiError::Dimension(_))));
     }
 
     #[test]
