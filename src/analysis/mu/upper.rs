@@ -27,8 +27,14 @@
 //!
 //! # Method
 //! 1. Start: Osborne balancing of the block Frobenius norms of `M` (minimises
-//!    `Σ_{i≠j} (d_i/d_j)² ‖M_ij‖²_F`), `H = 0`; or a warm start ([`mu_upper_warm`]),
-//!    whichever gives the smaller `β`.
+//!    `Σ_{i≠j} (d_i/d_j)² ‖M_ij‖²_F`), `H = 0`; and, with a warm start
+//!    ([`mu_upper_warm`]), also the warm scalings with each real-block `H_i` clipped to
+//!    `4 σ̄(N₀)` (`N₀` the balanced start). Step 2 runs from every start and the smallest
+//!    `β` is kept. The clipping matters: a neighbouring frequency's optimum may switch a
+//!    real channel off by a huge `H_i`, and where that channel matters again the objective
+//!    is flat in `H_i` over many decades (a quasi-convex function's plateau at infinity),
+//!    so a local method started there stalls far above the optimum (seen as 1.149 against
+//!    the optimum 1.002 on the paper's mixed structure near 84 rad/s).
 //! 2. Minimise `λ_max(N*N + j(H*N − N*H))` over `log d_i` (full and `1×1` blocks), the
 //!    entries of a general invertible factor `L_i` with `D_i = L_i* L_i` (repeated scalars
 //!    of size `k > 1`) and the Hermitian `H_i` of the real blocks (for `1×1` real blocks
@@ -244,6 +250,10 @@ pub struct MuUpper {
     pub evaluations: usize,
 }
 
+/// Largest `|H_i|` of a warm start, relative to the scale `σ̄` of the balanced start (see
+/// `Problem::warm_start`).
+const WARM_H_CLIP: f64 = 4.0;
+
 /// Rounds of holding real-block `H_i` at the limit [`MuOptions::g_max`].
 const G_LIMIT_ROUNDS: usize = 4;
 
@@ -417,6 +427,41 @@ impl<'a> Problem<'a> {
         }
         if x.iter().any(|v| !v.is_finite()) {
             return Err(MuError::WarmStart("non-finite scaling".into()));
+        }
+        Ok(x)
+    }
+
+    /// Variables of a warm start with every real-block `H_i` clipped to spectral norm
+    /// `WARM_H_CLIP · s` (`s` the scale of [`Problem::hscale`], `σ̄` of the balanced start).
+    ///
+    /// A neighbouring frequency's optimum may have switched a real channel off by a huge
+    /// `H_i`; where that channel matters again the objective is almost flat in `H_i` over
+    /// many decades (the plateau of a quasi-convex function at infinity), and a local
+    /// method started there stalls far above the optimum. Clipping keeps the warm `D` and
+    /// the direction of `H` while putting `H` back where its effect is visible; a channel
+    /// that should stay off is switched off again quickly through the `sinh` map.
+    fn warm_start(&self, sc: &MuScaling) -> Result<Vec<f64>, MuError> {
+        let mut x = self.vars(sc)?;
+        let lim = WARM_H_CLIP * self.hscale;
+        for hv in &self.hvar {
+            match *hv {
+                HVar::Scalar(idx) => {
+                    let h = (self.hscale * x[idx].sinh()).clamp(-lim, lim);
+                    x[idx] = (h / self.hscale).asinh();
+                }
+                HVar::Herm(idx, k) => {
+                    let h = herm_from_params(&x[idx..idx + k * k], k);
+                    let (lam, _) = herm_eig(&h)?;
+                    let nrm = lam.iter().fold(0.0f64, |a, l| a.max(l.abs()));
+                    if nrm > lim {
+                        let f = lim / nrm;
+                        for v in &mut x[idx..idx + k * k] {
+                            *v *= f;
+                        }
+                    }
+                }
+                HVar::Zero | HVar::Fixed(..) => {}
+            }
         }
         Ok(x)
     }
@@ -808,6 +853,49 @@ fn bfgs(
     Ok((best.0, best.1, evals))
 }
 
+/// Minimises `λ_max` from `x0` by BFGS on the smoothed objective for each smoothing stage
+/// of `opts` in turn. A start where the objective is undefined (singular factor, overflow)
+/// is replaced by the identity scalings. Returns the best point, its `λ_max` and the
+/// number of evaluations.
+fn optimise(
+    pb: &Problem<'_>,
+    x0: Vec<f64>,
+    opts: &MuOptions,
+) -> Result<(Vec<f64>, f64, usize), MuError> {
+    let lmax_of = |x: &[f64]| -> Result<f64, MuError> {
+        Ok(pb.eval(x, 1.0)?.map_or(f64::INFINITY, |e| e.lmax))
+    };
+    let mut x = x0;
+    let mut lmax = lmax_of(&x)?;
+    let mut evals = 1;
+    if !lmax.is_finite() {
+        x = vec![0.0; pb.nvar];
+        for dv in &pb.dvar {
+            if let DVar::Mat(idx, k) = *dv {
+                for a in 0..k {
+                    x[idx + 2 * (a + a * k)] = 1.0;
+                }
+            }
+        }
+        lmax = lmax_of(&x)?;
+        evals += 1;
+    }
+    let floor = 1e-12 * lmax.abs();
+    for &trel in &opts.smoothing {
+        if lmax <= 0.0 || !lmax.is_finite() {
+            break;
+        }
+        let t = trel * lmax.max(floor);
+        let (xn, ln, ne) = bfgs(pb, x.clone(), t, opts.upper_iterations, opts.upper_rtol)?;
+        evals += ne;
+        if ln <= lmax {
+            x = xn;
+            lmax = ln;
+        }
+    }
+    Ok((x, lmax, evals))
+}
+
 /// Certificate of the scalings `sc` at `beta`.
 fn certificate_of(
     pb: &Problem<'_>,
@@ -842,8 +930,11 @@ pub fn mu_upper(m: &CMatrix, s: &BlockStructure, opts: &MuOptions) -> Result<MuU
     mu_upper_warm(m, s, opts, None)
 }
 
-/// [`mu_upper`] with an optional warm start (e.g. the scalings of a neighbouring frequency);
-/// the start with the smaller initial `β` (warm or Osborne) is used.
+/// [`mu_upper`] with an optional warm start (e.g. the scalings of a neighbouring frequency).
+///
+/// The optimisation runs from the Osborne start and from the warm start (its real-block
+/// `H_i` clipped, see the module documentation) and keeps the smaller bound, so the result
+/// is never worse than the cold one; the warm start helps where the cold run stalls.
 ///
 /// # Errors
 /// As [`mu_upper`], and [`MuError::WarmStart`] if `warm` does not match the structure.
@@ -866,46 +957,22 @@ pub fn mu_upper_warm(
     }
     let pb = pb;
     let mut evals = 0;
-    let mut x = pb.vars(&start)?;
-    let lmax_of = |x: &[f64]| -> Result<f64, MuError> {
-        Ok(pb.eval(x, 1.0)?.map_or(f64::INFINITY, |e| e.lmax))
-    };
-    let mut lmax = lmax_of(&x)?;
-    evals += 1;
+    // Starts: Osborne balancing with H = 0, and the warm start with its H clipped (see
+    // `warm_start`). Each is optimised in full and the smaller β² is kept, so a warm start
+    // can only improve on the cold result.
+    let mut starts = vec![pb.vars(&start)?];
     if let Some(w) = warm {
-        let xw = pb.vars(w)?;
-        let lw = lmax_of(&xw)?;
-        evals += 1;
-        if lw < lmax {
-            x = xw;
-            lmax = lw;
-        }
+        starts.push(pb.warm_start(w)?);
     }
-    if !lmax.is_finite() {
-        x = vec![0.0; pb.nvar];
-        for dv in &pb.dvar {
-            if let DVar::Mat(idx, k) = *dv {
-                for a in 0..k {
-                    x[idx + 2 * (a + a * k)] = 1.0;
-                }
-            }
-        }
-        lmax = lmax_of(&x)?;
-        evals += 1;
-    }
-    let floor = 1e-12 * lmax.abs();
-    for &trel in &opts.smoothing {
-        if lmax <= 0.0 || !lmax.is_finite() {
-            break;
-        }
-        let t = trel * lmax.max(floor);
-        let (xn, ln, ne) = bfgs(&pb, x.clone(), t, opts.upper_iterations, opts.upper_rtol)?;
+    let mut best: Option<(Vec<f64>, f64)> = None;
+    for x0 in starts {
+        let (xs, ls, ne) = optimise(&pb, x0, opts)?;
         evals += ne;
-        if ln <= lmax {
-            x = xn;
-            lmax = ln;
+        if best.as_ref().is_none_or(|b| ls < b.1) {
+            best = Some((xs, ls));
         }
     }
+    let (mut x, mut lmax) = best.expect("the Osborne start is always present");
     let mut pb = pb;
     if opts.g_max.is_finite() {
         // Hold every 1×1 real block with |H_i| > g_max β at ±g_max β and re-optimise the
