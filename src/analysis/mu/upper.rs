@@ -246,7 +246,8 @@ pub struct MuUpper {
     pub scaling: MuScaling,
     /// `σ̄(M)`, the trivial bound.
     pub sigma_max: f64,
-    /// Objective evaluations (eigen-decompositions) spent by the optimisation.
+    /// Objective evaluations (eigen-decompositions) spent by the optimisation (all starts,
+    /// and the bounded-G run).
     pub evaluations: usize,
 }
 
@@ -289,6 +290,7 @@ enum HVar {
 }
 
 /// Variable layout and data of one upper-bound problem.
+#[derive(Clone)]
 struct Problem<'a> {
     m: &'a CMatrix,
     s: &'a BlockStructure,
@@ -972,9 +974,40 @@ pub fn mu_upper_warm(
             best = Some((xs, ls));
         }
     }
-    let (mut x, mut lmax) = best.expect("the Osborne start is always present");
-    let mut pb = pb;
-    if opts.g_max.is_finite() {
+    let (x, lmax) = best.expect("the Osborne start is always present");
+    let mut result = finish(&pb, x.clone(), lmax, opts.g_max, opts, sigma, evals)?;
+    // With real blocks and unbounded G the optimum is also limited to bounded G (see
+    // [`super::RETRY_G_MAX`]): where an unbounded G drifts off, the unbounded optimum can
+    // fail its check or stall above the bounded one. The smaller certified bound of the
+    // two is kept.
+    if s.has_real() && opts.g_max > super::RETRY_G_MAX {
+        let retry = finish(&pb, x, lmax, super::RETRY_G_MAX, opts, sigma, result.evaluations)?;
+        if retry.certified && (!result.certified || retry.value < result.value) {
+            result = retry;
+        } else {
+            result.evaluations = retry.evaluations;
+        }
+    }
+    Ok(result)
+}
+
+/// From the optimum `x` (`λ_max = lmax`): hold the `1×1` real-block `H_i` at `±g_max β`
+/// where they exceed it (re-optimising the other variables), then check the D,G
+/// certificate and its fallbacks and return the smallest certified bound (status
+/// [`UpperStatus::NotCertified`] if none passes). `evals` counts earlier evaluations.
+fn finish(
+    pb: &Problem<'_>,
+    x: Vec<f64>,
+    lmax: f64,
+    g_max: f64,
+    opts: &MuOptions,
+    sigma: f64,
+    evals: usize,
+) -> Result<MuUpper, MuError> {
+    let (m, s) = (pb.m, pb.s);
+    let mut pb = pb.clone();
+    let (mut x, mut lmax, mut evals) = (x, lmax, evals);
+    if g_max.is_finite() {
         // Hold every 1×1 real block with |H_i| > g_max β at ±g_max β and re-optimise the
         // other variables; repeat while new blocks exceed the limit.
         for _ in 0..G_LIMIT_ROUNDS {
@@ -984,8 +1017,8 @@ pub fn mu_upper_warm(
             for i in 0..pb.hvar.len() {
                 if let HVar::Scalar(idx) = pb.hvar[i] {
                     let h = sc.h[i][(0, 0)].re;
-                    if h.abs() > opts.g_max * beta {
-                        pb.hvar[i] = HVar::Fixed(h.signum() * opts.g_max * beta);
+                    if h.abs() > g_max * beta {
+                        pb.hvar[i] = HVar::Fixed(h.signum() * g_max * beta);
                         x[idx] = 0.0;
                         changed = true;
                     }
@@ -1015,10 +1048,10 @@ pub fn mu_upper_warm(
     let sc = normalise(&pb, pb.scaling(&x));
     // With held H_i the bound may have dropped below |H_i|/g_max: report the larger β
     // (the LMI holds a fortiori), so that every |block_g| ≤ g_max.
-    let h_floor = if opts.g_max.is_finite() {
+    let h_floor = if g_max.is_finite() {
         sc.h.iter()
             .filter(|h| h.shape() == (1, 1))
-            .map(|h| h[(0, 0)].re.abs() / opts.g_max)
+            .map(|h| h[(0, 0)].re.abs() / g_max)
             .fold(0.0, f64::max)
     } else {
         0.0
@@ -1083,20 +1116,6 @@ pub fn mu_upper_warm(
             }
         } else {
             last = Some(result);
-        }
-    }
-    // With real blocks and unbounded G the optimisation is repeated once with bounded G
-    // (see [`super::RETRY_G_MAX`]): where an unbounded G drifts off, the unbounded optimum
-    // can fail its check or stall above the bounded one. The smaller certified bound of
-    // the two is kept.
-    if s.has_real() && opts.g_max > super::RETRY_G_MAX {
-        let capped = MuOptions {
-            g_max: super::RETRY_G_MAX,
-            ..opts.clone()
-        };
-        let retry = mu_upper_warm(m, s, &capped, warm)?;
-        if retry.certified && best.as_ref().is_none_or(|b| retry.value < b.value) {
-            best = Some(retry);
         }
     }
     if let Some(b) = best {

@@ -1,0 +1,122 @@
+//! Regression of the mixed-μ upper bound on the paper's mixed structure (five real `1×1`
+//! blocks, a full `2×2` and a full `4×8` block), closed with the D,G–K controller of
+//! `tests/data/regress/mixed_controller_gap.json`.
+//!
+//! Between 76 and 84 rad/s the D,G optimum of a neighbouring frequency switches the
+//! tyre-stiffness channels off by `|G| ≈ 10⁷`; warm-started there, the upper bound used to
+//! stall at ≈ 1.149 while μ ≈ 1.002 (the lower bound met the cold upper bound). The truths
+//! used here are independent of the warm-started sweep: checked lower bounds (a proof that
+//! `μ ≥ lower`) and long multi-stage cold solves with many lower-bound restarts.
+
+use suspmu::analysis::{
+    mu_bounds, mu_sweep, mu_upper, mu_upper_warm, BlockStructure, MuBounds, MuOptions,
+    SweepOptions,
+};
+use suspmu::lti::{FrequencyEvaluator, StateSpace};
+
+fn closed_loop() -> (StateSpace, BlockStructure, Vec<f64>) {
+    let (_, spec) = suspmu::config::load(None, &[]).expect("default config");
+    let models = suspmu::design::build_models(&spec).expect("models");
+    let path = format!(
+        "{}/tests/data/regress/mixed_controller_gap.json",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    let text = std::fs::read_to_string(&path).expect("controller file");
+    let k = suspmu::report::SystemJson::parse(&text, &path)
+        .expect("controller JSON")
+        .to_system(&path)
+        .expect("controller");
+    let cl = models.plant_mixed.sys.lft_lower(&k).expect("closed loop");
+    let grid = suspmu::design::analysis_omegas(&spec.synthesis.grid.omegas(), &cl);
+    (cl, models.plant_mixed.blocks.clone(), grid)
+}
+
+/// A long cold solve: finer smoothing stages, many iterations, many lower-bound restarts.
+fn long_options() -> MuOptions {
+    MuOptions {
+        upper_iterations: 3000,
+        upper_rtol: 1e-13,
+        smoothing: vec![1e-1, 3e-2, 1e-2, 3e-3, 1e-3, 3e-4, 1e-4, 1e-5, 1e-6, 1e-7],
+        lower_restarts: 40,
+        ..MuOptions::default()
+    }
+}
+
+/// Best known value of μ: the checked lower bound where it meets the long solve's upper
+/// bound to `1e-3`, else the long solve's certified upper bound (which μ cannot exceed).
+fn best_known(b: &MuBounds) -> f64 {
+    assert!(b.upper.certified);
+    if b.lower.checked && b.lower.value >= b.upper.value / (1.0 + 1e-3) {
+        b.lower.value
+    } else {
+        b.upper.value
+    }
+}
+
+#[test]
+fn warm_start_with_switched_off_real_channels_reaches_the_optimum() {
+    let (cl, s, _) = closed_loop();
+    let ev = FrequencyEvaluator::new(&cl);
+    // The optimum at 65.3 rad/s switches the tyre channels off (|G| ≈ 10⁷).
+    let warm = mu_upper(&ev.eval(65.332).unwrap(), &s, &MuOptions::default()).unwrap();
+    assert!(warm.block_g[3].abs() > 1e5 && warm.block_g[4].abs() > 1e5);
+    for w in [79.2793, 83.77] {
+        let m = ev.eval(w).unwrap();
+        let truth = mu_bounds(&m, &s, &long_options()).unwrap();
+        assert!(truth.lower.checked && truth.lower.value >= truth.upper.value / (1.0 + 1e-3));
+        let u = mu_upper_warm(&m, &s, &MuOptions::default(), Some(&warm.scaling)).unwrap();
+        let cold = mu_upper(&m, &s, &MuOptions::default()).unwrap();
+        eprintln!(
+            "{w}: warm {:.7} cold {:.7} lower {:.7} long {:.7}",
+            u.value, cold.value, truth.lower.value, truth.upper.value
+        );
+        assert!(u.certified && cold.certified);
+        assert!(u.value >= truth.lower.value * (1.0 - 1e-12));
+        assert!(u.value <= truth.lower.value * (1.0 + 1e-3), "{w}: {}", u.value);
+        assert!(u.value <= cold.value * (1.0 + 1e-12));
+    }
+}
+
+#[test]
+fn sweep_60_to_100_rad_s_is_near_the_best_known_values_for_any_chunking() {
+    let (cl, s, grid) = closed_loop();
+    let ev = FrequencyEvaluator::new(&cl);
+    let omegas: Vec<f64> = grid
+        .into_iter()
+        .filter(|w| (60.0..=100.0).contains(w))
+        .collect();
+    let sweeps: Vec<_> = [1, 3, 8]
+        .iter()
+        .map(|&chunk| {
+            let opts = SweepOptions {
+                chunk,
+                peak_iterations: 0,
+                jump_points: 0,
+                ..SweepOptions::default()
+            };
+            mu_sweep(&cl, &s, &omegas, &opts).unwrap()
+        })
+        .collect();
+    let mut worst = 0.0f64;
+    for (k, &w) in omegas.iter().enumerate() {
+        let truth = mu_bounds(&ev.eval(w).unwrap(), &s, &long_options()).unwrap();
+        let best = best_known(&truth);
+        for sw in &sweeps {
+            assert_eq!(sw.omega[k], w);
+            assert!(sw.certified[k]);
+            assert!(sw.upper[k] >= truth.lower.value * (1.0 - 1e-12), "{w}");
+            worst = worst.max(sw.upper[k] / best - 1.0);
+            assert!(sw.upper[k] <= best * 1.01, "{w}: {} vs {best}", sw.upper[k]);
+            let r = sw.upper[k] / sweeps[0].upper[k] - 1.0;
+            assert!(r.abs() <= 1e-2, "{w}: chunking changes the bound by {r:.2e}");
+        }
+    }
+    eprintln!("largest excess over the best known value: {worst:.2e}");
+    // With the default refinement the peak of the upper bound meets the peak lower bound.
+    let sw = mu_sweep(&cl, &s, &omegas, &SweepOptions::default()).unwrap();
+    let (wu, pu) = sw.peak_upper();
+    let (wl, pl) = sw.peak_lower();
+    eprintln!("peak upper {pu:.6} at {wu:.3}, peak lower {pl:.6} at {wl:.3}");
+    assert!(sw.certified.iter().all(|&c| c));
+    assert!(pu <= pl * 1.01 && pl <= pu * (1.0 + 1e-9));
+}
