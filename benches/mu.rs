@@ -1,6 +1,8 @@
 //! Timing of the μ bounds on the paper-like structure (five real scalars, a 2×2 and a 4×8
 //! full block; `M` is 15×11): upper + lower bound per frequency, and a 200-point sweep of a
-//! random stable system. Run with `cargo bench --bench mu`.
+//! random stable system; and the analysis sweep of the paper's mixed structure closed with the
+//! regression controller of `tests/data/regress/mixed_controller_gap.json` (the default
+//! 120-point grid plus the closed loop's pole frequencies). Run with `cargo bench --bench mu`.
 
 use num_complex::Complex64;
 use std::time::Instant;
@@ -133,5 +135,58 @@ fn main() {
         sw.omega.len(),
         up,
         wp
+    );
+    paper_closed_loop_sweep();
+}
+
+/// Sweep of the paper's mixed plant closed with the regression controller, on the design's
+/// analysis grid, with the per-frequency cost of the bounds on its matrices.
+fn paper_closed_loop_sweep() {
+    let (_, spec) = suspmu::config::load(None, &[]).expect("default config");
+    let models = suspmu::design::build_models(&spec).expect("models");
+    let path = format!(
+        "{}/tests/data/regress/mixed_controller_gap.json",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    let text = std::fs::read_to_string(&path).expect("controller file");
+    let k = suspmu::report::SystemJson::parse(&text, &path)
+        .expect("controller JSON")
+        .to_system(&path)
+        .expect("controller");
+    let cl = models.plant_mixed.sys.lft_lower(&k).expect("closed loop");
+    let s = &models.plant_mixed.blocks;
+    let grid = spec.synthesis.grid.omegas();
+    let omegas = suspmu::design::analysis_omegas(&grid, &cl);
+    let t = Instant::now();
+    let cpu0 = cpu_seconds();
+    let sw = mu_sweep(&cl, s, &omegas, &SweepOptions::default()).expect("sweep");
+    let el = t.elapsed().as_secs_f64();
+    let cpu = cpu_seconds().zip(cpu0).map(|(a, b)| a - b);
+    let (wp, up) = sw.peak_upper();
+    let (_, lp) = sw.peak_lower();
+    println!(
+        "paper mixed structure, regression controller: {}-point grid ({} with pole frequencies, {} after refinement): {:.3} s wall, {} CPU; peak upper {:.5} at {:.3} rad/s, peak lower {:.5}",
+        grid.len(),
+        omegas.len(),
+        sw.omega.len(),
+        el,
+        cpu.map_or("n/a".to_string(), |c| format!("{c:.3} s")),
+        up,
+        wp,
+        lp
+    );
+    let ev = suspmu::lti::FrequencyEvaluator::new(&cl);
+    let ms: Vec<CMatrix> = omegas.iter().map(|&w| ev.eval(w).expect("response")).collect();
+    let opts = MuOptions::default();
+    let t = Instant::now();
+    for m in &ms {
+        let u = mu_upper(m, s, &opts).expect("upper bound");
+        let l = mu_lower(m, s, &opts).expect("lower bound");
+        assert!(u.certified && l.value <= u.value * (1.0 + 1e-9));
+    }
+    println!(
+        "  cold upper + lower on its matrices: {:.3} ms per frequency (mean of {})",
+        1e3 * t.elapsed().as_secs_f64() / ms.len() as f64,
+        ms.len()
     );
 }

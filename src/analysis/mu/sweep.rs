@@ -6,7 +6,12 @@
 //! * The grid is cut into fixed chunks of [`SweepOptions::chunk`] consecutive frequencies;
 //!   chunks run in parallel (rayon) and, within a chunk, each upper bound is warm-started
 //!   from the previous frequency's scalings. The partition does not depend on the number
-//!   of threads, so the results are identical for any thread count.
+//!   of threads, so the results are identical for any thread count. A warm-started point
+//!   whose upper bound does not meet its lower bound to [`WARM_ACCEPT_GAP`] is also solved
+//!   from the cold start (the better bound is kept), so a poor warm start (e.g. a real
+//!   channel switched off by a huge G at the previous frequency) is not propagated along
+//!   the chunk; the bounds depend on the chunking only within that gap or the optimiser's
+//!   tolerance.
 //! * Peak refinement: golden-section search for the maximum of the upper bound in `log ω`
 //!   over the two grid intervals around the grid maximum.
 //! * Sharp features (real μ can be discontinuous): every interval whose end values of the
@@ -16,7 +21,7 @@
 //! The returned points are sorted by frequency; every point carries its certified upper
 //! bound with `block_d`, `block_g` (for the D–K fit) and its checked lower bound.
 
-use super::upper::mu_upper_warm;
+use super::upper::{mu_upper_warm, upper_from};
 use super::{lower, MuBounds, MuError, MuOptions};
 use crate::analysis::blocks::BlockStructure;
 use crate::lti::{FrequencyEvaluator, StateSpace};
@@ -30,6 +35,9 @@ pub const DEFAULT_PEAK_ITERATIONS: usize = 12;
 pub const DEFAULT_JUMP_RATIO: f64 = 1.25;
 /// Default maximum number of points added at sharp features.
 pub const DEFAULT_JUMP_POINTS: usize = 16;
+/// Relative gap between the warm-started upper bound and the checked lower bound below
+/// which a sweep point skips the cold start (see `point`).
+pub const WARM_ACCEPT_GAP: f64 = 1e-3;
 /// Default tolerance on the closed loop's spectral abscissa (stability check).
 pub const DEFAULT_STABILITY_TOL: f64 = 1e-9;
 
@@ -108,6 +116,13 @@ impl MuSweep {
 }
 
 /// Bounds at one frequency, warm-started from `warm`.
+///
+/// With a warm start and lower bounds, the upper bound is first optimised from the warm
+/// start alone; if its certified value is within the factor `1 +` [`WARM_ACCEPT_GAP`] of
+/// the checked lower bound it is (nearly) optimal and is kept. Otherwise the cold
+/// (Osborne) start is optimised too and the smaller certified bound is kept, with the
+/// larger checked lower bound of the two hints. So no point depends on its warm start by
+/// more than that gap (or the cold result), whichever chunk it falls in.
 fn point(
     ev: &FrequencyEvaluator,
     s: &BlockStructure,
@@ -116,20 +131,38 @@ fn point(
     warm: Option<&super::MuScaling>,
 ) -> Result<MuBounds, MuError> {
     let m = ev.eval(omega)?;
-    let upper = mu_upper_warm(&m, s, &opts.mu, warm)?;
-    let lower = if opts.lower {
-        lower::mu_lower_with_hint(&m, s, &opts.mu, Some(&upper))?
-    } else {
-        super::MuLower {
+    if !opts.lower {
+        let upper = mu_upper_warm(&m, s, &opts.mu, warm)?;
+        let lower = super::MuLower {
             value: 0.0,
             delta: crate::lti::CMatrix::zeros(m.ncols(), m.nrows()),
             checked: false,
             residual: 1.0,
             residual_unbalanced: 1.0,
             real_params: Vec::new(),
-        }
+        };
+        return Ok(MuBounds { upper, lower });
+    }
+    let upper = upper_from(&m, s, &opts.mu, warm, false)?;
+    let lower = lower::mu_lower_with_hint(&m, s, &opts.mu, Some(&upper))?;
+    let met = |u: &super::MuUpper, l: &super::MuLower| {
+        u.certified && l.checked && u.value <= l.value * (1.0 + WARM_ACCEPT_GAP)
     };
-    Ok(MuBounds { upper, lower })
+    if warm.is_none() || met(&upper, &lower) {
+        return Ok(MuBounds { upper, lower });
+    }
+    let cold = upper_from(&m, s, &opts.mu, None, true)?;
+    let better = cold.certified && (!upper.certified || cold.value < upper.value);
+    if !better {
+        return Ok(MuBounds { upper, lower });
+    }
+    let lower2 = lower::mu_lower_with_hint(&m, s, &opts.mu, Some(&cold))?;
+    let lower = if lower2.checked && (!lower.checked || lower2.value > lower.value) {
+        lower2
+    } else {
+        lower
+    };
+    Ok(MuBounds { upper: cold, lower })
 }
 
 /// μ bounds of the stable system `sys` with structure `s` at `omegas` (rad/s), refined

@@ -946,6 +946,18 @@ pub fn mu_upper_warm(
     opts: &MuOptions,
     warm: Option<&MuScaling>,
 ) -> Result<MuUpper, MuError> {
+    upper_from(m, s, opts, warm, true)
+}
+
+/// [`mu_upper_warm`] run from the warm start, and from the Osborne start when `cold` is
+/// `true` or there is no warm start.
+pub(crate) fn upper_from(
+    m: &CMatrix,
+    s: &BlockStructure,
+    opts: &MuOptions,
+    warm: Option<&MuScaling>,
+    cold: bool,
+) -> Result<MuUpper, MuError> {
     check_input(m, s)?;
     opts.validate()?;
     let mut pb = Problem::new(m, s);
@@ -962,7 +974,10 @@ pub fn mu_upper_warm(
     // Starts: Osborne balancing with H = 0, and the warm start with its H clipped (see
     // `warm_start`). Each is optimised in full and the smaller β² is kept, so a warm start
     // can only improve on the cold result.
-    let mut starts = vec![pb.vars(&start)?];
+    let mut starts = Vec::with_capacity(2);
+    if cold || warm.is_none() {
+        starts.push(pb.vars(&start)?);
+    }
     if let Some(w) = warm {
         starts.push(pb.warm_start(w)?);
     }
@@ -974,7 +989,7 @@ pub fn mu_upper_warm(
             best = Some((xs, ls));
         }
     }
-    let (x, lmax) = best.expect("the Osborne start is always present");
+    let (x, lmax) = best.expect("there is at least one start");
     let mut result = finish(&pb, x.clone(), lmax, opts.g_max, opts, sigma, evals)?;
     // With real blocks and unbounded G the optimum is also limited to bounded G (see
     // [`super::RETRY_G_MAX`]): where an unbounded G drifts off, the unbounded optimum can
