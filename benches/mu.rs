@@ -176,7 +176,10 @@ fn paper_closed_loop_sweep() {
         lp
     );
     let ev = suspmu::lti::FrequencyEvaluator::new(&cl);
-    let ms: Vec<CMatrix> = omegas.iter().map(|&w| ev.eval(w).expect("response")).collect();
+    let ms: Vec<CMatrix> = omegas
+        .iter()
+        .map(|&w| ev.eval(w).expect("response"))
+        .collect();
     let opts = MuOptions::default();
     let t = Instant::now();
     for m in &ms {

@@ -9,8 +9,7 @@
 //! `μ ≥ lower`) and long multi-stage cold solves with many lower-bound restarts.
 
 use suspmu::analysis::{
-    mu_bounds, mu_sweep, mu_upper, mu_upper_warm, BlockStructure, MuBounds, MuOptions,
-    SweepOptions,
+    mu_bounds, mu_sweep, mu_upper, mu_upper_warm, BlockStructure, MuBounds, MuOptions, SweepOptions,
 };
 use suspmu::lti::{FrequencyEvaluator, StateSpace};
 
@@ -42,14 +41,34 @@ fn long_options() -> MuOptions {
     }
 }
 
-/// Best known value of μ: the checked lower bound where it meets the long solve's upper
-/// bound to `1e-3`, else the long solve's certified upper bound (which μ cannot exceed).
-fn best_known(b: &MuBounds) -> f64 {
-    assert!(b.upper.certified);
-    if b.lower.checked && b.lower.value >= b.upper.value / (1.0 + 1e-3) {
-        b.lower.value
+/// A second long solve with a different stage sequence (a different path of the optimiser).
+fn long_options_2() -> MuOptions {
+    MuOptions {
+        upper_iterations: 5000,
+        smoothing: vec![
+            1e-1, 3e-2, 1e-2, 3e-3, 1e-3, 3e-4, 1e-4, 3e-5, 1e-5, 1e-6, 1e-7,
+        ],
+        seed: 17,
+        ..long_options()
+    }
+}
+
+/// Best known value of μ from two long solves: the best checked lower bound where it meets
+/// the best certified upper bound to `1e-3`, else that upper bound (which μ cannot exceed).
+/// Returns `(best known, best checked lower bound)`.
+fn best_known(a: &MuBounds, b: &MuBounds) -> (f64, f64) {
+    assert!(a.upper.certified && b.upper.certified);
+    let up = a.upper.value.min(b.upper.value);
+    let lo = [&a.lower, &b.lower]
+        .iter()
+        .filter(|l| l.checked)
+        .map(|l| l.value)
+        .fold(0.0, f64::max);
+    assert!(lo <= up * (1.0 + 1e-9));
+    if lo >= up / (1.0 + 1e-3) {
+        (lo, lo)
     } else {
-        b.upper.value
+        (up, lo)
     }
 }
 
@@ -72,7 +91,11 @@ fn warm_start_with_switched_off_real_channels_reaches_the_optimum() {
         );
         assert!(u.certified && cold.certified);
         assert!(u.value >= truth.lower.value * (1.0 - 1e-12));
-        assert!(u.value <= truth.lower.value * (1.0 + 1e-3), "{w}: {}", u.value);
+        assert!(
+            u.value <= truth.lower.value * (1.0 + 1e-3),
+            "{w}: {}",
+            u.value
+        );
         assert!(u.value <= cold.value * (1.0 + 1e-12));
     }
 }
@@ -97,21 +120,30 @@ fn sweep_60_to_100_rad_s_is_near_the_best_known_values_for_any_chunking() {
             mu_sweep(&cl, &s, &omegas, &opts).unwrap()
         })
         .collect();
-    let mut worst = 0.0f64;
+    let (mut worst, mut worst_at) = (0.0f64, 0.0);
     for (k, &w) in omegas.iter().enumerate() {
-        let truth = mu_bounds(&ev.eval(w).unwrap(), &s, &long_options()).unwrap();
-        let best = best_known(&truth);
+        let m = ev.eval(w).unwrap();
+        let (best, lower) = best_known(
+            &mu_bounds(&m, &s, &long_options()).unwrap(),
+            &mu_bounds(&m, &s, &long_options_2()).unwrap(),
+        );
         for sw in &sweeps {
             assert_eq!(sw.omega[k], w);
             assert!(sw.certified[k]);
-            assert!(sw.upper[k] >= truth.lower.value * (1.0 - 1e-12), "{w}");
-            worst = worst.max(sw.upper[k] / best - 1.0);
+            assert!(sw.upper[k] >= lower * (1.0 - 1e-12), "{w}");
+            if sw.upper[k] / best - 1.0 > worst {
+                worst = sw.upper[k] / best - 1.0;
+                worst_at = w;
+            }
             assert!(sw.upper[k] <= best * 1.01, "{w}: {} vs {best}", sw.upper[k]);
             let r = sw.upper[k] / sweeps[0].upper[k] - 1.0;
-            assert!(r.abs() <= 1e-2, "{w}: chunking changes the bound by {r:.2e}");
+            assert!(
+                r.abs() <= 1e-2,
+                "{w}: chunking changes the bound by {r:.2e}"
+            );
         }
     }
-    eprintln!("largest excess over the best known value: {worst:.2e}");
+    eprintln!("largest excess over the best known value: {worst:.2e} at {worst_at:.4} rad/s");
     // With the default refinement the peak of the upper bound meets the peak lower bound.
     let sw = mu_sweep(&cl, &s, &omegas, &SweepOptions::default()).unwrap();
     let (wu, pu) = sw.peak_upper();

@@ -17,6 +17,9 @@
 //!    scalars. At a fixed point `Δ a = b`, `Δ* w = z` for the unit-norm `Δ` built from the
 //!    vectors, so `M Δ a = β a`. Runs start from the upper bound's worst-case direction
 //!    (when given) and from [`MuOptions::lower_restarts`] SplitMix64-seeded random vectors.
+//!    With a certified upper-bound hint, the first run is evaluated and checked alone
+//!    first: if it meets the upper bound to a relative `1e-6` it is returned at once (no
+//!    other run can gain more than that), which is the common case in sweeps.
 //! 2. From each run build the unit-norm structured `Δ` aligning `a_i` with `b_i` and take
 //!    an eigenvalue `λ` of `Δ M`: for purely complex structures the largest `|λ|`, and
 //!    `Δ/λ` is destabilising; with real blocks `λ` must be real, so the largest
@@ -50,6 +53,9 @@ use num_complex::Complex64;
 const NEARLY_REAL: f64 = 1e-6;
 /// Runs (by power-iteration gain) evaluated for structures with real blocks.
 const POLISHED_RUNS: usize = 3;
+/// Relative gap to a certified upper-bound hint below which the first run's checked
+/// perturbation is returned without the restarts and the local search.
+const MEETS_UPPER: f64 = 1e-6;
 /// Maximum number of projected ascent steps of the local search.
 const ASCENT_STEPS: usize = 6;
 
@@ -97,7 +103,21 @@ pub(crate) fn mu_lower_with_hint(
     // structured Δ commute with D̂, so det(I − NΔ) = det(I − MΔ) and the same Δ serves.
     let n = super::upper::balanced(m, s, hint.map(|u| &u.scaling)).unwrap_or_else(|| m.clone());
     let ctx = Ctx::new(&n, s);
-    let mut starts: Vec<DVector<Complex64>> = vec![ctx.top_right_singular()?];
+    let first = ctx.top_right_singular()?;
+    // Early exit: when the run from the upper bound's worst-case direction already meets
+    // the certified upper bound to `MEETS_UPPER`, no other run can do better than that gap.
+    if let Some(u) = hint.filter(|u| u.certified && u.value > 0.0) {
+        let (a, b) = ctx.power(first.clone(), opts.lower_iterations);
+        if let Some(cand) = ctx.evaluate(ctx.aligned_delta(&a, &b))? {
+            if cand.value >= u.value * (1.0 - MEETS_UPPER) {
+                let res = ctx.finish(Some(cand), m, opts)?;
+                if res.checked {
+                    return Ok(res);
+                }
+            }
+        }
+    }
+    let mut starts: Vec<DVector<Complex64>> = vec![first];
     let mut rng = SplitMix64::new(opts.seed);
     for _ in 0..opts.lower_restarts {
         starts.push(DVector::from_fn(ctx.q, |_, _| {

@@ -985,7 +985,7 @@ pub(crate) fn upper_from(
     for x0 in starts {
         let (xs, ls, ne) = optimise(&pb, x0, opts)?;
         evals += ne;
-        if best.as_ref().is_none_or(|b| ls < b.1) {
+        if best.as_ref().map_or(true, |b| ls < b.1) {
             best = Some((xs, ls));
         }
     }
@@ -996,7 +996,15 @@ pub(crate) fn upper_from(
     // fail its check or stall above the bounded one. The smaller certified bound of the
     // two is kept.
     if s.has_real() && opts.g_max > super::RETRY_G_MAX {
-        let retry = finish(&pb, x, lmax, super::RETRY_G_MAX, opts, sigma, result.evaluations)?;
+        let retry = finish(
+            &pb,
+            x,
+            lmax,
+            super::RETRY_G_MAX,
+            opts,
+            sigma,
+            result.evaluations,
+        )?;
         if retry.certified && (!result.certified || retry.value < result.value) {
             result = retry;
         } else {
@@ -1125,7 +1133,7 @@ fn finish(
             // A later (fallback) candidate replaces an earlier one only if clearly smaller.
             if best
                 .as_ref()
-                .is_none_or(|b| result.value < b.value * (1.0 - 1e-9))
+                .map_or(true, |b| result.value < b.value * (1.0 - 1e-9))
             {
                 best = Some(result);
             }
