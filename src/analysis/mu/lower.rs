@@ -18,7 +18,7 @@
 //!    vectors, so `M Δ a = β a`. Runs start from the upper bound's worst-case direction
 //!    (when given) and from [`MuOptions::lower_restarts`] SplitMix64-seeded random vectors.
 //!    With a certified upper-bound hint, the first run is evaluated and checked alone
-//!    first: if it meets the upper bound to a relative `1e-6` it is returned at once (no
+//!    first: if it meets the upper bound to a relative `1e-4` it is returned at once (no
 //!    other run can gain more than that), which is the common case in sweeps.
 //! 2. From each run build the unit-norm structured `Δ` aligning `a_i` with `b_i` and take
 //!    an eigenvalue `λ` of `Δ M`: for purely complex structures the largest `|λ|`, and
@@ -55,7 +55,7 @@ const NEARLY_REAL: f64 = 1e-6;
 const POLISHED_RUNS: usize = 3;
 /// Relative gap to a certified upper-bound hint below which the first run's checked
 /// perturbation is returned without the restarts and the local search.
-const MEETS_UPPER: f64 = 1e-6;
+const MEETS_UPPER: f64 = 1e-4;
 /// Maximum number of projected ascent steps of the local search.
 const ASCENT_STEPS: usize = 6;
 
