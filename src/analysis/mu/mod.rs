@@ -60,8 +60,10 @@ pub const DEFAULT_SMOOTHING: [f64; 3] = [1e-2, 1e-4, 1e-6];
 pub const DEFAULT_CERTIFICATE_FACTOR: f64 = 1e3;
 /// Default number of seeded restarts of the lower-bound power iteration.
 pub const DEFAULT_LOWER_RESTARTS: usize = 6;
-/// Cap on the real-block G scalings of the second optimisation run for structures with
-/// real blocks (the smaller certified bound of the two runs is reported). Without a cap the optimal G of a real channel that
+/// Cap on the real-block G scalings of the second, bounded-G candidate for structures with
+/// real blocks: the unbounded optimum's `1×1` real-block G are held at this limit where they
+/// exceed it and the other scalings re-optimised (the smaller certified bound of the two
+/// candidates is reported). Without a cap the optimal G of a real channel that
 /// hardly matters tends to infinity, and the LMI certificate of such a bound can fail by
 /// rounding (seen on robust-stability sweeps of the paper's mixed structure between 4 and
 /// 12 rad/s, where the bound fell back to σ̄(M), 20× too high); the capped optimum then
