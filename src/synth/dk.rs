@@ -93,8 +93,11 @@ pub const SENSITIVITY_LADDER: usize = 10;
 pub const SENSITIVITY_MAX_LOG_STEP: f64 = 4.0;
 /// Smallest allowed step: bounds the fit weights.
 pub const SENSITIVITY_MIN_STEP: f64 = 1e-3;
-/// Default relative margin of `β` over the current peak for the G-scales.
-pub const DEFAULT_BETA_MARGIN: f64 = 0.02;
+/// Default relative margin of `β` over the current peak for the G-scales: 0, the level of
+/// Young (1996) and of the paper §3 (β* = the current peak). A margin makes the K-step
+/// aim above what the current controller already certifies; on the paper's mixed plant
+/// 0.02 stalled at 1.053, 0 reaches the floor 1.040.
+pub const DEFAULT_BETA_MARGIN: f64 = 0.0;
 /// Default number of fit rounds per iteration.
 pub const DEFAULT_REFIT_ROUNDS: usize = 2;
 /// Default relative tolerance of the fitted scalings' bound.
