@@ -11,7 +11,7 @@ use crate::report::{self, atomic_write, response_table, SystemJson, Table};
 use crate::synth::dk::{dk_iteration, DkObserver, DkResult, DkRow, DkSettings, DkStatus};
 use crate::synth::floor::{self, Floor};
 use crate::synth::h2::h2syn;
-use crate::vehicle::{self, FlexibleBody, HalfCar, Uncertainty};
+use crate::vehicle;
 use nalgebra::DMatrix;
 use serde::Serialize;
 use std::collections::BTreeMap;
@@ -31,56 +31,13 @@ pub struct DesignOptions {
     pub deadline: Option<Instant>,
 }
 
-/// The vehicle of a validated spec.
-pub fn half_car(spec: &Spec) -> HalfCar {
-    let v = &spec.vehicle;
-    HalfCar {
-        m_s: v.m_s,
-        i_theta: v.i_theta,
-        m_uf: v.m_uf,
-        m_ur: v.m_ur,
-        k_sf: v.k_sf,
-        k_sr: v.k_sr,
-        k_tf: v.k_tf,
-        k_tr: v.k_tr,
-        b_sf: v.b_sf,
-        b_sr: v.b_sr,
-        l_f: v.l_f,
-        l_r: v.l_r,
-    }
-}
-
-/// The parameter ranges of a validated spec.
-pub fn uncertainty(spec: &Spec) -> Uncertainty {
-    let u = &spec.uncertainty;
-    Uncertainty {
-        d_ms: u.d_ms,
-        d_ksf: u.d_ksf,
-        d_ksr: u.d_ksr,
-        d_ktf: u.d_ktf,
-        d_ktr: u.d_ktr,
-    }
-}
-
-/// The flexible body of a validated spec.
-pub fn flexible_body(spec: &Spec) -> FlexibleBody {
-    let f = &spec.flexible;
-    FlexibleBody {
-        ei: f.ei,
-        n_nodes: f.n_nodes,
-        front_overhang: f.front_overhang,
-        rear_overhang: f.rear_overhang,
-        modal_damping: f.modal_damping,
-    }
-}
-
 /// The generalized-plant data of a validated spec for one structure (W_R¹ for the complex
 /// design, W_R² for the mixed one).
 pub fn plant_spec(spec: &Spec, structure: Structure) -> PlantSpec {
     let w = &spec.weights;
     PlantSpec {
-        vehicle: half_car(spec),
-        uncertainty: uncertainty(spec),
+        vehicle: spec.vehicle,
+        uncertainty: spec.uncertainty,
         actuator: spec.actuator.clone(),
         w_r: match structure {
             Structure::Complex => w.w_r_complex.clone(),
@@ -125,8 +82,8 @@ fn model_error(stage: &str, e: impl std::fmt::Display) -> AppError {
 /// [`AppError::BadInput`] when the data make a model impossible (e.g. nodal masses that
 /// cannot reproduce I_θ with the chosen overhangs).
 pub fn build_models(spec: &Spec) -> Result<Models, AppError> {
-    let car = half_car(spec);
-    let body = flexible_body(spec);
+    let car = spec.vehicle;
+    let body = spec.flexible;
     let rigid = vehicle::rigid(&car).map_err(|e| model_error("vehicle", e))?;
     let flexible = vehicle::flexible(&car, &body).map_err(|e| model_error("flexible", e))?;
     let bending_hz =

@@ -23,7 +23,7 @@
 //! involving the matrix exponential", IEEE Trans. Automat. Control 23(3), 1978.
 
 use crate::config::Spec;
-use crate::design::{flexible_body, half_car, plant_spec, uncertainty};
+use crate::design::plant_spec;
 use crate::lti::{LtiError, StateSpace};
 use crate::plant::{self, PlantError, Structure};
 use crate::report::{SystemJson, SystemJsonError, Table};
@@ -286,7 +286,7 @@ impl BumpRun {
 /// The flexible half-car of `car` with the spec's actuators: inputs `[w_f, w_r, u_f, u_r]`,
 /// outputs [`plant::ACTUATED_OUTPUTS`].
 fn actuated_flexible(spec: &Spec, car: &HalfCar) -> Result<StateSpace, SimulateError> {
-    let model = vehicle::flexible(car, &flexible_body(spec))?;
+    let model = vehicle::flexible(car, &spec.flexible)?;
     Ok(plant::actuated_vehicle(
         &plant_spec(spec, Structure::Complex),
         &model,
@@ -361,7 +361,7 @@ pub fn bump_run(
     controllers: &[(String, StateSpace)],
 ) -> Result<BumpRun, SimulateError> {
     check_controllers(controllers)?;
-    let car = half_car(spec);
+    let car = spec.vehicle;
     let g = actuated_flexible(spec, &car)?;
     let s = &spec.simulation;
     let wheelbase = car.l_f + car.l_r;
@@ -526,8 +526,8 @@ pub fn sampled_vehicles(
     controllers: &[(String, StateSpace)],
 ) -> Result<Robustness, SimulateError> {
     check_controllers(controllers)?;
-    let car = half_car(spec);
-    let unc = uncertainty(spec);
+    let car = spec.vehicle;
+    let unc = spec.uncertainty;
     let n = spec.simulation.samples;
     let deltas = sample_deltas(n, spec.simulation.seed);
     let results: Vec<Result<Vec<f64>, VehicleError>> = deltas

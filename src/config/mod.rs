@@ -9,6 +9,7 @@
 pub mod schema;
 
 use crate::lti::{LtiError, TransferFunction};
+use crate::vehicle::{FlexibleBody, HalfCar, Uncertainty};
 pub use schema::{RawConfig, WeightSpec};
 use std::path::Path;
 
@@ -216,50 +217,6 @@ impl Grid {
     }
 }
 
-/// Vehicle data [SI] (paper §2, §4).
-#[derive(Debug, Clone, PartialEq)]
-pub struct VehicleSpec {
-    /// Sprung mass [kg].
-    pub m_s: f64,
-    /// Pitch inertia [kg m²].
-    pub i_theta: f64,
-    /// Front unsprung mass [kg].
-    pub m_uf: f64,
-    /// Rear unsprung mass [kg].
-    pub m_ur: f64,
-    /// Front suspension stiffness [N/m].
-    pub k_sf: f64,
-    /// Rear suspension stiffness [N/m].
-    pub k_sr: f64,
-    /// Front tyre stiffness [N/m].
-    pub k_tf: f64,
-    /// Rear tyre stiffness [N/m].
-    pub k_tr: f64,
-    /// Front suspension damping [N s/m].
-    pub b_sf: f64,
-    /// Rear suspension damping [N s/m].
-    pub b_sr: f64,
-    /// CG to front axle [m].
-    pub l_f: f64,
-    /// CG to rear axle [m].
-    pub l_r: f64,
-}
-
-/// Relative parameter ranges `p = p̄ (1 + d δ)`, `|δ| ≤ 1`.
-#[derive(Debug, Clone, PartialEq)]
-pub struct UncertaintySpec {
-    /// Sprung mass range.
-    pub d_ms: f64,
-    /// Front suspension stiffness range.
-    pub d_ksf: f64,
-    /// Rear suspension stiffness range.
-    pub d_ksr: f64,
-    /// Front tyre stiffness range.
-    pub d_ktf: f64,
-    /// Rear tyre stiffness range.
-    pub d_ktr: f64,
-}
-
 /// Weighting functions of Fig. 3 (paper §4) as transfer functions, per channel.
 #[derive(Debug, Clone, PartialEq)]
 pub struct WeightsSpec {
@@ -276,21 +233,6 @@ pub struct WeightsSpec {
     pub w_w: [TransferFunction; 2],
     /// Sensor noise weights, front and rear.
     pub w_n: [TransferFunction; 2],
-}
-
-/// Flexible body data (our choices; the paper gives none).
-#[derive(Debug, Clone, PartialEq)]
-pub struct FlexibleSpec {
-    /// Number of beam nodes.
-    pub n_nodes: usize,
-    /// Body length ahead of the front axle [m].
-    pub front_overhang: f64,
-    /// Body length behind the rear axle [m].
-    pub rear_overhang: f64,
-    /// Bending stiffness EI [N m²].
-    pub ei: f64,
-    /// Damping ratio of the elastic modes.
-    pub modal_damping: f64,
 }
 
 /// D–K / D,G–K settings.
@@ -354,16 +296,16 @@ pub struct SimulationSpec {
 /// The validated specification of a run.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Spec {
-    /// Vehicle data.
-    pub vehicle: VehicleSpec,
+    /// Vehicle data (SI).
+    pub vehicle: HalfCar,
     /// Parameter ranges.
-    pub uncertainty: UncertaintySpec,
+    pub uncertainty: Uncertainty,
     /// Actuator transfer function (per channel).
     pub actuator: TransferFunction,
     /// Weights.
     pub weights: WeightsSpec,
     /// Flexible body.
-    pub flexible: FlexibleSpec,
+    pub flexible: FlexibleBody,
     /// Synthesis settings.
     pub synthesis: SynthesisSpec,
     /// LQG settings.
@@ -517,7 +459,7 @@ impl Spec {
             ));
         }
         let v = &raw.vehicle;
-        let vehicle = VehicleSpec {
+        let vehicle = HalfCar {
             m_s: positive("vehicle.m_s", v.m_s)?,
             i_theta: positive("vehicle.i_theta", v.i_theta)?,
             m_uf: positive("vehicle.m_uf", v.m_uf)?,
@@ -532,7 +474,7 @@ impl Spec {
             l_r: positive("vehicle.l_r", v.l_r)?,
         };
         let u = &raw.uncertainty;
-        let uncertainty = UncertaintySpec {
+        let uncertainty = Uncertainty {
             d_ms: range_fraction("uncertainty.d_ms", u.d_ms)?,
             d_ksf: range_fraction("uncertainty.d_ksf", u.d_ksf)?,
             d_ksr: range_fraction("uncertainty.d_ksr", u.d_ksr)?,
@@ -590,7 +532,7 @@ impl Spec {
                 format!("must be in 3..=64, found {}", f.n_nodes),
             ));
         }
-        let flexible = FlexibleSpec {
+        let flexible = FlexibleBody {
             n_nodes: f.n_nodes,
             front_overhang: nonnegative("flexible.front_overhang", f.front_overhang)?,
             rear_overhang: nonnegative("flexible.rear_overhang", f.rear_overhang)?,
