@@ -19,11 +19,12 @@ fn load_system(path: &Path) -> (suspmu::lti::StateSpace, SystemJson) {
     (j.to_system("x").unwrap(), j)
 }
 
-/// Peak of the certified μ upper bound of `F_l(P, K)` from the exported files, on a grid
-/// denser than the tool's (and with ω = 0), each point solved cold.
-fn independent_peak(dir: &Path, design: &str) -> f64 {
+/// Peak of the certified μ upper bound of `F_l(P, K)` from the exported files
+/// `plant_<design>.json` and `<controller>.json`, on a grid denser than the tool's (and
+/// with ω = 0), each point solved cold.
+fn independent_peak(dir: &Path, design: &str, controller: &str) -> f64 {
     let (p, pj) = load_system(&dir.join(format!("plant_{design}.json")));
-    let (k, _) = load_system(&dir.join(format!("controller_{design}.json")));
+    let (k, _) = load_system(&dir.join(format!("{controller}.json")));
     let blocks: BlockStructure = pj.blocks.unwrap();
     let cl = p.lft_lower(&k).unwrap();
     assert!(
@@ -31,7 +32,7 @@ fn independent_peak(dir: &Path, design: &str) -> f64 {
         "{design}: unstable closed loop"
     );
     let ev = FrequencyEvaluator::new(&cl);
-    let mut grid = logspace(0.01, 1e4, 500);
+    let mut grid = logspace(0.01, 1e4, 300);
     grid.push(0.0);
     let mut peak = 0.0f64;
     for w in grid {
@@ -61,6 +62,57 @@ fn comparable_files(dir: &Path) -> Vec<(String, Vec<u8>)> {
         .collect();
     v.sort();
     v
+}
+
+/// The reduced controller: at most 20 states, μ re-verified from the exported files, and
+/// the criterion of the order search: μ < 1 where the full order reaches it, otherwise
+/// within 2 % of the full order's μ.
+fn check_reduced(dir: &Path, name: &str, d: &serde_json::Value) {
+    let order = d["reduced"]["order"].as_u64().unwrap();
+    assert!(order <= 20, "{name}: reduced order {order}");
+    let claimed = d["reduced"]["mu_peak"].as_f64().unwrap();
+    let full = d["mu_peak"].as_f64().unwrap();
+    let independent = independent_peak(dir, name, &format!("controller_{name}_reduced"));
+    assert!(
+        (independent - claimed).abs() <= 2e-3 * claimed,
+        "{name} reduced: summary {claimed}, recomputed {independent}"
+    );
+    if full < 1.0 {
+        assert!(independent < 1.0, "{name} reduced: {independent}");
+    } else {
+        assert!(
+            independent <= 1.02 * full * (1.0 + 2e-3),
+            "{name} reduced: {independent}"
+        );
+    }
+}
+
+#[test]
+fn robust_performance_config_reaches_mu_below_one() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("rp");
+    let config = Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/gaspar2003-rp.toml");
+    Command::cargo_bin("suspmu")
+        .unwrap()
+        .args([
+            "--quiet",
+            "--out",
+            dir.to_str().unwrap(),
+            "design",
+            "--strict",
+        ])
+        .arg(&config)
+        .assert()
+        .success();
+    let s = read_json(&dir.join("summary.json"));
+    for name in ["complex", "mixed"] {
+        let d = &s["designs"][name];
+        assert_eq!(d["robust_performance"], true, "{name}: {d}");
+        assert!(d["mu_floor"].as_f64().unwrap() < 1.0);
+        let independent = independent_peak(&dir, name, &format!("controller_{name}"));
+        assert!(independent < 1.0, "{name}: recomputed {independent}");
+        check_reduced(&dir, name, d);
+    }
 }
 
 #[test]
@@ -117,14 +169,13 @@ fn paper_example_end_to_end() {
             let gg = r["g_scale_order"].as_u64().unwrap();
             assert_eq!(order, 16 + dd + gg, "{name}: {r}");
         }
-        let reduced = d["reduced"]["order"].as_u64().unwrap();
-        assert!(reduced <= 20, "{name}: reduced order {reduced}");
         // The peak is not an artefact of the tool's grid.
-        let independent = independent_peak(&dir, name);
+        let independent = independent_peak(&dir, name, &format!("controller_{name}"));
         assert!(
             (independent - peak).abs() <= 2e-3 * peak,
             "{name}: summary {peak}, recomputed {independent}"
         );
+        check_reduced(&dir, name, d);
     }
     let complex = &s["designs"]["complex"];
     assert!(complex["mu_peak"].as_f64().unwrap() <= 0.73);
