@@ -6,7 +6,8 @@
 //! * 1 — internal error (a bug: please report it);
 //! * 2 — bad input (config, JSON file, arguments, unwritable output folder); nothing is
 //!   written;
-//! * 3 — a design or kernel that failed numerically, or with `--strict` missed its target;
+//! * 3 — a design or kernel that failed numerically, or with `--strict` missed its target, or
+//!   (sweep) at least one point failed;
 //!   the best result so far is still written.
 
 use crate::config::{self, ConfigError, DesignMethod};
@@ -81,6 +82,41 @@ pub enum Command {
     /// error bound, the actual H-infinity error and the reduced model; --out FILE also
     /// writes the reduced system in the system format.
     Reduce(ReduceArgs),
+    /// Run the design over a grid (or a zipped list) of config values.
+    ///
+    /// Each --vary key.path=start:stop:count (linear spacing) or key.path=v1,v2,... (TOML
+    /// values) adds a dimension; every point runs `suspmu design` with those --set
+    /// overrides (after the global --set ones) into OUT/point_0001/ ... (OUT: --out, default
+    /// out/<config stem>-sweep/) and OUT/sweep.csv gets one row per point. A failed point is
+    /// recorded and the sweep goes on (exit code 3 at the end); a malformed --vary is exit
+    /// code 2 with nothing written. --emit-jobs FILE writes the command lines instead.
+    Sweep(SweepArgs),
+}
+
+/// Arguments of `sweep`.
+#[derive(Debug, Args)]
+pub struct SweepArgs {
+    /// Config file (default: the embedded paper example).
+    pub config: Option<PathBuf>,
+    /// A varied key: key.path=start:stop:count or key.path=v1,v2,... Repeatable.
+    #[arg(long = "vary", value_name = "KEY=VALUES", required = true)]
+    pub vary: Vec<String>,
+    /// Take the --vary values in lockstep (equal counts) instead of the Cartesian product.
+    #[arg(long)]
+    pub zip: bool,
+    /// Points run at once, each a child `suspmu design` process (default: number of cores).
+    #[arg(short = 'j', long = "jobs", value_name = "N")]
+    pub jobs: Option<usize>,
+    /// Write one shell command line per point to FILE instead of running them (for GNU
+    /// parallel or a Slurm job array).
+    #[arg(long, value_name = "FILE")]
+    pub emit_jobs: Option<PathBuf>,
+    /// Program named in the --emit-jobs lines and run per point (default: this executable).
+    #[arg(long, value_name = "PROGRAM")]
+    pub exe: Option<PathBuf>,
+    /// Wall-time budget in seconds of each design (see `design --time-limit`).
+    #[arg(long, value_name = "SECONDS")]
+    pub time_limit: Option<f64>,
 }
 
 /// Arguments of `hinfsyn`.
@@ -156,6 +192,9 @@ pub struct DesignArgs {
     /// far is written with status `time_limit`.
     #[arg(long, value_name = "SECONDS")]
     pub time_limit: Option<f64>,
+    /// Print summary.json on stdout after the run (logs stay on stderr).
+    #[arg(long)]
+    pub json: bool,
 }
 
 /// Arguments of `simulate`.
@@ -266,6 +305,24 @@ pub fn default_out_dir(config: Option<&std::path::Path>) -> PathBuf {
     PathBuf::from("out").join(stem)
 }
 
+/// Prints `summary.json` on stdout if this run wrote it (modified at or after `started`),
+/// so that `--json` never prints a previous run's summary.
+fn print_fresh_summary(
+    path: &std::path::Path,
+    started: std::time::SystemTime,
+) -> Result<(), AppError> {
+    let fresh = std::fs::metadata(path)
+        .and_then(|m| m.modified())
+        .is_ok_and(|t| t >= started);
+    if !fresh {
+        return Ok(());
+    }
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| AppError::Internal(format!("cannot read '{}': {e}", path.display())))?;
+    println!("{}", text.trim_end());
+    Ok(())
+}
+
 /// Runs the parsed command line.
 ///
 /// # Errors
@@ -373,7 +430,47 @@ pub fn run(cli: Cli) -> Result<(), AppError> {
                     .time_limit
                     .map(|t| std::time::Instant::now() + std::time::Duration::from_secs_f64(t)),
             };
-            crate::design::run_design(&raw, &spec, &opts, &console)
+            let started = std::time::SystemTime::now();
+            let summary_path = opts.out_dir.join("summary.json");
+            let result = crate::design::run_design(&raw, &spec, &opts, &console);
+            if args.json && matches!(result, Ok(()) | Err(AppError::Failed(_))) {
+                print_fresh_summary(&summary_path, started)?;
+            }
+            result
+        }
+        Command::Sweep(args) => {
+            let out = cli.out.clone().unwrap_or_else(|| {
+                let mut d = default_out_dir(args.config.as_deref()).into_os_string();
+                d.push("-sweep");
+                PathBuf::from(d)
+            });
+            let combine = if args.zip {
+                crate::sweep::Combine::Zip
+            } else {
+                crate::sweep::Combine::Grid
+            };
+            let plan = crate::sweep::plan(
+                args.config.as_deref(),
+                &cli.set,
+                &args.vary,
+                combine,
+                &out,
+                args.time_limit,
+            )?;
+            let program = match &args.exe {
+                Some(p) => p.clone(),
+                None => std::env::current_exe().map_err(|e| {
+                    AppError::Internal(format!("cannot locate the suspmu executable: {e}"))
+                })?,
+            };
+            crate::sweep::sweep_command(
+                &plan,
+                args.emit_jobs.as_deref(),
+                &program,
+                args.jobs,
+                !cli.no_progress && !cli.quiet,
+                &console,
+            )
         }
         Command::Simulate(args) => {
             let (raw, mut spec) = config::load(args.config.as_deref(), &cli.set)?;

@@ -21,5 +21,6 @@ pub mod report;
 pub mod rng;
 pub mod sim;
 pub mod simulate;
+pub mod sweep;
 pub mod synth;
 pub mod vehicle;
