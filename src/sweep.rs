@@ -248,19 +248,24 @@ impl Vary {
     }
 }
 
-/// `true` if the dotted `key` names a value of the TOML table.
-pub fn key_exists(table: &toml::Table, key: &str) -> bool {
+/// The value at the dotted `key` of a TOML table, if any.
+pub fn lookup<'a>(table: &'a toml::Table, key: &str) -> Option<&'a toml::Value> {
     let mut parts = key.split('.').peekable();
     let mut cur = table;
     while let Some(p) = parts.next() {
         match cur.get(p) {
-            None => return false,
-            Some(_) if parts.peek().is_none() => return true,
+            None => return None,
+            Some(v) if parts.peek().is_none() => return Some(v),
             Some(toml::Value::Table(t)) => cur = t,
-            Some(_) => return false,
+            Some(_) => return None,
         }
     }
-    false
+    None
+}
+
+/// `true` if the dotted `key` names a value of the TOML table.
+pub fn key_exists(table: &toml::Table, key: &str) -> bool {
+    lookup(table, key).is_some()
 }
 
 /// The points of a sweep: per point, the `key=value` overrides in `--vary` order.
@@ -400,11 +405,32 @@ pub fn plan(
         path: out_dir.to_path_buf(),
         reason: format!("internal: cannot re-read the configuration: {e}"),
     })?;
-    let varies = vary_args
+    let mut varies = vary_args
         .iter()
         .map(|a| Vary::parse(a))
         .collect::<Result<Vec<_>, _>>()?;
-    for (v, a) in varies.iter().zip(vary_args) {
+    for (v, a) in varies.iter_mut().zip(vary_args) {
+        if lookup(&resolved, &v.key).is_some_and(toml::Value::is_integer) {
+            for x in v.values.iter_mut() {
+                if x.parse::<i64>().is_ok() {
+                    continue;
+                }
+                match x.parse::<f64>() {
+                    Ok(y) if y.is_finite() && y.fract() == 0.0 && y.abs() < 9.0e15 => {
+                        *x = format!("{}", y as i64);
+                    }
+                    _ => {
+                        return Err(SweepError::Vary {
+                            arg: a.clone(),
+                            message: format!(
+                                "'{}' is a whole number, found the value {x} (choose start, stop and count so that the steps are whole)",
+                                v.key
+                            ),
+                        })
+                    }
+                }
+            }
+        }
         if !key_exists(&resolved, &v.key) {
             return Err(SweepError::Vary {
                 arg: a.clone(),
@@ -1052,6 +1078,80 @@ mod tests {
         assert!(!key_exists(&t, "vehicle.mass"));
         assert!(!key_exists(&t, "vehicle.m_s.x"));
         assert!(!key_exists(&t, "nosuch.m_s"));
+    }
+
+    #[test]
+    fn plan_types_values_validates_points_and_writes_nothing() {
+        let out = std::env::temp_dir().join(format!("suspmu_sweep_plan_{}", std::process::id()));
+        let args = [
+            "synthesis.max_iterations=2.0:6:3".to_string(),
+            "vehicle.m_s=100,-1".to_string(),
+        ];
+        let sets = ["reduction.max_order=2".to_string()];
+        let p = plan(None, &sets, &args, Combine::Grid, &out, Some(5.0)).unwrap();
+        assert!(!out.exists());
+        assert_eq!(p.keys, ["synthesis.max_iterations", "vehicle.m_s"]);
+        assert_eq!(p.points.len(), 6);
+        let got: Vec<(&str, &str, bool)> = p
+            .points
+            .iter()
+            .map(|q| {
+                (
+                    q.values[0].as_str(),
+                    q.values[1].as_str(),
+                    q.config_error.is_none(),
+                )
+            })
+            .collect();
+        assert_eq!(
+            got,
+            [
+                ("2", "100", true),
+                ("2", "-1", false),
+                ("4", "100", true),
+                ("4", "-1", false),
+                ("6", "100", true),
+                ("6", "-1", false)
+            ]
+        );
+        assert_eq!(p.points[5].name, "point_0006");
+        assert_eq!(
+            p.points[5].dir,
+            std::path::absolute(&out).unwrap().join("point_0006")
+        );
+        let a = p.design_args(&p.points[2]);
+        let tail: Vec<&str> = a[a.len() - 6..].iter().map(String::as_str).collect();
+        assert_eq!(
+            tail,
+            [
+                "--set",
+                "reduction.max_order=2",
+                "--set",
+                "synthesis.max_iterations=4",
+                "--set",
+                "vehicle.m_s=100"
+            ]
+        );
+        assert!(a.windows(2).any(|w| w == ["--time-limit", "5"]));
+        assert_eq!(p.design_names(), ["complex", "mixed", "lqg"]);
+        for bad in [
+            "synthesis.max_iterations=1:4:3",
+            "vehicle.nosuch=1",
+            "version.x=1",
+        ] {
+            let r = plan(None, &[], &[bad.to_string()], Combine::Grid, &out, None);
+            assert!(matches!(r, Err(SweepError::Vary { .. })), "{bad}: {r:?}");
+        }
+        let r = plan(
+            None,
+            &["vehicle.m_s=-1".to_string()],
+            &args,
+            Combine::Grid,
+            &out,
+            None,
+        );
+        assert!(matches!(r, Err(SweepError::Config(_))));
+        assert!(!out.exists());
     }
 
     #[test]
