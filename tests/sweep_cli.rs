@@ -2,7 +2,8 @@
 //! iteration on a coarse grid): the points of a grid and of a zip carry the right values
 //! (read back from `sweep.csv` and, independently, from each point's `manifest.toml`),
 //! a failing point does not stop the sweep, `--emit-jobs` lines run as written, malformed
-//! `--vary` specs write nothing, and `--json` prints parseable JSON equal to summary.json.
+//! `--vary` specs write nothing, and a shell loop over `design --json` prints parseable JSON
+//! equal to each run's summary.json, logs on stderr only.
 use assert_cmd::Command;
 use std::path::Path;
 
@@ -244,19 +245,49 @@ fn malformed_vary_specs_exit_2_and_write_nothing() {
     }
 }
 
+/// The README's shell loop: `design --json` per value, stdout to a JSON file per run, logs
+/// to stderr. Each printed JSON equals that run's summary.json and holds its value's
+/// result; the logs never reach stdout.
 #[test]
-fn design_json_prints_the_summary_on_stdout() {
+fn shell_loop_over_design_json() {
     let tmp = tempfile::tempdir().unwrap();
-    let out = tmp.path().join("d");
-    let a = suspmu(&out).args(["design", "--json"]).assert().success();
-    let stdout = String::from_utf8(a.get_output().stdout.clone()).unwrap();
-    let printed: serde_json::Value = serde_json::from_str(&stdout).unwrap();
-    let file: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
-    assert_eq!(printed, file);
-    assert!(printed["designs"]["complex"]["mu_peak"].as_f64().unwrap() > 0.0);
-    // The logs went to stderr only.
-    let stderr = String::from_utf8_lossy(&a.get_output().stderr).into_owned();
-    assert!(stderr.contains("D-K iteration"), "{stderr}");
-    assert!(!stdout.contains("D-K iteration"));
+    let exe = assert_cmd::cargo::cargo_bin("suspmu");
+    let sets: Vec<String> = CHEAP
+        .iter()
+        .map(|s| format!("--set {}", suspmu::sweep::shell_quote(s)))
+        .collect();
+    let script = format!(
+        r#"for m in 560.0 600.0; do
+  "$SUSPMU" --no-progress --out "$OUT/m_$m" {} --set vehicle.m_s=$m design --json > "$OUT/m_$m.json" 2> "$OUT/m_$m.log" || exit 1
+done"#,
+        sets.join(" ")
+    );
+    let status = std::process::Command::new("sh")
+        .arg("-c")
+        .arg(&script)
+        .env("SUSPMU", &exe)
+        .env("OUT", tmp.path())
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let mut peaks = Vec::new();
+    for m in ["560.0", "600.0"] {
+        let stdout = std::fs::read_to_string(tmp.path().join(format!("m_{m}.json"))).unwrap();
+        let printed: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+        let dir = tmp.path().join(format!("m_{m}"));
+        let file: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap())
+                .unwrap();
+        assert_eq!(printed, file);
+        assert_eq!(
+            as_f64(&manifest_value(&dir, "vehicle", "m_s")),
+            m.parse::<f64>().unwrap()
+        );
+        let log = std::fs::read_to_string(tmp.path().join(format!("m_{m}.log"))).unwrap();
+        assert!(log.contains("D-K iteration"), "{log}");
+        assert!(!stdout.contains("D-K iteration"));
+        peaks.push(printed["designs"]["complex"]["mu_peak"].as_f64().unwrap());
+    }
+    assert!(peaks.iter().all(|&p| p > 0.0 && p.is_finite()));
+    assert_ne!(peaks[0], peaks[1], "the sprung mass must change the design");
 }
