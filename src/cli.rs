@@ -117,6 +117,10 @@ pub struct SweepArgs {
     /// Wall-time budget in seconds of each design (see `design --time-limit`).
     #[arg(long, value_name = "SECONDS")]
     pub time_limit: Option<f64>,
+    /// Run nothing: write OUT/sweep.csv from the summary.json files of points run
+    /// elsewhere (the --emit-jobs lines), given the same CONFIG, --set and --vary.
+    #[arg(long, conflicts_with = "emit_jobs")]
+    pub collect: bool,
 }
 
 /// Arguments of `hinfsyn`.
@@ -468,6 +472,7 @@ pub fn run(cli: Cli) -> Result<(), AppError> {
                 args.emit_jobs.as_deref(),
                 &program,
                 args.jobs,
+                args.collect,
                 !cli.no_progress && !cli.quiet,
                 &console,
             )

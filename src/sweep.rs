@@ -15,7 +15,10 @@
 //! children run at once; each gets `RAYON_NUM_THREADS = max(1, cores / N)` (unless the
 //! caller set it) so that the design's own rayon parallelism (floors, reduction search)
 //! does not oversubscribe the machine. `sweep.csv` is rewritten after each finished point
-//! (unfinished points have status `pending`), so a long sweep can be watched.
+//! (unfinished points have status `pending`), so a long sweep can be watched. Instead of
+//! running, [`SweepPlan::job_lines`] gives one shell command line per point (for GNU
+//! parallel or a Slurm array) and [`collect`] later builds `sweep.csv` from the point
+//! folders those jobs wrote.
 //!
 //! Errors: a malformed `--vary` (syntax, a count of 0, a non-number in a range, a key that
 //! the resolved configuration does not hold, zipped lists of unequal length) is a
@@ -558,6 +561,9 @@ pub enum PointStatus {
     Invalid,
     /// The child process could not run, crashed or wrote no readable summary.
     Error,
+    /// `--collect`: the point's folder holds no `summary.json` (not run yet, or failed
+    /// before writing it).
+    Missing,
 }
 
 impl PointStatus {
@@ -569,6 +575,7 @@ impl PointStatus {
             Self::Failed => "failed",
             Self::Invalid => "invalid",
             Self::Error => "error",
+            Self::Missing => "missing",
         }
     }
 }
@@ -599,6 +606,8 @@ pub struct ReducedFigures {
 #[derive(Deserialize)]
 struct SummaryFile {
     designs: BTreeMap<String, DesignFigures>,
+    #[serde(default)]
+    timings_s: BTreeMap<String, f64>,
 }
 
 /// The result of one point.
@@ -630,11 +639,69 @@ impl PointResult {
 /// # Errors
 /// A message if the file is missing or malformed.
 pub fn read_summary(path: &Path) -> Result<BTreeMap<String, DesignFigures>, String> {
+    read_summary_file(path).map(|s| s.designs)
+}
+
+fn read_summary_file(path: &Path) -> Result<SummaryFile, String> {
     let text = std::fs::read_to_string(path)
         .map_err(|e| format!("cannot read '{}': {e}", path.display()))?;
     serde_json::from_str::<SummaryFile>(&text)
-        .map(|s| s.designs)
         .map_err(|e| format!("malformed '{}': {e}", path.display()))
+}
+
+/// `--collect`: builds the results of a sweep whose points were run elsewhere (the
+/// `--emit-jobs` lines) from the `summary.json` in each point folder, and writes
+/// `sweep.csv`. A point is `ok` when its summary is readable and no design in it has
+/// status `failed`, `failed` when one has, `invalid` when its overrides are invalid, and
+/// `missing` without a summary; the wall time is the design's own `timings_s.total`.
+///
+/// # Errors
+/// [`SweepError::Io`] if `sweep.csv` cannot be written.
+pub fn collect(plan: &SweepPlan) -> Result<Vec<PointResult>, SweepError> {
+    let results: Vec<PointResult> = plan
+        .points
+        .iter()
+        .map(|p| {
+            let mut r = PointResult::pending();
+            if let Some(e) = &p.config_error {
+                r.status = PointStatus::Invalid;
+                r.error = e.clone();
+                return r;
+            }
+            let path = p.dir.join("summary.json");
+            if !path.is_file() {
+                r.status = PointStatus::Missing;
+                r.error = format!("no {}", path.display());
+                return r;
+            }
+            match read_summary_file(&path) {
+                Ok(s) => {
+                    let failed: Vec<&str> = s
+                        .designs
+                        .iter()
+                        .filter(|(_, f)| f.status == "failed")
+                        .map(|(n, _)| n.as_str())
+                        .collect();
+                    r.status = if failed.is_empty() {
+                        PointStatus::Ok
+                    } else {
+                        r.error = format!("failed designs: {}", failed.join(", "));
+                        PointStatus::Failed
+                    };
+                    r.wall_time_s = s.timings_s.get("total").copied().unwrap_or(0.0);
+                    r.designs = s.designs;
+                }
+                Err(e) => {
+                    r.status = PointStatus::Error;
+                    r.error = e;
+                }
+            }
+            r
+        })
+        .collect();
+    std::fs::create_dir_all(&plan.out_dir).map_err(|e| io_error(&plan.out_dir, e))?;
+    save_csv(plan, &results)?;
+    Ok(results)
 }
 
 /// The last `error: …` line of a log (without the prefix).
@@ -901,7 +968,8 @@ pub fn run(
     Ok(results)
 }
 
-/// `suspmu sweep`: plans the sweep, then writes the job lines (`emit_jobs`) or runs it.
+/// `suspmu sweep`: plans the sweep, then writes the job lines (`emit_jobs`), collects the
+/// results of points run elsewhere (`collect_only`, see [`collect`]) or runs it.
 ///
 /// # Errors
 /// [`AppError::BadInput`] for a bad specification or an unwritable output (nothing is
@@ -911,6 +979,7 @@ pub fn sweep_command(
     emit_jobs: Option<&Path>,
     program: &Path,
     jobs: Option<usize>,
+    collect_only: bool,
     progress: bool,
     console: &Console,
 ) -> Result<(), AppError> {
@@ -929,13 +998,17 @@ pub fn sweep_command(
     if jobs == Some(0) {
         return Err(AppError::BadInput("-j/--jobs must be >= 1".into()));
     }
-    let opts = RunOptions {
-        program: program.to_path_buf(),
-        jobs: jobs.unwrap_or(cores),
-        cores,
-        progress,
+    let results = if collect_only {
+        collect(plan)?
+    } else {
+        let opts = RunOptions {
+            program: program.to_path_buf(),
+            jobs: jobs.unwrap_or(cores),
+            cores,
+            progress,
+        };
+        run(plan, &opts, console)?
     };
-    let results = run(plan, &opts, console)?;
     let failed = results
         .iter()
         .filter(|r| r.status != PointStatus::Ok)

@@ -198,6 +198,29 @@ fn emitted_job_lines_run_as_written() {
         manifest_value(&dir, "weights", "accel_unit").as_str(),
         Some("si")
     );
+    // --collect builds sweep.csv from the point folders: one run, three missing.
+    suspmu(&out)
+        .args([
+            "sweep",
+            "--vary",
+            "uncertainty.d_ktf=0.2,0.3",
+            "--vary",
+            "weights.accel_unit=g,si",
+            "--collect",
+        ])
+        .assert()
+        .code(3);
+    let (h, rows) = read_csv(&out.join("sweep.csv"));
+    let st = col(&h, "status");
+    let got: Vec<&str> = rows.iter().map(|r| r[st].as_str()).collect();
+    assert_eq!(got, ["missing", "missing", "missing", "ok"]);
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(
+        rows[3][col(&h, "complex_mu_peak")].parse::<f64>().unwrap(),
+        s["designs"]["complex"]["mu_peak"].as_f64().unwrap()
+    );
+    assert_eq!(rows[3][1..3], ["0.3", "si"]);
 }
 
 #[test]
