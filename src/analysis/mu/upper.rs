@@ -985,7 +985,7 @@ pub(crate) fn upper_from(
     for x0 in starts {
         let (xs, ls, ne) = optimise(&pb, x0, opts)?;
         evals += ne;
-        if best.as_ref().map_or(true, |b| ls < b.1) {
+        if best.as_ref().is_none_or(|b| ls < b.1) {
             best = Some((xs, ls));
         }
     }
@@ -1133,7 +1133,7 @@ fn finish(
             // A later (fallback) candidate replaces an earlier one only if clearly smaller.
             if best
                 .as_ref()
-                .map_or(true, |b| result.value < b.value * (1.0 - 1e-9))
+                .is_none_or(|b| result.value < b.value * (1.0 - 1e-9))
             {
                 best = Some(result);
             }
