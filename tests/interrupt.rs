@@ -6,12 +6,22 @@
 //! an output's name. After the kills a full run into the same folder succeeds, and kills
 //! of a run over a complete folder leave every previous output in place and complete.
 //!
-//! The scenarios run one after another in one test so that the kill moments are not
+//! The runs use the paper's example with [`LIGHT`] overrides (all phases and outputs, less
+//! work). The scenarios run one after another in one test so that the kill moments are not
 //! distorted by concurrent runs of this file.
 
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
+
+/// Overrides that make a run of the paper's example lighter (fewer iterations and grid
+/// points, one reduction method) while keeping every phase and every output file.
+const LIGHT: [&str; 4] = [
+    "synthesis.max_iterations=2",
+    "synthesis.omega_points=40",
+    "output.omega_points=50",
+    "reduction.methods=[\"balanced\"]",
+];
 
 /// Longest wait for a run to end after a signal or for a full run.
 const RUN_TIMEOUT: Duration = Duration::from_secs(600);
@@ -20,6 +30,7 @@ fn spawn_design(dir: &Path) -> Child {
     Command::new(env!("CARGO_BIN_EXE_suspmu"))
         .args(["design", "--quiet", "--no-progress", "--out"])
         .arg(dir)
+        .args(LIGHT.iter().flat_map(|s| ["--set", s]))
         .stdin(Stdio::null())
         .stdout(Stdio::null())
         .stderr(Stdio::piped())
