@@ -48,7 +48,9 @@ impl TransferFunction {
     ///
     /// # Errors
     /// [`LtiError::ZeroDenominator`] for a zero denominator, [`LtiError::Improper`] if
-    /// `deg num > deg den`, [`LtiError::NonFinite`] for NaN or infinite coefficients.
+    /// `deg num > deg den`, [`LtiError::NonFinite`] for NaN or infinite coefficients, or
+    /// finite ones whose realization ([`TransferFunction::to_state_space`]: coefficients
+    /// divided by the leading denominator coefficient, `bᵢ − b₀ aᵢ`) overflows.
     pub fn new(num: &[f64], den: &[f64]) -> Result<Self, LtiError> {
         if num.iter().chain(den).any(|x| !x.is_finite()) {
             return Err(LtiError::NonFinite("transfer function"));
@@ -64,7 +66,11 @@ impl TransferFunction {
                 den: den.len() - 1,
             });
         }
-        Ok(Self { num, den })
+        let tf = Self { num, den };
+        if !tf.realization_is_finite() {
+            return Err(LtiError::NonFinite("transfer function realization"));
+        }
+        Ok(tf)
     }
 
     /// `k · Π(s − zᵢ) / Π(s − pᵢ)` for real zeros and poles.
@@ -79,6 +85,24 @@ impl TransferFunction {
             .iter()
             .fold(vec![1.0], |acc, &p| poly_mul(&acc, &[1.0, -p]));
         Self::new(&num, &den)
+    }
+
+    /// `true` if every entry of [`TransferFunction::to_state_space`] is finite.
+    fn realization_is_finite(&self) -> bool {
+        let lead = self.den[0];
+        let n = self.den.len() - 1;
+        let pad = n + 1 - self.num.len();
+        let b0 = if pad == 0 { self.num[0] / lead } else { 0.0 };
+        b0.is_finite()
+            && (1..=n).all(|i| {
+                let ai = self.den[i] / lead;
+                let bi = if i >= pad {
+                    self.num[i - pad] / lead
+                } else {
+                    0.0
+                };
+                ai.is_finite() && (bi - b0 * ai).is_finite()
+            })
     }
 
     /// A constant gain.
@@ -130,7 +154,9 @@ impl TransferFunction {
         }
         let c = DMatrix::from_fn(1, n, |_, j| num[n - j] - d0 * den[n - j]);
         let d = DMatrix::from_element(1, 1, d0);
-        StateSpace::new(a, b, c, d).expect("companion realization has consistent dimensions")
+        StateSpace::new(a, b, c, d).expect(
+            "companion realization is consistent and finite (checked by TransferFunction::new)",
+        )
     }
 
     /// `true` if every pole has negative real part.
@@ -151,6 +177,22 @@ pub fn diag_tf(gs: &[TransferFunction]) -> StateSpace {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn overflowing_realization_is_an_error() {
+        // 1e308 s / (s + 10): b0 = 1e308, b1 − b0 a1 = −1e309 overflows (found by fuzzing
+        // the config overrides, tests/data/fuzz/w_p3_gain_overflow.set)
+        assert!(matches!(
+            TransferFunction::from_zpk(&[0.0], &[-10.0], 1e308),
+            Err(LtiError::NonFinite(_))
+        ));
+        assert!(matches!(
+            TransferFunction::new(&[1.0], &[1e-310, 1.0]),
+            Err(LtiError::NonFinite(_))
+        ));
+        let ok = TransferFunction::from_zpk(&[0.0], &[-10.0], 1e300).unwrap();
+        assert!(ok.to_state_space().c.iter().all(|x| x.is_finite()));
+    }
 
     #[test]
     fn realization_matches_rational_function() {
