@@ -14,11 +14,11 @@
 //! * `mu_matrix` — arbitrary text and structured JSON matrices ([`kernels::parse_mu_matrix`]).
 //!
 //! The default suite runs a modest, fixed-seed number of cases. The `#[ignore]`d `long_*`
-//! variants run each target for `FUZZ_SECONDS` seconds (default 600) in chunks of fresh
-//! seeds:
+//! variants run each target for `FUZZ_SECONDS` seconds (default 600) in chunks of 2000
+//! cases with consecutive seeds from `FUZZ_SEED` (default 1):
 //!
 //! ```text
-//! FUZZ_SECONDS=600 cargo test --release --test fuzz_inputs -- --ignored --test-threads 5
+//! FUZZ_SECONDS=600 cargo test --release --test fuzz_inputs -- --ignored --nocapture --test-threads 5
 //! ```
 //!
 //! Inputs found by fuzzing are kept in `tests/data/fuzz/` (one file each; the extension
@@ -441,21 +441,25 @@ fn run_target(name: &str, cases: u32, seed: u64) {
     }
 }
 
-/// Runs `name` for `FUZZ_SECONDS` seconds (default 600) in chunks of fresh seeds.
+/// Runs `name` for `FUZZ_SECONDS` seconds (default 600) in chunks of 2000 cases with seeds
+/// `FUZZ_SEED` (default 1), `FUZZ_SEED + 1`, ….
 fn run_long(name: &str) {
     let secs: u64 = std::env::var("FUZZ_SECONDS")
         .ok()
         .and_then(|s| s.parse().ok())
         .unwrap_or(600);
     let start = Instant::now();
-    let mut seed = 1u64;
+    let mut seed: u64 = std::env::var("FUZZ_SEED")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(1);
     let mut total = 0u64;
     while start.elapsed() < Duration::from_secs(secs) {
         run_target(name, 2000, seed);
         total += 2000;
         seed += 1;
     }
-    eprintln!(
+    println!(
         "fuzz target {name}: {total} cases in {:.0} s",
         start.elapsed().as_secs_f64()
     );
