@@ -419,6 +419,8 @@ pub struct ReducedSummary {
     pub order: Option<usize>,
     /// Its re-verified μ_RP.
     pub mu_peak: Option<f64>,
+    /// Frequency of that peak [rad/s].
+    pub mu_peak_omega: Option<f64>,
 }
 
 impl ReductionOutcome {
@@ -429,6 +431,7 @@ impl ReductionOutcome {
             method: self.chosen.as_ref().map(|c| c.method),
             order: self.chosen.as_ref().map(|c| c.order),
             mu_peak: self.chosen.as_ref().map(|c| c.verification.mu_rp),
+            mu_peak_omega: self.chosen.as_ref().map(|c| c.verification.mu_rp_omega),
         }
     }
 

@@ -20,9 +20,9 @@ fn load_system(path: &Path) -> (suspmu::lti::StateSpace, SystemJson) {
 }
 
 /// Peak of the certified μ upper bound of `F_l(P, K)` from the exported files
-/// `plant_<design>.json` and `<controller>.json`, on a grid denser than the tool's (and
-/// with ω = 0), each point solved cold.
-fn independent_peak(dir: &Path, design: &str, controller: &str) -> f64 {
+/// `plant_<design>.json` and `<controller>.json`, on a grid denser than the tool's, with
+/// ω = 0 and the tool's own peak frequency `at`, each point solved cold.
+fn independent_peak(dir: &Path, design: &str, controller: &str, at: f64) -> f64 {
     let (p, pj) = load_system(&dir.join(format!("plant_{design}.json")));
     let (k, _) = load_system(&dir.join(format!("{controller}.json")));
     let blocks: BlockStructure = pj.blocks.unwrap();
@@ -34,6 +34,7 @@ fn independent_peak(dir: &Path, design: &str, controller: &str) -> f64 {
     let ev = FrequencyEvaluator::new(&cl);
     let mut grid = logspace(0.01, 1e4, 300);
     grid.push(0.0);
+    grid.push(at);
     let mut peak = 0.0f64;
     for w in grid {
         let m = ev.eval(w).unwrap();
@@ -72,7 +73,8 @@ fn check_reduced(dir: &Path, name: &str, d: &serde_json::Value) {
     assert!(order <= 20, "{name}: reduced order {order}");
     let claimed = d["reduced"]["mu_peak"].as_f64().unwrap();
     let full = d["mu_peak"].as_f64().unwrap();
-    let independent = independent_peak(dir, name, &format!("controller_{name}_reduced"));
+    let at = d["reduced"]["mu_peak_omega"].as_f64().unwrap();
+    let independent = independent_peak(dir, name, &format!("controller_{name}_reduced"), at);
     assert!(
         (independent - claimed).abs() <= 2e-3 * claimed,
         "{name} reduced: summary {claimed}, recomputed {independent}"
@@ -109,7 +111,8 @@ fn robust_performance_config_reaches_mu_below_one() {
         let d = &s["designs"][name];
         assert_eq!(d["robust_performance"], true, "{name}: {d}");
         assert!(d["mu_floor"].as_f64().unwrap() < 1.0);
-        let independent = independent_peak(&dir, name, &format!("controller_{name}"));
+        let at = d["mu_peak_omega"].as_f64().unwrap();
+        let independent = independent_peak(&dir, name, &format!("controller_{name}"), at);
         assert!(independent < 1.0, "{name}: recomputed {independent}");
         check_reduced(&dir, name, d);
     }
@@ -170,7 +173,8 @@ fn paper_example_end_to_end() {
             assert_eq!(order, 16 + dd + gg, "{name}: {r}");
         }
         // The peak is not an artefact of the tool's grid.
-        let independent = independent_peak(&dir, name, &format!("controller_{name}"));
+        let at = d["mu_peak_omega"].as_f64().unwrap();
+        let independent = independent_peak(&dir, name, &format!("controller_{name}"), at);
         assert!(
             (independent - peak).abs() <= 2e-3 * peak,
             "{name}: summary {peak}, recomputed {independent}"
