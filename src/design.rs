@@ -660,6 +660,14 @@ pub fn run_design(
                 if d.dk.status == DkStatus::Failed {
                     failures.push(format!("{}: {}", method.name(), d.dk.reason));
                 }
+                if d.reduction.as_ref().is_none_or(|r| r.chosen.is_none()) {
+                    failures.push(format!(
+                        "{}: no reduced controller of order <= {} keeps robust performance (see reduction_{}.csv)",
+                        method.name(),
+                        spec.reduction.max_order,
+                        method.name()
+                    ));
+                }
                 designs.push(d);
             }
             Err(e) => {

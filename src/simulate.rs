@@ -690,8 +690,15 @@ pub fn run_simulation(
     run.table().write(out, "bump.csv")?;
     crate::report::write_json(out, "bump_summary.json", &run.summary())?;
     crate::report::write_json(out, "robustness.json", &robustness)?;
+    let mut unstable = Vec::new();
     for d in &run.designs {
         console.line(&format!("bump: {}: {:?}", d.name, d.status));
+        if d.status != RunStatus::Simulated {
+            unstable.push(format!(
+                "{} ({:?}, largest closed-loop pole real part {:.3e})",
+                d.name, d.status, d.max_real_part
+            ));
+        }
     }
     for (name, r) in &robustness.designs {
         console.line(&format!(
@@ -701,5 +708,11 @@ pub fn run_simulation(
         ));
     }
     console.line(&format!("wrote {}", out.display()));
+    if !unstable.is_empty() {
+        return Err(AppError::Failed(format!(
+            "the flexible vehicle is not stable with: {}; the other designs were simulated",
+            unstable.join(", ")
+        )));
+    }
     Ok(())
 }

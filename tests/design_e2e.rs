@@ -246,3 +246,31 @@ fn simulate_without_design_says_what_to_do() {
     let stderr = String::from_utf8_lossy(&a.get_output().stderr).into_owned();
     assert!(stderr.contains("run `suspmu design` first"), "{stderr}");
 }
+
+#[test]
+fn no_reduced_order_is_exit_code_3_with_every_file_written() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("r1");
+    let a = Command::cargo_bin("suspmu")
+        .unwrap()
+        .args(["--quiet", "--out", dir.to_str().unwrap()])
+        .args([
+            "--set",
+            "reduction.max_order=1",
+            "--set",
+            "synthesis.max_iterations=3",
+        ])
+        .args(["design", "--method", "mixed"])
+        .assert()
+        .code(3);
+    let stderr = String::from_utf8_lossy(&a.get_output().stderr).into_owned();
+    assert!(
+        stderr.contains("no reduced controller of order <= 1"),
+        "{stderr}"
+    );
+    let s = read_json(&dir.join("summary.json"));
+    assert_eq!(s["designs"]["mixed"]["reduced"]["status"], "no_order_found");
+    assert!(dir.join("controller_mixed.json").is_file());
+    assert!(dir.join("reduction_mixed.csv").is_file());
+    assert!(!dir.join("controller_mixed_reduced.json").exists());
+}
