@@ -92,3 +92,19 @@ fn check_prints_a_manifest_that_reproduces_the_config() {
     let (_, expected) = suspmu::config::load(None, &["vehicle.m_s=612.5".into()]).unwrap();
     assert_eq!(spec, expected);
 }
+
+#[test]
+fn unwritable_output_folder_is_bad_input() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("a_file");
+    std::fs::write(&file, b"x").unwrap();
+    let target = file.join("out");
+    let a = Command::cargo_bin("suspmu")
+        .unwrap()
+        .args(["--out", target.to_str().unwrap(), "design"])
+        .assert()
+        .code(2);
+    let stderr = String::from_utf8_lossy(&a.get_output().stderr).into_owned();
+    assert!(stderr.contains("cannot write"), "{stderr}");
+    assert_eq!(std::fs::read(&file).unwrap(), b"x");
+}
