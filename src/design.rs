@@ -214,17 +214,16 @@ pub struct Analysis {
     /// Every bound on the sweep was certified.
     pub certified: bool,
     #[serde(skip)]
-    sweep: Option<MuSweep>,
+    sweep: MuSweep,
 }
 
 impl Analysis {
     /// The `omega_rad_s,mu_upper,mu_lower` table of the sweep.
     pub fn table(&self) -> Table {
         let mut t = Table::new(&["omega_rad_s", "mu_upper", "mu_lower"]);
-        if let Some(s) = &self.sweep {
-            for k in 0..s.omega.len() {
-                t.rows.push(vec![s.omega[k], s.upper[k], s.lower[k]]);
-            }
+        let s = &self.sweep;
+        for k in 0..s.omega.len() {
+            t.rows.push(vec![s.omega[k], s.upper[k], s.lower[k]]);
         }
         t
     }
@@ -302,7 +301,7 @@ pub fn analyse(p: &GeneralizedPlant, k: &StateSpace, omegas: &[f64]) -> Result<A
         nominal_performance_peak,
         robust_stability_peak: rs.peak_upper().1,
         certified,
-        sweep: Some(sweep),
+        sweep,
     })
 }
 

@@ -134,25 +134,8 @@ pub fn balanced_truncation(sys: &StateSpace, r: usize) -> Result<Reduced, Reduce
 
 #[cfg(test)]
 mod tests {
+    use super::super::test_systems::stable_random;
     use super::*;
-    use crate::rng::SplitMix64;
-
-    fn stable_random(seed: u64, n: usize, m: usize, p: usize) -> StateSpace {
-        let mut r = SplitMix64::new(seed);
-        let mut a = DMatrix::from_fn(n, n, |_, _| r.normal());
-        let shift = a
-            .complex_eigenvalues()
-            .iter()
-            .map(|l| l.re)
-            .fold(f64::MIN, f64::max);
-        for i in 0..n {
-            a[(i, i)] -= shift + 0.5;
-        }
-        let b = DMatrix::from_fn(n, m, |_, _| r.normal());
-        let c = DMatrix::from_fn(p, n, |_, _| r.normal());
-        let d = DMatrix::from_fn(p, m, |_, _| r.normal());
-        StateSpace::new(a, b, c, d).unwrap()
-    }
 
     #[test]
     fn balanced_gramians_are_diagonal_hsv() {
