@@ -32,6 +32,9 @@ pub struct Cli {
     /// Hide progress bars (they are hidden anyway when stderr is not a terminal).
     #[arg(long, global = true)]
     pub no_progress: bool,
+    /// design and simulate write no SVG plots and no report.html.
+    #[arg(long, global = true)]
+    pub no_plots: bool,
     /// The command.
     #[command(subcommand)]
     pub command: Command,
@@ -55,6 +58,15 @@ pub enum Command {
     Design(DesignArgs),
     /// Simulate the flexible vehicle over a bump with the designed controllers.
     Simulate(SimulateArgs),
+    /// Redraw the SVG plots and report.html of an output folder from its files.
+    ///
+    /// Reads summary.json, manifest.toml, the CSV tables, bump_summary.json and
+    /// robustness.json that design and simulate wrote in DIR (default: --out, else
+    /// out/gaspar2003/) and rewrites plot_*.svg and report.html there.
+    Report {
+        /// Output folder of a design or simulation.
+        dir: Option<PathBuf>,
+    },
     /// Validate a config and print it with every default filled.
     Check {
         /// Config file (default: the embedded paper example).
@@ -342,6 +354,11 @@ pub fn run(cli: Cli) -> Result<(), AppError> {
             "--set overrides config values and applies to design, simulate and check, not to the kernels hinfsyn, mu and reduce".into(),
         ));
     }
+    if matches!(cli.command, Command::Report { .. }) && !cli.set.is_empty() {
+        return Err(AppError::BadInput(
+            "--set overrides config values and applies to design, simulate and check; report only redraws the files of a folder".into(),
+        ));
+    }
     match cli.command {
         Command::Hinfsyn(args) => {
             let out = crate::kernels::hinfsyn_command(&args.plant, args.tol, cli.out.as_deref())?;
@@ -400,6 +417,21 @@ pub fn run(cli: Cli) -> Result<(), AppError> {
             )?;
             emit(out, &console)
         }
+        Command::Report { dir } => {
+            let dir = dir
+                .or_else(|| cli.out.clone())
+                .unwrap_or_else(|| default_out_dir(None));
+            let r = crate::report::render(&dir).map_err(|e| match e {
+                crate::report::ReportError::Output(o) => AppError::from(o),
+                other => AppError::BadInput(other.to_string()),
+            })?;
+            console.line(&format!(
+                "wrote {} in {}",
+                r.files.join(", "),
+                dir.display()
+            ));
+            Ok(())
+        }
         Command::Check { config } => {
             let (raw, _spec) = config::load(config.as_deref(), &cli.set)?;
             let text = raw
@@ -433,6 +465,7 @@ pub fn run(cli: Cli) -> Result<(), AppError> {
                 deadline: args
                     .time_limit
                     .map(|t| std::time::Instant::now() + std::time::Duration::from_secs_f64(t)),
+                plots: !cli.no_plots,
             };
             let started = std::time::SystemTime::now();
             let summary_path = opts.out_dir.join("summary.json");
@@ -499,6 +532,7 @@ pub fn run(cli: Cli) -> Result<(), AppError> {
                     strict: false,
                     progress: !cli.no_progress && !cli.quiet,
                     deadline: None,
+                    plots: !cli.no_plots,
                 };
                 crate::design::run_design(&raw, &spec, &opts, &console)?;
             } else if !has_design {
@@ -507,7 +541,11 @@ pub fn run(cli: Cli) -> Result<(), AppError> {
                     from.display()
                 )));
             }
-            crate::simulate::run_simulation(&spec, &from, &out, args.full, &console)
+            let result = crate::simulate::run_simulation(&spec, &from, &out, args.full, &console);
+            if !cli.no_plots && matches!(result, Ok(()) | Err(AppError::Failed(_))) {
+                crate::design::write_plots(&out, &console)?;
+            }
+            result
         }
     }
 }

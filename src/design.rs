@@ -29,6 +29,8 @@ pub struct DesignOptions {
     pub progress: bool,
     /// No D–K iteration starts after this instant (`--time-limit`).
     pub deadline: Option<Instant>,
+    /// Write the SVG plots and `report.html` ([`report::render`]) after the data files.
+    pub plots: bool,
 }
 
 /// The generalized-plant data of a validated spec for one structure (W_R¹ for the complex
@@ -611,6 +613,25 @@ fn run_mu_design(
     })
 }
 
+/// Writes the SVG plots and `report.html` of `dir` from its files ([`report::render`]).
+///
+/// # Errors
+/// [`AppError::BadInput`] if a file cannot be written; [`AppError::Internal`] if the
+/// folder's own files cannot be read back (a bug or a concurrent writer).
+pub fn write_plots(dir: &std::path::Path, console: &Console) -> Result<(), AppError> {
+    match report::render(dir) {
+        Ok(r) => {
+            console.line(&format!(
+                "plots: {} SVG files and report.html",
+                r.files.len().saturating_sub(1)
+            ));
+            Ok(())
+        }
+        Err(report::ReportError::Output(e)) => Err(e.into()),
+        Err(e) => Err(AppError::Internal(format!("report: {e}"))),
+    }
+}
+
 /// Runs the whole design and writes the outputs.
 ///
 /// # Errors
@@ -817,6 +838,9 @@ pub fn run_design(
         timings_s: timings,
     };
     report::write_json(dir, "summary.json", &summary)?;
+    if opts.plots {
+        write_plots(dir, console)?;
+    }
     console.line(&format!(
         "wrote {} in {:.2} s",
         dir.display(),

@@ -209,6 +209,38 @@ fn paper_example_end_to_end() {
     for f in ["bump.csv", "bump_summary.json", "robustness.json"] {
         assert!(dir.join(f).is_file(), "missing {f}");
     }
+    // Every figure of the full run, well-formed, inlined in the report.
+    let opts = roxmltree::ParsingOptions {
+        allow_dtd: true,
+        ..Default::default()
+    };
+    for f in [
+        "plot_openloop.svg",
+        "plot_weights.svg",
+        "plot_closedloop.svg",
+        "plot_mu.svg",
+        "plot_iterations.svg",
+        "plot_reduction.svg",
+        "plot_bump.svg",
+    ] {
+        let text = std::fs::read_to_string(dir.join(f)).unwrap();
+        let doc = roxmltree::Document::parse(&text).unwrap_or_else(|e| panic!("{f}: {e}"));
+        assert!(
+            doc.descendants()
+                .any(|n| n.attribute("data-series") == Some("mixed")
+                    || n.attribute("data-series") == Some("mixed upper bound")
+                    || n.attribute("data-series") == Some("flexible")
+                    || n.attribute("data-series") == Some("w_r_mixed")
+                    || n.attribute("data-series") == Some("balanced")),
+            "{f}: no series of the mixed design or the flexible model"
+        );
+    }
+    let html = std::fs::read_to_string(dir.join("report.html")).unwrap();
+    let doc = roxmltree::Document::parse_with_options(&html, opts).unwrap();
+    assert_eq!(
+        doc.descendants().filter(|n| n.has_tag_name("svg")).count(),
+        7
+    );
     let bump = std::fs::read_to_string(dir.join("bump.csv")).unwrap();
     assert!(bump.starts_with("time_s,w_f,w_r,"));
     assert!(!bump.to_lowercase().contains("nan") && !bump.contains("inf"));
@@ -221,11 +253,22 @@ fn paper_example_end_to_end() {
         .args(["--quiet", "--out", dir2.to_str().unwrap(), "design"])
         .assert()
         .success();
+    // The simulation's files, and the report that includes them, only exist in `dir`.
+    let design_only = |(n, _): &(String, Vec<u8>)| {
+        !n.starts_with("bump")
+            && n != "robustness.json"
+            && n != "plot_bump.svg"
+            && n != "report.html"
+    };
     let a: Vec<_> = comparable_files(&dir)
         .into_iter()
-        .filter(|(n, _)| !n.starts_with("bump") && n != "robustness.json")
+        .filter(design_only)
         .collect();
-    let b = comparable_files(&dir2);
+    let b: Vec<_> = comparable_files(&dir2)
+        .into_iter()
+        .filter(design_only)
+        .collect();
+    assert!(dir2.join("report.html").is_file());
     assert_eq!(
         a.iter().map(|x| &x.0).collect::<Vec<_>>(),
         b.iter().map(|x| &x.0).collect::<Vec<_>>()

@@ -1,12 +1,18 @@
-//! Output writers: atomic files, the JSON system format, CSV tables.
+//! Output writers: atomic files, the JSON system format, CSV tables, SVG plots and the
+//! HTML report.
 //!
 //! Every file is written atomically: the bytes go to a temporary file in the same folder,
 //! which is flushed to disk and then renamed over the target, so a reader (or a run killed
 //! at any moment) sees either the previous complete file or the new complete file.
 //! Writers format to `String`/`impl Write` first; nothing non-finite is ever written.
 
+pub mod figures;
+pub mod html;
+pub mod svg;
 pub mod system_json;
 
+pub use figures::ReportError;
+pub use html::{render, Rendered};
 pub use system_json::{SystemJson, SystemJsonError};
 
 use std::io::Write;

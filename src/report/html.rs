@@ -1,0 +1,478 @@
+//! `report.html` and the SVG plots of an output folder.
+//!
+//! [`render`] reads what `design` and `simulate` wrote (summary.json, manifest.toml, the
+//! CSV tables, bump_summary.json, robustness.json), writes every figure of
+//! [`super::figures`] as `plot_*.svg` and one self-contained `report.html`: inline CSS and
+//! inline SVG, no scripts, no network, well-formed XML (polyglot HTML5), the same bytes for
+//! the same files (wall times are left out).
+
+use super::figures::{self, read_csv, read_optional, ReportError};
+use super::svg::escape;
+use std::fmt::Write as _;
+use std::path::Path;
+
+/// The files [`render`] wrote, in order.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Rendered {
+    /// File names inside the folder (`plot_*.svg`, then `report.html`).
+    pub files: Vec<String>,
+}
+
+fn read_json(dir: &Path, file: &str) -> Result<Option<serde_json::Value>, ReportError> {
+    let path = dir.join(file);
+    let Some(text) = read_optional(&path)? else {
+        return Ok(None);
+    };
+    serde_json::from_str(&text)
+        .map(Some)
+        .map_err(|e| ReportError::Malformed {
+            path,
+            message: e.to_string(),
+        })
+}
+
+/// A number for a table cell: 4 significant digits in the range where that reads well.
+fn num(v: f64) -> String {
+    if !v.is_finite() {
+        return "—".into();
+    }
+    let a = v.abs();
+    if a == 0.0 {
+        "0".into()
+    } else if (1e-3..1e5).contains(&a) {
+        let d = (3 - a.log10().floor() as i32).clamp(0, 6) as usize;
+        format!("{v:.d$}")
+    } else {
+        format!("{v:.3e}")
+    }
+}
+
+fn cell(v: Option<&serde_json::Value>) -> String {
+    match v {
+        None | Some(serde_json::Value::Null) => "—".into(),
+        Some(serde_json::Value::Number(n)) => n.as_f64().map_or_else(|| n.to_string(), num),
+        Some(serde_json::Value::Bool(b)) => if *b { "yes" } else { "no" }.into(),
+        Some(serde_json::Value::String(s)) => escape(s),
+        Some(other) => escape(&other.to_string()),
+    }
+}
+
+fn table(s: &mut String, header: &[&str], rows: &[Vec<String>]) {
+    s.push_str("<table>\n<thead><tr>");
+    for h in header {
+        let _ = write!(s, "<th>{}</th>", escape(h));
+    }
+    s.push_str("</tr></thead>\n<tbody>\n");
+    for r in rows {
+        s.push_str("<tr>");
+        for c in r {
+            let _ = write!(s, "<td>{c}</td>");
+        }
+        s.push_str("</tr>\n");
+    }
+    s.push_str("</tbody>\n</table>\n");
+}
+
+const STYLE: &str = "body{font-family:Helvetica,Arial,sans-serif;margin:2em auto;max-width:1700px;padding:0 1em;color:#222}\
+h1{font-size:1.6em}h2{margin-top:1.6em;border-bottom:1px solid #ccc}\
+table{border-collapse:collapse;margin:0.6em 0}th,td{border:1px solid #ccc;padding:3px 8px;text-align:right}\
+th{background:#f2f2f2}td:first-child,th:first-child{text-align:left}\
+figure{margin:1em 0}figure svg{max-width:100%;height:auto}figcaption{font-size:0.9em;color:#555}\
+pre{background:#f7f7f7;padding:0.8em;overflow:auto}.note{color:#555;font-size:0.92em}";
+
+fn config_section(s: &mut String, manifest: &str) {
+    s.push_str("<h2 id=\"config\">Configuration</h2>\n");
+    let Ok(v) = manifest.parse::<toml::Table>() else {
+        s.push_str("<p class=\"note\">manifest.toml could not be parsed.</p>\n");
+        return;
+    };
+    let mut rows = Vec::new();
+    for section in [
+        "vehicle",
+        "uncertainty",
+        "synthesis",
+        "reduction",
+        "simulation",
+    ] {
+        let Some(t) = v.get(section).and_then(|x| x.as_table()) else {
+            continue;
+        };
+        let text: Vec<String> = t
+            .iter()
+            .filter(|(_, x)| !x.is_table())
+            .map(|(k, x)| format!("{k} = {x}"))
+            .collect();
+        rows.push(vec![escape(section), escape(&text.join(", "))]);
+    }
+    if !rows.is_empty() {
+        table(s, &["section", "values"], &rows);
+    }
+    let _ = write!(
+        s,
+        "<details><summary>manifest.toml (the resolved config; rerun it with <code>suspmu design manifest.toml</code>)</summary>\n<pre>{}</pre>\n</details>\n",
+        escape(manifest)
+    );
+}
+
+fn designs_section(s: &mut String, summary: &serde_json::Value) {
+    let Some(designs) = summary.get("designs").and_then(|d| d.as_object()) else {
+        return;
+    };
+    s.push_str("<h2 id=\"results\">Results</h2>\n");
+    let mut rows = Vec::new();
+    for (name, d) in designs {
+        let reduced = d.get("reduced").map_or_else(
+            || "—".to_string(),
+            |r| match r.get("order") {
+                Some(o) if !o.is_null() => format!(
+                    "order {} ({}), μ {}",
+                    cell(Some(o)),
+                    cell(r.get("method")),
+                    cell(r.get("mu_peak"))
+                ),
+                _ => cell(r.get("status")),
+            },
+        );
+        rows.push(vec![
+            escape(name),
+            cell(d.get("status")),
+            cell(d.get("controller_order")),
+            cell(d.get("mu_peak")),
+            cell(d.get("mu_lower_peak")),
+            cell(d.get("mu_floor")),
+            cell(d.get("mu_peak_mixed")),
+            cell(d.get("nominal_performance_peak")),
+            cell(d.get("robust_stability_peak_mixed")),
+            cell(d.get("robust_performance")),
+            cell(d.get("certified")),
+            reduced,
+        ]);
+    }
+    table(
+        s,
+        &[
+            "design",
+            "status",
+            "order",
+            "peak μ (own structure)",
+            "lower bound",
+            "floor",
+            "peak μ (mixed structure)",
+            "nominal performance",
+            "robust stability (mixed)",
+            "robust performance",
+            "certified",
+            "reduced controller",
+        ],
+        &rows,
+    );
+    s.push_str("<p class=\"note\">Every μ is a certified upper bound (its D,G certificate checked by an eigenvalue solve). The floor is the controller-independent lower bound at the tyre-hop invariant point: the body accelerations there are the same for every controller, so no design can go below it.</p>\n");
+    for (name, d) in designs {
+        if let Some(reason) = d.get("reason").and_then(|r| r.as_str()) {
+            let _ = writeln!(s, "<p><b>{}</b>: {}</p>", escape(name), escape(reason));
+        }
+    }
+}
+
+fn iterations_section(s: &mut String, summary: &serde_json::Value) {
+    let Some(designs) = summary.get("designs").and_then(|d| d.as_object()) else {
+        return;
+    };
+    let with_rows: Vec<_> = designs
+        .iter()
+        .filter_map(|(n, d)| {
+            d.get("iterations")
+                .and_then(|i| i.as_array())
+                .filter(|a| !a.is_empty())
+                .map(|a| (n, a))
+        })
+        .collect();
+    if with_rows.is_empty() {
+        return;
+    }
+    s.push_str("<h2 id=\"iterations\">Iteration tables</h2>\n");
+    for (name, its) in with_rows {
+        let method = if name == "mixed" {
+            "D,G–K iteration (mixed μ synthesis, as in the paper's Table 2)"
+        } else {
+            "D–K iteration (complex μ synthesis, as in the paper's Table 1)"
+        };
+        let _ = writeln!(s, "<h3>{}: {method}</h3>", escape(name));
+        let rows: Vec<Vec<String>> = its
+            .iter()
+            .map(|r| {
+                vec![
+                    cell(r.get("iteration")),
+                    cell(r.get("controller_order")),
+                    cell(r.get("d_scale_order")),
+                    cell(r.get("g_scale_order")),
+                    cell(r.get("gamma")),
+                    cell(r.get("mu_peak")),
+                    cell(r.get("mu_peak_omega")),
+                    cell(r.get("note")),
+                ]
+            })
+            .collect();
+        table(
+            s,
+            &[
+                "iteration",
+                "controller order",
+                "D-scale order",
+                "G-scale order",
+                "γ achieved",
+                "peak μ",
+                "at ω [rad/s]",
+                "note",
+            ],
+            &rows,
+        );
+    }
+}
+
+fn reduction_section(s: &mut String, dir: &Path, names: &[String]) -> Result<(), ReportError> {
+    let mut any = false;
+    for name in names {
+        let Some(csv) = read_csv(dir, &format!("reduction_{name}.csv"))? else {
+            continue;
+        };
+        if !any {
+            s.push_str("<h2 id=\"reduction\">Controller order reduction</h2>\n");
+            any = true;
+        }
+        let _ = writeln!(s, "<h3>{}</h3>", escape(name));
+        let header: Vec<&str> = csv.header.iter().map(String::as_str).collect();
+        let rows: Vec<Vec<String>> = csv
+            .rows
+            .iter()
+            .map(|r| {
+                r.iter()
+                    .map(|c| match c.parse::<f64>() {
+                        Ok(v) => num(v),
+                        Err(_) if c.is_empty() => "—".into(),
+                        Err(_) => escape(c),
+                    })
+                    .collect()
+            })
+            .collect();
+        table(s, &header, &rows);
+    }
+    Ok(())
+}
+
+fn simulation_section(
+    s: &mut String,
+    bump: Option<&serde_json::Value>,
+    robustness: Option<&serde_json::Value>,
+) {
+    if bump.is_none() && robustness.is_none() {
+        return;
+    }
+    s.push_str("<h2 id=\"simulation\">Flexible vehicle: bump and sampled vehicles</h2>\n");
+    if let Some(b) = bump {
+        if let Some(p) = b.get("bump") {
+            let _ = writeln!(
+                s,
+                "<p>1 − cos bump of height {} m and length {} m at {} m/s (rear wheel {} s later), time step {} s.</p>",
+                cell(p.get("height")),
+                cell(p.get("length")),
+                cell(p.get("speed")),
+                cell(p.get("rear_delay_s")),
+                cell(p.get("dt"))
+            );
+        }
+        if let Some(designs) = b.get("designs").and_then(|d| d.as_object()) {
+            let mut rows = Vec::new();
+            for (name, d) in designs {
+                let Some(signals) = d.get("signals").and_then(|x| x.as_object()) else {
+                    rows.push(vec![
+                        escape(name),
+                        cell(d.get("status")),
+                        "—".into(),
+                        "—".into(),
+                        "—".into(),
+                        "—".into(),
+                    ]);
+                    continue;
+                };
+                for (sig, m) in signals {
+                    rows.push(vec![
+                        escape(name),
+                        escape(sig),
+                        escape(figures::unit(sig)),
+                        cell(m.get("peak")),
+                        cell(m.get("rms")),
+                        cell(m.get("settling_time_s")),
+                    ]);
+                }
+            }
+            table(
+                s,
+                &[
+                    "design",
+                    "signal",
+                    "unit",
+                    "peak",
+                    "RMS",
+                    "2 % settling time [s]",
+                ],
+                &rows,
+            );
+        }
+    }
+    if let Some(r) = robustness {
+        if let Some(designs) = r.get("designs").and_then(|d| d.as_object()) {
+            let rows: Vec<Vec<String>> = designs
+                .iter()
+                .map(|(name, d)| {
+                    vec![
+                        escape(name),
+                        cell(d.get("stable")),
+                        cell(d.get("fraction_stable")),
+                        cell(d.get("worst").and_then(|w| w.get("max_real_part"))),
+                    ]
+                })
+                .collect();
+            s.push_str(
+                "<h3>Sampled vehicles (uniform in the uncertainty box, plus its vertices)</h3>\n",
+            );
+            table(
+                s,
+                &[
+                    "design",
+                    "stable samples",
+                    "fraction stable",
+                    "worst max Re(pole) [1/s]",
+                ],
+                &rows,
+            );
+        }
+        if let Some(f) = r.get("model_failures").and_then(|m| m.as_array()) {
+            if !f.is_empty() {
+                let _ = writeln!(
+                    s,
+                    "<p class=\"note\">{} sampled vehicles could not be built (see robustness.json).</p>",
+                    f.len()
+                );
+            }
+        }
+    }
+}
+
+/// Writes the SVG plots and `report.html` of an output folder.
+///
+/// # Errors
+/// [`ReportError::Empty`] if the folder holds neither `summary.json` nor `bump.csv`;
+/// [`ReportError::Malformed`]/[`ReportError::Io`] for unreadable files;
+/// [`ReportError::Output`] if a file cannot be written.
+pub fn render(dir: &Path) -> Result<Rendered, ReportError> {
+    let summary = read_json(dir, "summary.json")?;
+    let bump = read_json(dir, "bump_summary.json")?;
+    let robustness = read_json(dir, "robustness.json")?;
+    if summary.is_none() && !dir.join("bump.csv").is_file() {
+        return Err(ReportError::Empty(dir.to_path_buf()));
+    }
+    let figs = figures::figures(dir, summary.as_ref())?;
+    let mut files = Vec::new();
+    let mut svgs = Vec::new();
+    for (file, fig) in &figs {
+        let svg = fig.to_svg();
+        super::atomic_write(&dir.join(file), svg.as_bytes())?;
+        files.push(file.clone());
+        svgs.push((file, fig, svg));
+    }
+    let mut s = String::new();
+    s.push_str("<!DOCTYPE html>\n<html xmlns=\"http://www.w3.org/1999/xhtml\" lang=\"en\">\n<head>\n<meta charset=\"utf-8\"/>\n<title>suspmu design report</title>\n");
+    let _ = writeln!(s, "<style>{STYLE}</style>\n</head>\n<body>");
+    s.push_str("<h1>suspmu design report</h1>\n");
+    let version = summary
+        .as_ref()
+        .and_then(|v| v.get("suspmu_version"))
+        .and_then(|v| v.as_str())
+        .unwrap_or(env!("CARGO_PKG_VERSION"));
+    let _ = writeln!(
+        s,
+        "<p class=\"note\">Written by suspmu {} from the files of this folder. Robust active-suspension design after Gáspár, Szászi &amp; Bokor, <i>Design of robust controllers for active vehicle suspensions</i>.</p>",
+        escape(version)
+    );
+    s.push_str("<p>");
+    let mut toc = vec![("config", "Configuration")];
+    if summary.is_some() {
+        toc.extend([
+            ("results", "Results"),
+            ("iterations", "Iteration tables"),
+            ("reduction", "Reduction"),
+        ]);
+    }
+    if bump.is_some() || robustness.is_some() {
+        toc.push(("simulation", "Simulation"));
+    }
+    toc.push(("figures", "Figures"));
+    let links: Vec<String> = toc
+        .iter()
+        .map(|(id, t)| format!("<a href=\"#{id}\">{t}</a>"))
+        .collect();
+    s.push_str(&links.join(" · "));
+    s.push_str("</p>\n");
+    if let Some(m) = read_optional(&dir.join("manifest.toml"))? {
+        config_section(&mut s, &m);
+    } else {
+        s.push_str("<h2 id=\"config\">Configuration</h2>\n<p class=\"note\">No manifest.toml in this folder.</p>\n");
+    }
+    if let Some(sm) = &summary {
+        designs_section(&mut s, sm);
+        iterations_section(&mut s, sm);
+        let names: Vec<String> = sm
+            .get("designs")
+            .and_then(|d| d.as_object())
+            .map(|m| m.keys().cloned().collect())
+            .unwrap_or_default();
+        reduction_section(&mut s, dir, &names)?;
+    }
+    simulation_section(&mut s, bump.as_ref(), robustness.as_ref());
+    s.push_str("<h2 id=\"figures\">Figures</h2>\n");
+    for (file, fig, svg) in &svgs {
+        let _ = writeln!(
+            s,
+            "<figure id=\"{}-figure\">\n{}<figcaption>{} ({})</figcaption>\n</figure>",
+            escape(&fig.id),
+            svg,
+            escape(&fig.title),
+            escape(file)
+        );
+    }
+    s.push_str("</body>\n</html>\n");
+    super::atomic_write(&dir.join("report.html"), s.as_bytes())?;
+    files.push("report.html".to_string());
+    Ok(Rendered { files })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn numbers_read_well() {
+        assert_eq!(num(1.039712), "1.040");
+        assert_eq!(num(0.7234), "0.7234");
+        assert_eq!(num(8209.29), "8209");
+        assert_eq!(num(2.4e-7), "2.400e-7");
+        assert_eq!(num(0.0), "0");
+        assert_eq!(num(f64::NAN), "—");
+    }
+
+    #[test]
+    fn an_empty_folder_is_an_error_and_writes_nothing() {
+        let dir = tempfile::tempdir().unwrap();
+        assert!(matches!(render(dir.path()), Err(ReportError::Empty(_))));
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
+    }
+
+    #[test]
+    fn malformed_summary_is_reported_with_its_path() {
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::write(dir.path().join("summary.json"), "{ not json").unwrap();
+        let e = render(dir.path()).unwrap_err();
+        assert!(e.to_string().contains("summary.json"), "{e}");
+    }
+}
