@@ -146,6 +146,14 @@ fn check_complete(dir: &Path) -> (Vec<PathBuf>, Vec<PathBuf>) {
             Some("toml") => {
                 toml::from_str::<toml::Table>(text).unwrap_or_else(|e| panic!("{name}: {e}"));
             }
+            Some("svg") | Some("html") => {
+                let opts = roxmltree::ParsingOptions {
+                    allow_dtd: true,
+                    ..Default::default()
+                };
+                roxmltree::Document::parse_with_options(text, opts)
+                    .unwrap_or_else(|e| panic!("{name}: {e}"));
+            }
             _ => panic!("{name}: unexpected output file"),
         }
     }
