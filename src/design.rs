@@ -662,6 +662,17 @@ pub fn run_design(
         models.plant_mixed.sys.nstates()
     ));
     let omegas = spec.output_grid.omegas();
+    for f in crate::simulate::OUTPUT_FILES {
+        match std::fs::remove_file(dir.join(f)) {
+            Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+                return Err(AppError::BadInput(format!(
+                    "cannot remove the stale simulation output '{}': {e}",
+                    dir.join(f).display()
+                )))
+            }
+            _ => {}
+        }
+    }
     atomic_write(&dir.join("manifest.toml"), manifest.as_bytes())?;
     openloop_table(&models, &omegas)?.write(dir, "openloop.csv")?;
     weights_table(spec, &omegas).write(dir, "weights.csv")?;

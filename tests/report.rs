@@ -189,6 +189,18 @@ fn design_and_simulate_write_plots_and_a_self_contained_report() {
         7
     );
     assert!(html.contains("Sampled vehicles"));
+
+    // A new design replaces the controllers: the old simulation goes with them.
+    suspmu(&dir)
+        .args(["--set", "vehicle.m_s=600", "design"])
+        .assert()
+        .success();
+    for f in suspmu::simulate::OUTPUT_FILES {
+        assert!(!dir.join(f).exists(), "stale {f} kept");
+    }
+    let html = std::fs::read_to_string(dir.join("report.html")).unwrap();
+    assert!(!html.contains("Sampled vehicles"));
+    assert!(html.contains("m_s = 600.0"));
 }
 
 #[test]
