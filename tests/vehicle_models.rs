@@ -88,3 +88,55 @@ fn plant_has_sixteen_states_and_full_rank_feedthroughs() {
         let _ = rel_err;
     }
 }
+
+/// The flexible body builds for every sprung mass of the uncertainty range: the nodal-mass
+/// solve (moments Σm = m_s, Σmx = 0, Σmx² = I_θ) converges on a fine grid of m_s, including
+/// the sampled vehicles where Newton's line search once stalled at a 2e-9 residual.
+#[test]
+fn flexible_body_builds_over_the_whole_mass_range() {
+    let car = HalfCar::paper();
+    let unc = Uncertainty::paper();
+    let body = vehicle::FlexibleBody::default();
+    let mut failures = Vec::new();
+    for k in 0..=2000 {
+        let d = -1.0 + k as f64 / 1000.0;
+        for delta in [[d, 0.0, 0.0, 0.0, 0.0], [d, 0.3, -0.6, 0.9, -0.2]] {
+            if let Err(e) = vehicle::flexible(&car.perturbed(&unc, &delta), &body) {
+                failures.push(format!("{delta:?}: {e}"));
+            }
+        }
+    }
+    for delta in [
+        [
+            -0.755819670019793,
+            0.32136551206580144,
+            0.9011693739876712,
+            0.8684047013291014,
+            0.9478908107179322,
+        ],
+        [
+            -0.8055179300493585,
+            -0.6315253961006528,
+            0.03938787728890558,
+            -0.17561525769079278,
+            -0.5087699865431046,
+        ],
+        [
+            -0.814545436723173,
+            -0.7512905597478412,
+            0.9816353063287633,
+            -0.10604204118907101,
+            0.6836977045466612,
+        ],
+    ] {
+        if let Err(e) = vehicle::flexible(&car.perturbed(&unc, &delta), &body) {
+            failures.push(format!("{delta:?}: {e}"));
+        }
+    }
+    assert!(
+        failures.is_empty(),
+        "{} failures, e.g. {:?}",
+        failures.len(),
+        &failures[..failures.len().min(3)]
+    );
+}

@@ -50,10 +50,19 @@ fn num(v: f64) -> String {
 fn cell(v: Option<&serde_json::Value>) -> String {
     match v {
         None | Some(serde_json::Value::Null) => "—".into(),
+        Some(serde_json::Value::Number(n)) if n.is_u64() || n.is_i64() => n.to_string(),
         Some(serde_json::Value::Number(n)) => n.as_f64().map_or_else(|| n.to_string(), num),
         Some(serde_json::Value::Bool(b)) => if *b { "yes" } else { "no" }.into(),
         Some(serde_json::Value::String(s)) => escape(s),
         Some(other) => escape(&other.to_string()),
+    }
+}
+
+/// A JSON number in its shortest round-trip form (for parameters, not results).
+fn plain(v: Option<&serde_json::Value>) -> String {
+    match v.and_then(|x| x.as_f64()) {
+        Some(x) => super::format_number(x),
+        None => cell(v),
     }
 }
 
@@ -66,7 +75,11 @@ fn table(s: &mut String, header: &[&str], rows: &[Vec<String>]) {
     for r in rows {
         s.push_str("<tr>");
         for c in r {
-            let _ = write!(s, "<td>{c}</td>");
+            if c.parse::<f64>().is_ok() || c == "—" {
+                let _ = write!(s, "<td class=\"n\">{c}</td>");
+            } else {
+                let _ = write!(s, "<td>{c}</td>");
+            }
         }
         s.push_str("</tr>\n");
     }
@@ -75,8 +88,8 @@ fn table(s: &mut String, header: &[&str], rows: &[Vec<String>]) {
 
 const STYLE: &str = "body{font-family:Helvetica,Arial,sans-serif;margin:2em auto;max-width:1700px;padding:0 1em;color:#222}\
 h1{font-size:1.6em}h2{margin-top:1.6em;border-bottom:1px solid #ccc}\
-table{border-collapse:collapse;margin:0.6em 0}th,td{border:1px solid #ccc;padding:3px 8px;text-align:right}\
-th{background:#f2f2f2}td:first-child,th:first-child{text-align:left}\
+table{border-collapse:collapse;margin:0.6em 0}th,td{border:1px solid #ccc;padding:3px 8px;text-align:left}\
+th{background:#f2f2f2}td.n{text-align:right;font-variant-numeric:tabular-nums}\
 figure{margin:1em 0}figure svg{max-width:100%;height:auto}figcaption{font-size:0.9em;color:#555}\
 pre{background:#f7f7f7;padding:0.8em;overflow:auto}.note{color:#555;font-size:0.92em}";
 
@@ -248,6 +261,7 @@ fn reduction_section(s: &mut String, dir: &Path, names: &[String]) -> Result<(),
             .map(|r| {
                 r.iter()
                     .map(|c| match c.parse::<f64>() {
+                        Ok(_) if c.parse::<i64>().is_ok() => c.clone(),
                         Ok(v) => num(v),
                         Err(_) if c.is_empty() => "—".into(),
                         Err(_) => escape(c),
@@ -274,50 +288,35 @@ fn simulation_section(
             let _ = writeln!(
                 s,
                 "<p>1 − cos bump of height {} m and length {} m at {} m/s (rear wheel {} s later), time step {} s.</p>",
-                cell(p.get("height")),
-                cell(p.get("length")),
-                cell(p.get("speed")),
-                cell(p.get("rear_delay_s")),
-                cell(p.get("dt"))
+                plain(p.get("height")),
+                plain(p.get("length")),
+                plain(p.get("speed")),
+                plain(p.get("rear_delay_s")),
+                plain(p.get("dt"))
             );
         }
         if let Some(designs) = b.get("designs").and_then(|d| d.as_object()) {
-            let mut rows = Vec::new();
-            for (name, d) in designs {
-                let Some(signals) = d.get("signals").and_then(|x| x.as_object()) else {
-                    rows.push(vec![
-                        escape(name),
-                        cell(d.get("status")),
-                        "—".into(),
-                        "—".into(),
-                        "—".into(),
-                        "—".into(),
-                    ]);
-                    continue;
-                };
-                for (sig, m) in signals {
-                    rows.push(vec![
-                        escape(name),
-                        escape(sig),
-                        escape(figures::unit(sig)),
-                        cell(m.get("peak")),
-                        cell(m.get("rms")),
-                        cell(m.get("settling_time_s")),
-                    ]);
+            let names: Vec<&String> = designs.keys().collect();
+            let mut header = vec!["signal".to_string(), "unit".to_string()];
+            for n in &names {
+                for what in ["peak", "RMS", "settling [s]"] {
+                    header.push(format!("{n} {what}"));
                 }
             }
-            table(
-                s,
-                &[
-                    "design",
-                    "signal",
-                    "unit",
-                    "peak",
-                    "RMS",
-                    "2 % settling time [s]",
-                ],
-                &rows,
-            );
+            let mut rows = Vec::new();
+            for sig in crate::simulate::BUMP_SIGNALS {
+                let mut row = vec![escape(sig), escape(figures::unit(sig))];
+                for n in &names {
+                    let m = designs[n.as_str()].get("signals").and_then(|x| x.get(sig));
+                    for key in ["peak", "rms", "settling_time_s"] {
+                        row.push(cell(m.and_then(|m| m.get(key))));
+                    }
+                }
+                rows.push(row);
+            }
+            let header: Vec<&str> = header.iter().map(String::as_str).collect();
+            table(s, &header, &rows);
+            s.push_str("<p class=\"note\">Peak of |signal|, RMS over the run and 2 % settling time; a design without numbers left the flexible vehicle unstable (its status is in bump_summary.json).</p>\n");
         }
     }
     if let Some(r) = robustness {

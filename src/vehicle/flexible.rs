@@ -12,8 +12,9 @@ use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 /// ≈ 11.9 Hz, inside the 8–25 Hz band of passenger-car bodies (the paper gives no value).
 pub const DEFAULT_EI: f64 = 7.5e5;
 /// Largest relative residual of the nodal-mass moment equations accepted. Newton's method
-/// reaches 1e-14 on most layouts; on some perturbed vehicles the line search stalls near
-/// 1e-11 from rounding in the dual objective, which is physically irrelevant.
+/// reaches ≈ 1e-14 once its full steps are taken in the quadratic-convergence region (where
+/// the decrease of the dual objective is below its rounding); the margin covers bodies
+/// with very uneven masses.
 pub const MASS_SOLVE_TOL: f64 = 1e-9;
 /// Default number of beam nodes (the paper's 8, giving the 10-DOF model).
 pub const DEFAULT_NODES: usize = 8;
@@ -182,6 +183,14 @@ fn nodal_masses(x: &[f64], m_s: f64, i_theta: f64) -> Result<Vec<f64>, VehicleEr
         (0..n).map(|i| r[i] * lam.dot(&phi(i)).exp()).collect()
     };
     let dual = |lam: &Vector3<f64>| masses_of(lam).iter().sum::<f64>() - lam.dot(&c);
+    let gradient_norm = |lam: &Vector3<f64>| {
+        let m = masses_of(lam);
+        let mut g = -c;
+        for (i, mi) in m.iter().enumerate() {
+            g += *mi * phi(i);
+        }
+        g.norm()
+    };
     let mut lam = Vector3::zeros();
     let mut residual = f64::INFINITY;
     for _ in 0..200 {
@@ -203,9 +212,17 @@ fn nodal_masses(x: &[f64], m_s: f64, i_theta: f64) -> Result<Vec<f64>, VehicleEr
                 "nodal-mass Newton matrix is singular",
             ))?
             .solve(&(-g));
+        // Near the optimum the decrease of ψ (≈ ½ gᵀH⁻¹g) falls below the rounding of ψ
+        // itself and the Armijo test can no longer see it; the full Newton step is then
+        // accepted when it reduces the residual ‖g‖ (the quadratic-convergence region).
+        let full = lam + step;
         let psi0 = dual(&lam);
         let slope = g.dot(&step);
-        let mut t = 1.0;
+        if dual(&full) <= psi0 + 1e-4 * slope || gradient_norm(&full) < g.norm() {
+            lam = full;
+            continue;
+        }
+        let mut t = 0.5;
         while t > 1e-12 && dual(&(lam + t * step)) > psi0 + 1e-4 * t * slope {
             t *= 0.5;
         }
