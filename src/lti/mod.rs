@@ -17,11 +17,13 @@
 //! controller acts as `u = K y`, so the closed loop is `F_l(P, K)`.
 
 mod connect;
+pub mod discrete;
 mod freq;
 pub mod norm;
 mod tf;
 
 pub use connect::connect;
+pub use discrete::{tustin, DiscreteError, DiscreteFrequencyEvaluator, DiscreteStateSpace};
 pub use freq::{logspace, FrequencyEvaluator};
 pub use tf::{diag_tf, poly_eval, poly_mul, TransferFunction};
 
