@@ -20,7 +20,7 @@ use std::path::PathBuf;
 #[command(name = "suspmu", version, about, long_about = None)]
 pub struct Cli {
     /// Output folder of design/simulate (default: out/<config stem>/); output file of the
-    /// kernels hinfsyn, mu and reduce.
+    /// kernels hinfsyn, mu, reduce and c2d.
     #[arg(long, global = true, value_name = "DIR")]
     pub out: Option<PathBuf>,
     /// Override a config value: key.path=value (value in TOML syntax). Repeatable.
@@ -82,6 +82,13 @@ pub enum Command {
     /// error bound, the actual H-infinity error and the reduced model; --out FILE also
     /// writes the reduced system in the system format.
     Reduce(ReduceArgs),
+    /// Discrete-time equivalent of a system (JSON system format) by the Tustin transform.
+    ///
+    /// s = c (z - 1)/(z + 1) with c = 2/T, or c = W/tan(W T/2) with --prewarp W (the
+    /// response is then exact at W rad/s; W = 0 means no prewarping, as in MATLAB's c2d).
+    /// Prints the discrete system in the system format plus "ts" and "method": "tustin";
+    /// --out FILE writes it to FILE instead of stdout.
+    C2d(C2dArgs),
     /// Run the design over a grid (or a zipped list) of config values.
     ///
     /// Each --vary key.path=start:stop:count (linear spacing) or key.path=v1,v2,... (TOML
@@ -181,6 +188,19 @@ pub struct ReduceArgs {
     pub method: ReduceMethodArg,
 }
 
+/// Arguments of `c2d`.
+#[derive(Debug, Args)]
+pub struct C2dArgs {
+    /// System file (JSON system format, continuous time).
+    pub system: PathBuf,
+    /// Sample time T [s].
+    #[arg(long, value_name = "T", allow_negative_numbers = true)]
+    pub ts: f64,
+    /// Prewarp frequency [rad/s], in [0, pi/T).
+    #[arg(long, value_name = "W", allow_negative_numbers = true)]
+    pub prewarp: Option<f64>,
+}
+
 /// Arguments of `design`.
 #[derive(Debug, Args)]
 pub struct DesignArgs {
@@ -199,6 +219,10 @@ pub struct DesignArgs {
     /// Print summary.json on stdout after the run (logs stay on stderr).
     #[arg(long)]
     pub json: bool,
+    /// Also write every controller in discrete time (Tustin) for this sample time [s]:
+    /// controller_<design>_discrete.json. Overrides output.sample_time.
+    #[arg(long, value_name = "T", allow_negative_numbers = true)]
+    pub sample_time: Option<f64>,
 }
 
 /// Arguments of `simulate`.
@@ -335,11 +359,11 @@ pub fn run(cli: Cli) -> Result<(), AppError> {
     let console = Console::new(cli.quiet);
     let kernel = matches!(
         cli.command,
-        Command::Hinfsyn(_) | Command::Mu(_) | Command::Reduce(_)
+        Command::Hinfsyn(_) | Command::Mu(_) | Command::Reduce(_) | Command::C2d(_)
     );
     if kernel && !cli.set.is_empty() {
         return Err(AppError::BadInput(
-            "--set overrides config values and applies to design, simulate and check, not to the kernels hinfsyn, mu and reduce".into(),
+            "--set overrides config values and applies to design, simulate and check, not to the kernels hinfsyn, mu, reduce and c2d".into(),
         ));
     }
     match cli.command {
@@ -400,6 +424,15 @@ pub fn run(cli: Cli) -> Result<(), AppError> {
             )?;
             emit(out, &console)
         }
+        Command::C2d(args) => {
+            let out = crate::kernels::c2d_command(
+                &args.system,
+                args.ts,
+                args.prewarp,
+                cli.out.as_deref(),
+            )?;
+            emit(out, &console)
+        }
         Command::Check { config } => {
             let (raw, _spec) = config::load(config.as_deref(), &cli.set)?;
             let text = raw
@@ -409,7 +442,14 @@ pub fn run(cli: Cli) -> Result<(), AppError> {
             Ok(())
         }
         Command::Design(args) => {
-            let (raw, mut spec) = config::load(args.config.as_deref(), &cli.set)?;
+            let (mut raw, mut spec) = config::load(args.config.as_deref(), &cli.set)?;
+            if let Some(t) = args.sample_time {
+                crate::lti::discrete::check_sample_time(t)
+                    .map_err(|e| AppError::BadInput(format!("--sample-time: {e}")))?;
+                // Recorded in manifest.toml, so that the manifest reproduces the run.
+                raw.output.sample_time = t;
+                spec.sample_time = Some(t);
+            }
             match args.method {
                 MethodArg::All => {}
                 MethodArg::Complex => spec.synthesis.designs = vec![DesignMethod::Complex],

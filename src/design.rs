@@ -384,6 +384,30 @@ pub fn controller_json(k: &StateSpace) -> SystemJson {
     SystemJson::from_system(k)
 }
 
+/// Writes `controller_<stem>_discrete.json`, the Tustin discretization of `k` for the
+/// configured `[output] sample_time` (nothing when it is off). A controller with a pole at
+/// `2/T` cannot be transformed: that is recorded in `failures` (exit code 3 at the end).
+///
+/// # Errors
+/// [`AppError`] if the file cannot be written.
+fn write_discrete(
+    dir: &std::path::Path,
+    spec: &Spec,
+    stem: &str,
+    k: &StateSpace,
+    failures: &mut Vec<String>,
+) -> Result<(), AppError> {
+    let Some(ts) = spec.sample_time else {
+        return Ok(());
+    };
+    let file = format!("controller_{stem}_discrete.json");
+    match crate::lti::tustin(k, ts, None) {
+        Ok(kd) => report::write_json(dir, &file, &crate::kernels::discrete_system_json(&kd, None))?,
+        Err(e) => failures.push(format!("{file}: {e}")),
+    }
+    Ok(())
+}
+
 /// One design's entry of `summary.json`.
 #[derive(Debug, Clone, Serialize)]
 pub struct DesignSummary {
@@ -724,6 +748,13 @@ pub fn run_design(
                     &format!("controller_{name}_reduced.json"),
                     &controller_json(&c.controller),
                 )?;
+                write_discrete(
+                    dir,
+                    spec,
+                    &format!("{name}_reduced"),
+                    &c.controller,
+                    &mut failures,
+                )?;
             }
         }
         let mut it = Table::new(&[
@@ -758,6 +789,7 @@ pub fn run_design(
             &format!("controller_{name}.json"),
             &controller_json(&d.dk.controller),
         )?;
+        write_discrete(dir, spec, name, &d.dk.controller, &mut failures)?;
         controllers.push((name.to_string(), d.dk.controller.clone()));
         console.line(&format!(
             "{name}: controller order {}, peak mu {:.4} (lower bound {:.4}) on its own structure, {:.4} on the mixed structure; robust performance: {}",
@@ -794,6 +826,7 @@ pub fn run_design(
                 },
             );
             report::write_json(dir, "controller_lqg.json", &controller_json(&k))?;
+            write_discrete(dir, spec, "lqg", &k, &mut failures)?;
             own.table().write(dir, "mu_lqg.csv")?;
             mixed.table().write(dir, "mu_lqg_mixed.csv")?;
             console.line(&format!(

@@ -15,6 +15,12 @@
 //!   Hankel-norm approximation ([`crate::reduce`]) with the Hankel singular values, the
 //!   a-priori bound and the actual `‖G − G_r‖∞`, computed by the Bruinsma–Steinbuch
 //!   method ([`crate::lti::norm::hinf_norm`]) on the error system.
+//! * **c2d** — the discrete-time equivalent for a sample time `T` by the bilinear (Tustin)
+//!   transform `s = c (z − 1)/(z + 1)`, `c = 2/T` or prewarped ([`crate::lti::tustin`]),
+//!   printed in the system format plus `ts` and `method` ([`DiscreteSystemJson`]).
+//!
+//! Every kernel takes continuous-time systems: a file with a `ts` field (a discrete-time
+//! system written by `c2d` or `design --sample-time`) is refused.
 //!
 //! **Input.** Files are parsed into a JSON tree first, then every field is extracted with
 //! its own message naming the file, the field and, for matrices, the row and column
@@ -39,7 +45,7 @@
 use crate::analysis::blocks::{Block, BlockStructure};
 use crate::analysis::mu::{mu_bounds, mu_sweep, MuError, MuOptions, SweepOptions, UpperStatus};
 use crate::lti::norm::{hinf_norm, NormError};
-use crate::lti::{CMatrix, LtiError, StateSpace};
+use crate::lti::{CMatrix, DiscreteError, DiscreteStateSpace, LtiError, StateSpace};
 use crate::reduce::{self, Method, ReduceError};
 use crate::report::{OutputError, SystemJson, SystemJsonError, Table};
 use crate::synth::hinf::{hinfsyn, HinfError, HinfOptions, HinfStatus};
@@ -98,6 +104,10 @@ pub enum KernelError {
     /// Closing the loop `F_l(P, K)` failed, e.g. `I − D_K D22` singular (exit code 3).
     #[error("closed loop F_l(P, K): {0}")]
     Lti(#[from] LtiError),
+    /// The Tustin transform failed (exit code 2 for a bad sample time or prewarp frequency
+    /// and for a pole at the transform constant `2/T`, 3 on overflow).
+    #[error("c2d: {0}")]
+    Discrete(#[from] DiscreteError),
     /// A result holds NaN or ±∞ and is not printed (exit code 3).
     #[error(
         "refusing to print a non-finite value in '{field}': the computation broke down numerically"
@@ -131,6 +141,12 @@ impl KernelError {
                     | MuError::InvalidOptions(_)
             ),
             Self::Reduce(e) => matches!(e, ReduceError::OrderBelowUnstable { .. }),
+            Self::Discrete(e) => matches!(
+                e,
+                DiscreteError::InvalidSampleTime(_)
+                    | DiscreteError::InvalidPrewarp { .. }
+                    | DiscreteError::Singular { .. }
+            ),
             Self::Output(e) => matches!(e, OutputError::Io { .. }),
             _ => false,
         }
@@ -341,6 +357,13 @@ pub struct SystemFile {
 /// [`KernelError::System`] for inconsistent dimensions.
 pub fn parse_system(text: &str, src: &str) -> Result<SystemFile, KernelError> {
     let map = parse_object(text, src)?;
+    if let Some(ts) = map.get("ts") {
+        return Err(field_err(
+            src,
+            "ts",
+            format!("this is a discrete-time system (sample time {ts}); the kernels take continuous-time systems"),
+        ));
+    }
     let a = rows_of(required(&map, src, "a")?, src, "a", MAX_STATES, MAX_STATES)?;
     let b = rows_of(required(&map, src, "b")?, src, "b", MAX_STATES, MAX_SIGNALS)?;
     let c = rows_of(required(&map, src, "c")?, src, "c", MAX_SIGNALS, MAX_STATES)?;
@@ -1190,6 +1213,109 @@ pub fn reduce_command(
         stdout: to_json(&report, "stdout")?,
         file,
         summary,
+    })
+}
+
+// ---------------------------------------------------------------------------------------
+// c2d
+// ---------------------------------------------------------------------------------------
+
+/// A discrete-time system in the JSON system format: the fields of [`SystemJson`] (`a`,
+/// `b`, `c`, `d`, `order`, `input_names`, `output_names`, and for plants `n_meas`, `n_ctrl`,
+/// `blocks`) plus the sample time `ts` [s], the `method` (`tustin`) and, when prewarped,
+/// `prewarp_rad_s`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct DiscreteSystemJson {
+    /// The matrices, order, names (and plant fields) of the discrete realization.
+    #[serde(flatten)]
+    pub system: SystemJson,
+    /// Sample time `T` [s].
+    pub ts: f64,
+    /// Discretization method: `tustin`.
+    pub method: &'static str,
+    /// Prewarp frequency [rad/s] (absent: none).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub prewarp_rad_s: Option<f64>,
+}
+
+fn rows(m: &nalgebra::DMatrix<f64>) -> Vec<Vec<f64>> {
+    m.row_iter().map(|r| r.iter().copied().collect()).collect()
+}
+
+/// The JSON form of a Tustin-discretized system (`prewarp`: the frequency it was
+/// prewarped at, `None` or `0` for none).
+pub fn discrete_system_json(k: &DiscreteStateSpace, prewarp: Option<f64>) -> DiscreteSystemJson {
+    DiscreteSystemJson {
+        system: SystemJson {
+            a: rows(&k.a),
+            b: rows(&k.b),
+            c: rows(&k.c),
+            d: rows(&k.d),
+            order: Some(k.nstates()),
+            input_names: Some(k.input_names.clone()),
+            output_names: Some(k.output_names.clone()),
+            n_meas: None,
+            n_ctrl: None,
+            blocks: None,
+        },
+        ts: k.ts,
+        method: "tustin",
+        prewarp_rad_s: prewarp.filter(|&w| w > 0.0),
+    }
+}
+
+/// `suspmu c2d SYS.json --ts T [--prewarp W] [--out FILE]`: the Tustin discretization of a
+/// continuous system ([`crate::lti::tustin`]) as [`DiscreteSystemJson`] on stdout, or in
+/// `out` (then stdout stays empty). A plant's `n_meas`, `n_ctrl` and `blocks` are kept.
+///
+/// # Errors
+/// [`KernelError::Input`] for `T` not positive and finite or `W` outside `[0, π/T)`; as
+/// [`read_system`]; [`KernelError::Discrete`] if `A` has an eigenvalue at the transform
+/// constant (bad input) or the transform overflows (exit code 3).
+pub fn c2d_command(
+    sys_path: &Path,
+    ts: f64,
+    prewarp: Option<f64>,
+    out: Option<&Path>,
+) -> Result<KernelOutput, KernelError> {
+    crate::lti::discrete::tustin_constant(ts, prewarp).map_err(|e| {
+        let arg = match e {
+            DiscreteError::InvalidPrewarp { omega, .. } => format!("--prewarp {omega}"),
+            _ => format!("--ts {ts}"),
+        };
+        KernelError::Input(format!("{arg}: {e}"))
+    })?;
+    check_out(out)?;
+    let file = read_system(sys_path)?;
+    let kd = crate::lti::tustin(&file.sys, ts, prewarp)?;
+    let mut json = discrete_system_json(&kd, prewarp);
+    json.system.n_meas = file.json.n_meas;
+    json.system.n_ctrl = file.json.n_ctrl;
+    json.system.blocks = file.json.blocks.clone();
+    let radius = kd
+        .spectral_radius()
+        .map_or_else(|_| "not computed".to_string(), |r| format!("{r:.6}"));
+    let summary = format!(
+        "c2d (tustin): order {}, ts {ts} s{}, spectral radius of A_d {radius}",
+        kd.nstates(),
+        json.prewarp_rad_s
+            .map_or_else(String::new, |w| format!(", prewarped at {w} rad/s")),
+    );
+    let text = to_json(
+        &json,
+        &out.map_or_else(|| "stdout".to_string(), |p| p.display().to_string()),
+    )?;
+    Ok(match out {
+        Some(p) => KernelOutput {
+            stdout: String::new(),
+            file: Some((p.to_path_buf(), text)),
+            summary,
+        },
+        None => KernelOutput {
+            stdout: text,
+            file: None,
+            summary,
+        },
     })
 }
 

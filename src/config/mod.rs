@@ -316,6 +316,8 @@ pub struct Spec {
     pub simulation: SimulationSpec,
     /// Frequency grid of the CSV outputs.
     pub output_grid: Grid,
+    /// Sample time [s] of the discrete-time (Tustin) controller files; `None`: not written.
+    pub sample_time: Option<f64>,
 }
 
 fn positive(path: &str, x: f64) -> Result<f64, ConfigError> {
@@ -336,6 +338,24 @@ fn nonnegative(path: &str, x: f64) -> Result<f64, ConfigError> {
         return Err(invalid(path, format!("must be >= 0, found {x}")));
     }
     Ok(x)
+}
+
+/// A sample time in seconds: `0` turns the discrete export off (`None`), anything else must
+/// be positive and finite.
+fn sample_time(path: &str, x: f64) -> Result<Option<f64>, ConfigError> {
+    if !x.is_finite() {
+        return Err(invalid(
+            path,
+            format!("must be a finite number of seconds, found {x}"),
+        ));
+    }
+    if x < 0.0 {
+        return Err(invalid(
+            path,
+            format!("must be > 0 seconds (or 0: no discrete-time export), found {x}"),
+        ));
+    }
+    Ok((x > 0.0).then_some(x))
 }
 
 fn range_fraction(path: &str, x: f64) -> Result<f64, ConfigError> {
@@ -633,6 +653,7 @@ impl Spec {
         }
         let o = &raw.output;
         let output_grid = grid("output", o.omega_min, o.omega_max, o.omega_points)?;
+        let sample_time = sample_time("output.sample_time", o.sample_time)?;
         Ok(Spec {
             vehicle,
             uncertainty,
@@ -644,6 +665,7 @@ impl Spec {
             reduction,
             simulation,
             output_grid,
+            sample_time,
         })
     }
 }
@@ -700,6 +722,15 @@ mod tests {
     }
 
     #[test]
+    fn sample_time_zero_is_off_and_positive_is_kept() {
+        let (_, spec) = load(None, &[]).unwrap();
+        assert_eq!(spec.sample_time, None);
+        let (raw, spec) = load(None, &["output.sample_time=0.002".into()]).unwrap();
+        assert_eq!(spec.sample_time, Some(0.002));
+        assert_eq!(raw.output.sample_time, 0.002);
+    }
+
+    #[test]
     fn bad_values_name_their_path() {
         let e = load(None, &["vehicle.m_s=-580".into()]).unwrap_err();
         assert_eq!(e.to_string(), "vehicle.m_s: must be > 0, found -580");
@@ -717,6 +748,17 @@ mod tests {
         assert!(
             e.to_string()
                 .contains("weights.w_p1: a weight must be stable"),
+            "{e}"
+        );
+        let e = load(None, &["output.sample_time=-0.001".into()]).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "output.sample_time: must be > 0 seconds (or 0: no discrete-time export), found -0.001"
+        );
+        let e = load(None, &["output.sample_time=inf".into()]).unwrap_err();
+        assert!(
+            e.to_string()
+                .starts_with("output.sample_time: must be a finite number of seconds"),
             "{e}"
         );
         let e = load(None, &["vehicle.mass=1".into()]).unwrap_err();

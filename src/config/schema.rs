@@ -404,7 +404,8 @@ impl Default for RawSimulation {
     }
 }
 
-/// `[output]`: frequency grid of the CSV responses.
+/// `[output]`: frequency grid of the CSV responses; sample time of the discrete-time
+/// (Tustin) controller export (0: off).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 #[allow(missing_docs)]
@@ -412,6 +413,7 @@ pub struct RawOutput {
     pub omega_min: f64,
     pub omega_max: f64,
     pub omega_points: usize,
+    pub sample_time: f64,
 }
 
 impl Default for RawOutput {
@@ -420,6 +422,7 @@ impl Default for RawOutput {
             omega_min: 0.1,
             omega_max: 1000.0,
             omega_points: 400,
+            sample_time: 0.0,
         }
     }
 }

@@ -55,7 +55,7 @@ pub enum DiscreteError {
     },
     /// `I − αA` is singular: `A` has an eigenvalue at (or numerically at) `c = 1/α`.
     #[error(
-        "the Tustin transform is undefined: A has an eigenvalue at c = {c} rad/s (2/T, or the prewarped value), I - A/c is singular (rcond {rcond:.3e}); choose another sample time"
+        "the Tustin transform is undefined: A has an eigenvalue at the transform constant c = {c} (2/T, or w/tan(wT/2) prewarped at w), so I - A/c is singular (rcond {rcond:.3e}); choose another sample time"
     )]
     Singular {
         /// The transform constant `c` (`2/T` without prewarping).
