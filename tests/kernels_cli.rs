@@ -363,6 +363,7 @@ fn malformed_inputs_fail_with_their_message() {
         let o = out.to_str().unwrap();
         let args: Vec<&str> = match stem.split('_').next().unwrap() {
             "hinfsyn" => vec!["hinfsyn", p, "--out", o],
+            "c2d" => vec!["c2d", p, "--ts", "0.01", "--out", o],
             "mu" => vec!["mu", p, "--out", o],
             "reduce" => vec!["reduce", p, "--order", "1", "--out", o],
             other => panic!("{stem}: unknown command prefix '{other}'"),

@@ -285,28 +285,64 @@ impl DiscreteStateSpace {
             .fold(0.0, f64::max))
     }
 
-    /// An evaluator of `H(z) = C (zI − A)⁻¹ B + D` reusing one Hessenberg reduction.
-    pub fn evaluator(&self) -> DiscreteFrequencyEvaluator {
-        let as_matrices = StateSpace {
+    /// The matrices as a [`StateSpace`] (for the evaluators; the sample time is dropped).
+    fn matrices(&self) -> StateSpace {
+        StateSpace {
             a: self.a.clone(),
             b: self.b.clone(),
             c: self.c.clone(),
             d: self.d.clone(),
             input_names: self.input_names.clone(),
             output_names: self.output_names.clone(),
-        };
+        }
+    }
+
+    /// An evaluator of `H(z) = C (zI − A)⁻¹ B + D` reusing one Hessenberg reduction of the
+    /// state-balanced realization ([`StateSpace::balance_states`], an exact diagonal
+    /// scaling). `O(n²)` per point; on badly scaled realizations (such as D–K controllers)
+    /// its relative error can exceed that of [`DiscreteStateSpace::freq_response`] by
+    /// orders of magnitude, since the orthogonal reduction's backward error is relative to
+    /// `‖A‖`.
+    pub fn evaluator(&self) -> DiscreteFrequencyEvaluator {
         DiscreteFrequencyEvaluator {
-            inner: FrequencyEvaluator::new(&as_matrices),
+            inner: FrequencyEvaluator::new(&self.matrices().balance_states()),
             ts: self.ts,
         }
     }
 
-    /// Frequency response `H(e^{jωT})` at one frequency `ω` [rad/s].
+    /// `H(z)` at one point `z` by a dense complex LU of `zI − A` (partial pivoting).
+    ///
+    /// # Errors
+    /// [`LtiError::SingularFrequency`] (reporting `arg(z)/T`) if `zI − A` is singular.
+    pub fn eval_at(&self, z: Complex64) -> Result<CMatrix, LtiError> {
+        let n = self.nstates();
+        let to_c = |m: &DMatrix<f64>| m.map(|x| Complex64::new(x, 0.0));
+        if n == 0 {
+            return Ok(to_c(&self.d));
+        }
+        let m = CMatrix::from_fn(n, n, |i, j| {
+            let v = Complex64::new(-self.a[(i, j)], 0.0);
+            if i == j {
+                v + z
+            } else {
+                v
+            }
+        });
+        let x = m
+            .lu()
+            .solve(&to_c(&self.b))
+            .ok_or(LtiError::SingularFrequency(z.arg() / self.ts))?;
+        Ok(to_c(&self.c) * x + to_c(&self.d))
+    }
+
+    /// Frequency response `H(e^{jωT})` at one frequency `ω` [rad/s], by a dense complex LU
+    /// (`O(n³)`; for grids see [`DiscreteStateSpace::evaluator`]).
     ///
     /// # Errors
     /// [`LtiError::SingularFrequency`] if `e^{jωT}` is a pole.
     pub fn freq_response(&self, omega: f64) -> Result<CMatrix, LtiError> {
-        self.evaluator().eval(omega)
+        self.eval_at(Complex64::from_polar(1.0, omega * self.ts))
+            .map_err(|_| LtiError::SingularFrequency(omega))
     }
 }
 
