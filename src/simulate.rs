@@ -627,9 +627,12 @@ pub fn load_controllers(
     for entry in entries {
         let entry = entry.map_err(|e| read_err(dir, e))?;
         let file = entry.file_name().to_string_lossy().into_owned();
+        // The discrete-time twins (`controller_<design>[_reduced]_discrete.json`) are for
+        // ECUs, not for the continuous-time simulation.
         let Some(stem) = file
             .strip_prefix("controller_")
             .and_then(|s| s.strip_suffix(".json"))
+            .filter(|s| !s.ends_with("_discrete"))
         else {
             continue;
         };

@@ -17,6 +17,7 @@ use std::sync::OnceLock;
 use suspmu::kernels::read_system;
 use suspmu::lti::{CMatrix, DiscreteStateSpace, StateSpace};
 use suspmu::report::SystemJson;
+use suspmu::simulate::{load_controllers, ControllerChoice};
 
 /// The sample time of the design run [s] (Nyquist frequency π/T ≈ 1571 rad/s).
 const TS: f64 = 0.002;
@@ -291,6 +292,16 @@ fn discrete_files_are_the_tustin_transform_of_the_controllers() {
         if k.is_stable(0.0) {
             assert!(kd.spectral_radius().unwrap() < 1.0, "{name}");
         }
+    }
+    // `simulate` reads the continuous controllers only, never their discrete twins.
+    for (choice, expect) in [
+        (ControllerChoice::Reduced, "complex_reduced"),
+        (ControllerChoice::Full, "complex"),
+    ] {
+        let loaded = load_controllers(dir, choice).unwrap();
+        let names: Vec<&str> = loaded.iter().map(|(n, _)| n.as_str()).collect();
+        assert_eq!(names, ["complex", "lqg"], "{choice:?}");
+        assert_eq!(loaded[0].1, continuous(expect).1, "{choice:?}");
     }
     // Only the reduced and full controllers that exist get a discrete twin.
     let mut discrete: Vec<String> = std::fs::read_dir(dir)

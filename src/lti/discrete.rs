@@ -117,7 +117,7 @@ pub fn tustin_constant(ts: f64, prewarp: Option<f64>) -> Result<f64, DiscreteErr
         Some(w) if !(w.is_finite() && (0.0..nyquist).contains(&w)) => {
             Err(DiscreteError::InvalidPrewarp { omega: w, nyquist })
         }
-        Some(w) if w == 0.0 => Ok(2.0 / ts),
+        Some(0.0) => Ok(2.0 / ts),
         Some(w) => {
             let c = w / (0.5 * w * ts).tan();
             if c.is_finite() && c > 0.0 {
