@@ -15,7 +15,9 @@
 //!
 //! Derivation: `sI − A = c E (zI − A_d)/(z + 1)` and `(z + 1)(zI − A_d)⁻¹ = I + 2E⁻¹(zI −
 //! A_d)⁻¹` (because `A_d + I = 2E⁻¹`); `E⁻¹` commutes with `A_d`, which splits the factor
-//! `2α` evenly between `B_d` and `C_d` (the split of MATLAB's `c2d(sys, T, 'tustin')`).
+//! `2α` evenly between `B_d` and `C_d` (the realization of SLICOT's `AB04MD`; other tools,
+//! e.g. SciPy's `cont2discrete`, put all of it in `B_d`: same transfer function, states
+//! scaled by `√(2α)`).
 //! On the unit circle `z = e^{jωT}` the substitution gives `s = j c tan(ωT/2)`, so
 //! `H_d(e^{jωT}) = H(j c tan(ωT/2))`: the response is exact at `ω = 0` (the DC gain is
 //! kept) and, with prewarping, at `ω = ω_p`; in between the frequency axis is warped. A
@@ -23,10 +25,12 @@
 //! `Re λ < 0`, so stability is preserved both ways.
 //!
 //! References: G. F. Franklin, J. D. Powell, M. L. Workman, *Digital Control of Dynamic
-//! Systems*, 3rd ed., Addison-Wesley 1998, §6.3.2 (Tustin's method, prewarping);
+//! Systems*, 3rd ed., Addison-Wesley 1998, §6.3 (Tustin's method, prewarping);
 //! K. J. Åström, B. Wittenmark, *Computer-Controlled Systems*, 3rd ed., Prentice Hall
-//! 1997, §8.2; N. J. Higham, "FORTRAN codes for estimating the one-norm of a real or
-//! complex matrix", ACM TOMS 14(4), 1988 (the condition estimate).
+//! 1997, ch. 8 (approximating continuous-time controllers); W. W. Hager, "Condition
+//! estimates", SIAM J. Sci. Stat. Comput. 5(2), 1984, and N. J. Higham, "FORTRAN codes for
+//! estimating the one-norm of a real or complex matrix", ACM TOMS 14(4), 1988 (the
+//! condition estimate).
 
 use super::{CMatrix, FrequencyEvaluator, LtiError, StateSpace};
 use nalgebra::DMatrix;
@@ -135,8 +139,9 @@ fn column_norm1(m: &DMatrix<f64>) -> f64 {
         .fold(0.0, f64::max)
 }
 
-/// Lower estimate of `‖E⁻¹‖₁` from solves with `E` and `Eᵀ` (Hager's method as refined by
-/// Higham 1988, Algorithm 2.1 without the extra parity vector).
+/// Lower estimate of `‖E⁻¹‖₁` from solves with `E` and `Eᵀ`: Hager's (1984) gradient
+/// ascent over the unit 1-norm ball with Higham's (1988) stopping rules (without his extra
+/// alternating-sign test vector).
 fn inverse_norm1_estimate(
     solve: impl Fn(&DMatrix<f64>) -> Option<DMatrix<f64>>,
     solve_t: impl Fn(&DMatrix<f64>) -> Option<DMatrix<f64>>,
@@ -180,8 +185,8 @@ fn finite(m: DMatrix<f64>, name: &'static str) -> Result<DMatrix<f64>, DiscreteE
 
 /// Discrete-time equivalent of `sys` for sample time `ts` by the bilinear (Tustin)
 /// transform, optionally prewarped at `prewarp` rad/s; see the module documentation for
-/// the formulas (those of MATLAB's `c2d(sys, ts, 'tustin')` and `c2dOptions('Method',
-/// 'tustin', 'PrewarpFrequency', w)`).
+/// the formulas. The transfer function is that of MATLAB's `c2d(sys, ts, 'tustin')` (with
+/// `c2dOptions('Method', 'tustin', 'PrewarpFrequency', w)` when prewarped).
 ///
 /// Method: one LU factorization of `E = I − αA` (partial pivoting) and one of `Eᵀ`; `A_d`,
 /// `B_d` and `D_d` come from solves with `E`, `C_d` from solves with `Eᵀ`, so no inverse
@@ -580,6 +585,30 @@ mod tests {
                 tustin(&gp, ts, Some(bad)),
                 Err(DiscreteError::InvalidPrewarp { .. })
             ));
+        }
+    }
+
+    #[test]
+    fn published_prewarped_example_of_an_ab04md_based_c2d() {
+        // Altair Compose's `c2d` documentation (based on SLICOT AB04MD): c2d(ss(A, B, C, D),
+        // 2, 'prewarp', 0.5), printed to five decimals.
+        let g = StateSpace::new(
+            DMatrix::from_row_slice(2, 2, &[10.0, 5.0, 5.0, 10.0]),
+            DMatrix::from_row_slice(2, 2, &[0.0, -10.0, 10.0, 0.0]),
+            DMatrix::from_row_slice(2, 2, &[-10.0, 0.0, 0.0, 10.0]),
+            DMatrix::from_row_slice(2, 2, &[10.0, 0.0, 0.0, -10.0]),
+        )
+        .unwrap();
+        let kd = tustin(&g, 2.0, Some(0.5)).unwrap();
+        let expect = [
+            (&kd.a, [-1.28904, 0.15908, 0.15908, -1.28904]),
+            (&kd.b, [1.17581, 2.13639, -2.13639, -1.17581]),
+            (&kd.c, [2.13639, -1.17581, 1.17581, -2.13639]),
+            (&kd.d, [1.30930, -15.79057, -15.79057, -18.69070]),
+        ];
+        for (m, e) in expect {
+            let printed = DMatrix::from_row_slice(2, 2, &e);
+            assert!((m - &printed).amax() <= 5e-6, "{m} vs {printed}");
         }
     }
 
