@@ -504,6 +504,27 @@ fn c2d_kernel_output_and_bad_arguments() {
     }
     // The same pole is fine for another sample time.
     assert_eq!(run(&["c2d", &pole, "--ts", "0.1"]).0, 0);
+    // Overflow is a failed kernel (exit code 3), never a printed NaN or null.
+    let huge = write(
+        "huge.json",
+        r#"{"a": [[-1]], "b": [[1e300]], "c": [[1e300]], "d": [[0]]}"#,
+    );
+    let (code, stdout, stderr) = run(&["c2d", &huge, "--ts", "1"]);
+    assert_eq!(code, 3, "{stderr}");
+    assert!(stdout.is_empty());
+    assert!(
+        stderr.contains("c2d: the Tustin transform overflowed: non-finite entry in D"),
+        "{stderr}"
+    );
+    // A static gain stays a static gain.
+    let gain = write("k0.json", r#"{"a": [], "b": [], "c": [[]], "d": [[2]]}"#);
+    let (code, stdout, _) = run(&["c2d", &gain, "--ts", "1"]);
+    assert_eq!(code, 0);
+    let v: Value = serde_json::from_str(&stdout).unwrap();
+    assert_eq!(
+        (v["order"].as_u64(), v["d"][0][0].as_f64()),
+        (Some(0), Some(2.0))
+    );
 }
 
 #[test]
