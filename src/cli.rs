@@ -526,7 +526,7 @@ pub fn run(cli: Cli) -> Result<(), AppError> {
             } else {
                 crate::sweep::Combine::Grid
             };
-            let plan = crate::sweep::plan(
+            let mut plan = crate::sweep::plan(
                 args.config.as_deref(),
                 &cli.set,
                 &args.vary,
@@ -534,6 +534,7 @@ pub fn run(cli: Cli) -> Result<(), AppError> {
                 &out,
                 args.time_limit,
             )?;
+            plan.plots = !cli.no_plots;
             let program = match &args.exe {
                 Some(p) => p.clone(),
                 None => std::env::current_exe().map_err(|e| {

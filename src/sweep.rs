@@ -28,6 +28,7 @@
 
 use crate::cli::{AppError, Console};
 use crate::config::{self, ConfigError};
+use crate::report::svg::{Dash, Figure, Panel, Scale, Series};
 use serde::Deserialize;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -359,6 +360,9 @@ pub struct SweepPlan {
     pub out_dir: PathBuf,
     /// `--time-limit` passed to every design.
     pub time_limit: Option<f64>,
+    /// Plots and reports per point and `plot_sweep.svg` (off: `--no-plots`, passed on to
+    /// every point).
+    pub plots: bool,
 }
 
 /// One point of a sweep.
@@ -495,6 +499,7 @@ pub fn plan(
         points: pts,
         out_dir,
         time_limit,
+        plots: true,
     })
 }
 
@@ -511,6 +516,9 @@ impl SweepPlan {
         if let Some(t) = self.time_limit {
             a.push("--time-limit".into());
             a.push(t.to_string());
+        }
+        if !self.plots {
+            a.push("--no-plots".into());
         }
         for s in self.global_sets.iter().chain(&p.sets) {
             a.push("--set".into());
@@ -777,6 +785,82 @@ pub fn write_csv(
     wr.flush()
 }
 
+/// The sweep's figure: peak μ of each design (one panel per design) against the first
+/// varied key, one line per combination of the other keys' values (in `--vary` order;
+/// with `--zip` all keys move together, so one line). Failed points are gaps. `None` when
+/// the first key's values are not numbers (e.g. a list of design names).
+pub fn sweep_figure(plan: &SweepPlan, results: &[PointResult]) -> Option<Figure> {
+    let key = plan.keys.first()?;
+    let x: Vec<f64> = plan
+        .points
+        .iter()
+        .map(|p| p.values.first().and_then(|v| v.parse::<f64>().ok()))
+        .collect::<Option<_>>()?;
+    let others = |p: &Point| -> String {
+        plan.keys
+            .iter()
+            .zip(&p.values)
+            .skip(1)
+            .map(|(k, v)| format!("{k}={v}"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let mut lines: Vec<String> = Vec::new();
+    for p in &plan.points {
+        let l = others(p);
+        if !lines.contains(&l) {
+            lines.push(l);
+        }
+    }
+    let mut panels = Vec::new();
+    for d in plan.design_names() {
+        let mut panel = Panel::new(
+            &format!("{d}: peak μ"),
+            key,
+            "peak μ (certified upper bound)",
+            Scale::Linear,
+            Scale::Linear,
+        );
+        for (k, line) in lines.iter().enumerate() {
+            let points = plan
+                .points
+                .iter()
+                .zip(results)
+                .zip(&x)
+                .filter(|((p, _), _)| &others(p) == line)
+                .map(|((_, r), &xv)| {
+                    let mu = r
+                        .designs
+                        .get(&d)
+                        .filter(|_| r.status == PointStatus::Ok)
+                        .map_or(f64::NAN, |f| f.mu_peak);
+                    (xv, mu)
+                })
+                .collect();
+            panel.series.push(Series {
+                name: if line.is_empty() {
+                    d.clone()
+                } else {
+                    line.clone()
+                },
+                points,
+                color: k,
+                dash: Dash::Solid,
+                markers: true,
+            });
+        }
+        panel.reference.push((1.0, "μ = 1".into()));
+        panels.push(panel);
+    }
+    Some(Figure {
+        id: "plot-sweep".into(),
+        title: format!("Sweep over {}", plan.keys.join(" × ")),
+        columns: panels.len().clamp(1, 3),
+        shared_legend: true,
+        panels,
+    })
+}
+
 /// How a sweep is run.
 #[derive(Debug, Clone)]
 pub struct RunOptions {
@@ -969,7 +1053,8 @@ pub fn run(
 }
 
 /// `suspmu sweep`: plans the sweep, then writes the job lines (`emit_jobs`), collects the
-/// results of points run elsewhere (`collect_only`, see [`collect`]) or runs it.
+/// results of points run elsewhere (`collect_only`, see [`collect`]) or runs it; then,
+/// unless `plan.plots` is off, draws `plot_sweep.svg` ([`sweep_figure`]).
 ///
 /// # Errors
 /// [`AppError::BadInput`] for a bad specification or an unwritable output (nothing is
@@ -1009,6 +1094,14 @@ pub fn sweep_command(
         };
         run(plan, &opts, console)?
     };
+    if plan.plots {
+        if let Some(fig) = sweep_figure(plan, &results) {
+            crate::report::atomic_write(
+                &plan.out_dir.join("plot_sweep.svg"),
+                fig.to_svg().as_bytes(),
+            )?;
+        }
+    }
     let failed = results
         .iter()
         .filter(|r| r.status != PointStatus::Ok)
@@ -1035,6 +1128,27 @@ mod tests {
 
     fn vary(a: &str) -> Vary {
         Vary::parse(a).unwrap()
+    }
+
+    #[test]
+    fn no_plots_reaches_every_point() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut plan = plan(
+            None,
+            &[],
+            &["vehicle.m_s=500.0,600.0".to_string()],
+            Combine::Grid,
+            dir.path(),
+            None,
+        )
+        .unwrap();
+        assert!(!plan
+            .design_args(&plan.points[0])
+            .contains(&"--no-plots".to_string()));
+        plan.plots = false;
+        assert!(plan
+            .design_args(&plan.points[1])
+            .contains(&"--no-plots".to_string()));
     }
 
     #[test]

@@ -125,6 +125,23 @@ fn grid_of_two_keys_gives_four_points_with_a_failing_one_recorded() {
             assert!(row[mu].is_empty());
         }
     }
+    // plot_sweep.svg: peak μ against the first key, one line per value of the second;
+    // the failed points are gaps.
+    let svg = std::fs::read_to_string(out.join("plot_sweep.svg")).unwrap();
+    let doc = roxmltree::Document::parse(&svg).unwrap();
+    let panel = doc
+        .descendants()
+        .find(|n| n.attribute("data-panel") == Some("complex: peak μ"))
+        .expect("complex panel");
+    let drawn = |name: &str| -> usize {
+        panel
+            .descendants()
+            .filter(|n| n.attribute("data-series") == Some(name))
+            .flat_map(|g| g.descendants().filter(|c| c.has_tag_name("circle")))
+            .count()
+    };
+    assert_eq!(drawn("vehicle.m_s=580.0"), 2);
+    assert_eq!(drawn("vehicle.m_s=-580.0"), 0);
 }
 
 #[test]
