@@ -10,6 +10,11 @@
 //! matrix, pivoting only between neighbouring rows: `O(n²)` flops per right-hand side
 //! instead of the `O(n³)` of a dense LU.
 //!
+//! The states are balanced first ([`StateSpace::balance_states`], powers-of-two diagonal
+//! scaling, exact in floating point): the orthogonal reduction and the elimination are
+//! backward stable relative to ‖A‖, so on a badly scaled realization (the D–K controllers
+//! and their closed loops) they would lose digits that the scaling recovers.
+//!
 //! Reference: A. J. Laub, "Efficient multivariable frequency response computations",
 //! IEEE Trans. Automat. Control 26(2), 1981.
 
@@ -27,8 +32,9 @@ pub struct FrequencyEvaluator {
 }
 
 impl FrequencyEvaluator {
-    /// Reduces `A` to Hessenberg form once.
+    /// Balances the states, then reduces `A` to Hessenberg form once.
     pub fn new(sys: &StateSpace) -> Self {
+        let sys = &sys.balance_states();
         let n = sys.nstates();
         let to_c = |m: &DMatrix<f64>| m.map(|x| Complex64::new(x, 0.0));
         if n == 0 {
@@ -155,6 +161,34 @@ mod tests {
                 let fast = ev.eval(w).unwrap();
                 let err = (&fast - &dense).norm() / (1.0 + dense.norm());
                 assert!(err < 1e-10, "n={n} w={w} err={err}");
+            }
+        }
+    }
+
+    /// A state scaling changes no transfer function: `T = diag(10^{±4})` makes `A` badly
+    /// scaled (as the D–K controllers are), and the response must stay that of the
+    /// unscaled system to the accuracy of a well-scaled evaluation.
+    #[test]
+    fn badly_scaled_states_keep_the_response_accurate() {
+        for (seed, n) in [(11u64, 6usize), (12, 16), (13, 30)] {
+            let g = random_system(seed, n, 2, 2);
+            let t: Vec<f64> = (0..n)
+                .map(|i| 10f64.powf(8.0 * i as f64 / (n - 1) as f64 - 4.0))
+                .collect();
+            let scaled = StateSpace::new(
+                DMatrix::from_fn(n, n, |i, j| t[i] * g.a[(i, j)] / t[j]),
+                DMatrix::from_fn(n, 2, |i, j| t[i] * g.b[(i, j)]),
+                DMatrix::from_fn(2, n, |i, j| g.c[(i, j)] / t[j]),
+                g.d.clone(),
+            )
+            .unwrap();
+            let reference = FrequencyEvaluator::new(&g);
+            let ev = FrequencyEvaluator::new(&scaled);
+            for &w in &[0.0, 0.03, 0.3, 2.0, 17.0, 900.0] {
+                let want = reference.eval(w).unwrap();
+                let got = ev.eval(w).unwrap();
+                let err = (&got - &want).norm() / want.norm().max(1e-300);
+                assert!(err < 1e-11, "n={n} w={w} err={err:e}");
             }
         }
     }
