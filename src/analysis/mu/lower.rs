@@ -26,8 +26,11 @@
 //!    nearly-real eigenvalues are polished by a minimum-norm Newton iteration on
 //!    `Im λ = 0` over the common phase of the complex blocks and the real `δ_i` (kept in
 //!    `[−1, 1]`), with the analytic sensitivities `dλ = y* dΔ M x / (y* x)` (`x`, `y` right
-//!    and left eigenvectors by inverse iteration). `value = |λ| / σ̄(Δ)`. Only the
-//!    three runs (`POLISHED_RUNS`) with the largest power-iteration gain are polished.
+//!    and left eigenvectors by inverse iteration); real parameters at a bound whose step
+//!    points outwards are held (active set), steps are halved until `|Im λ|/|λ|`
+//!    decreases, and the iteration stops at the eigenvalue's rounding level.
+//!    `value = |Re λ| / σ̄(Δ)`. Only the three runs (`POLISHED_RUNS`) with the largest
+//!    power-iteration gain are polished.
 //! 3. Optionally ([`MuOptions::lower_local_search`]) a projected-gradient ascent of
 //!    `|λ|/σ̄(Δ)` along `Im λ = 0` over the free real parameters from the best candidate,
 //!    each step polished again; for purely real structures (where the sign rule of the
@@ -35,10 +38,16 @@
 //! 4. Check the best: `σ̄(Δ_final) = 1/value` to `1e-10` and
 //!    `σ_min(I − N Δ_final) ≤ tol (1 + σ̄(N Δ_final))`.
 //!
-//! All of this runs on the balanced `N = D̂_r M D̂_c⁻¹` (the upper bound's scalings when
-//! available, else Osborne balancing): a structured `Δ` commutes with `D̂`, so
-//! `det(I − NΔ) = det(I − MΔ)` and the perturbation found for `N` is the one for `M`,
-//! while the iteration and the singularity check are insensitive to the scaling of `M`.
+//! All of this runs on balanced forms `N = D̂_r M D̂_c⁻¹`: a structured `Δ` commutes with
+//! `D̂`, so `det(I − NΔ) = det(I − MΔ)` and the perturbation found for `N` is the one for
+//! `M`. The power iteration runs on the upper bound's scalings when available (its
+//! worst-case direction), else Osborne's; the eigenvalues, their polish and the check run
+//! on whichever of the two has the smaller Frobenius norm, because with real blocks the
+//! upper bound's D can leave `‖N‖` at `10⁶` and the eigenvalues of `Δ N` then carry
+//! rounding errors far above `ε |λ|`.
+//!
+//! In sweeps, [`mu_lower_from`] continues a perturbation found at a neighbouring
+//! frequency (see [`super::sweep`]).
 
 use super::linalg::{c, sigma_max, singular_values};
 use super::upper::MuUpper;
@@ -56,6 +65,14 @@ const POLISHED_RUNS: usize = 3;
 /// Relative gap to a certified upper-bound hint below which the first run's checked
 /// perturbation is returned without the restarts and the local search.
 const MEETS_UPPER: f64 = 1e-4;
+/// Largest relative imaginary part `|Im λ|/|λ|` at which a polished eigenvalue whose
+/// Newton iteration has stalled (rounding; ill-conditioned eigenvalues stall well above
+/// `ε`) is handed to the singularity check of [`Ctx::finish`], which decides.
+const REAL_ACCEPT: f64 = 1e-6;
+/// Maximum number of Newton steps of the polish on `Im λ = 0`.
+const POLISH_STEPS: usize = 30;
+/// Maximum number of step halvings per Newton step of the polish.
+const POLISH_BACKTRACKS: usize = 5;
 /// Maximum number of projected ascent steps of the local search.
 const ASCENT_STEPS: usize = 6;
 
@@ -101,8 +118,11 @@ pub(crate) fn mu_lower_with_hint(
     opts.validate()?;
     // Work on the balanced N = D̂_r M D̂_c⁻¹ (the upper bound's scalings, or Osborne's):
     // structured Δ commute with D̂, so det(I − NΔ) = det(I − MΔ) and the same Δ serves.
+    // The power iteration runs on the upper bound's N (its worst-case direction), the
+    // eigenvalues and the check on the better scaled one.
     let n = super::upper::balanced(m, s, hint.map(|u| &u.scaling)).unwrap_or_else(|| m.clone());
-    let ctx = Ctx::new(&n, s);
+    let ne = better_scaled(m, s, hint);
+    let ctx = Ctx::new(&n, &ne, s);
     let first = ctx.top_right_singular()?;
     // Early exit: when the run from the upper bound's worst-case direction already meets
     // the certified upper bound to `MEETS_UPPER`, no other run can do better than that gap.
@@ -167,22 +187,93 @@ pub(crate) fn mu_lower_with_hint(
             }
         }
     }
-    let mut first_failed = None;
-    for cand in cands {
-        let res = ctx.finish(Some(cand), m, opts)?;
-        if res.checked {
-            return Ok(res);
-        }
-        first_failed.get_or_insert(res);
+    ctx.first_checked(cands, m, opts)
+}
+
+/// [`mu_lower_with_hint`] continued from a perturbation `start` found at a neighbouring
+/// frequency (frequency continuation in a sweep).
+///
+/// # Method
+/// `start` (in the structure, with `det(I − M' start) ≈ 0` for the neighbour's `M'`) is
+/// normalised to `σ̄ = 1`, so `start · M'` had the real eigenvalue `1/σ̄(start)`. For `M`:
+/// 1. the eigenvalue of `Δ₀ M` nearest that value is polished to `Im λ = 0` over the real
+///    parameters and the phase of the complex blocks (the neighbour's worst-case
+///    parameters and phases are the start), as are the eigenvalues [`mu_lower`] tries;
+/// 2. one power-iteration run starts from the right eigenvector of that eigenvalue (the
+///    neighbour's worst-case direction carried over);
+/// 3. with [`MuOptions::lower_local_search`], the projected ascent runs from the best
+///    candidate; the candidates are checked as in [`mu_lower`].
+///
+/// The result is a proven bound only if `checked` (the caller keeps the better checked
+/// one). `start` must be zero outside the structure's blocks, as every `MuLower::delta`.
+///
+/// # Errors
+/// As [`mu_lower`]; [`MuError::InvalidOptions`] if `start` does not have `Σ inputs ×
+/// Σ outputs` entries or is zero or not finite.
+pub(crate) fn mu_lower_from(
+    m: &CMatrix,
+    s: &BlockStructure,
+    opts: &MuOptions,
+    hint: Option<&MuUpper>,
+    start: &CMatrix,
+) -> Result<MuLower, MuError> {
+    check_input(m, s)?;
+    opts.validate()?;
+    if start.shape() != (m.ncols(), m.nrows())
+        || start
+            .iter()
+            .any(|z| !(z.re.is_finite() && z.im.is_finite()))
+    {
+        return Err(MuError::InvalidOptions(
+            "continuation start must be a finite Σ inputs × Σ outputs perturbation".into(),
+        ));
     }
-    // No candidate passed the check: report the trivial bound 0, keeping the best
-    // unchecked perturbation for diagnosis.
-    match first_failed {
-        Some(mut r) => {
-            r.value = 0.0;
-            Ok(r)
+    let n = better_scaled(m, s, hint);
+    let ctx = Ctx::new(&n, &n, s);
+    let nd = ctx.delta_norm(start)?;
+    if !(nd > 0.0 && nd.is_finite()) {
+        return Err(MuError::InvalidOptions(
+            "continuation start must be a nonzero perturbation".into(),
+        ));
+    }
+    let base = start / c(nd);
+    let target = c(1.0 / nd);
+    let mut cands: Vec<Candidate> = Vec::new();
+    if ctx.nreal == 0 {
+        cands.extend(ctx.evaluate(base.clone())?);
+    } else {
+        cands.extend(ctx.polish(&base, target)?);
+        cands.extend(ctx.evaluate(base.clone())?);
+    }
+    if let Some((_, x, _)) = ctx.eigpair(&base, target)? {
+        let (a, b) = ctx.power(x, opts.lower_iterations);
+        cands.extend(ctx.evaluate(ctx.aligned_delta(&a, &b))?);
+    }
+    cands.sort_by(|x, y| y.value.total_cmp(&x.value));
+    if opts.lower_local_search && ctx.nreal > 0 {
+        if let Some(bst) = cands.first().cloned() {
+            if let Some(better) = ctx.ascend_from(bst.delta, bst.lambda, 0.2)? {
+                if better.value > cands[0].value {
+                    cands.insert(0, better);
+                }
+            }
         }
-        None => ctx.finish(None, m, opts),
+    }
+    ctx.first_checked(cands, m, opts)
+}
+
+/// The balanced `N = D̂_r M D̂_c⁻¹` with the smaller Frobenius norm of the upper bound's
+/// scalings (when given) and Osborne's.
+///
+/// With real blocks the upper bound's D can leave `N` badly scaled (its G absorbs part of
+/// the gain; `‖N‖ ≈ 10⁶` was seen on the paper's mixed structure where Osborne's gives
+/// `‖N‖ ≈ 1`), which makes the eigenvalues of `Δ N` ill-conditioned and the polish on
+/// `Im λ = 0` stall far from real.
+fn better_scaled(m: &CMatrix, s: &BlockStructure, hint: Option<&MuUpper>) -> CMatrix {
+    let osborne = super::upper::balanced(m, s, None).unwrap_or_else(|| m.clone());
+    match hint.and_then(|u| super::upper::balanced(m, s, Some(&u.scaling))) {
+        Some(nu) if nu.norm() <= osborne.norm() => nu,
+        _ => osborne,
     }
 }
 
@@ -210,8 +301,12 @@ struct Candidate {
     value: f64,
 }
 
+/// Working data of the lower bound: the power iteration runs on `m`, the eigenvalues of
+/// `Δ e`, their polish and the check on `e` (both balanced forms of the same `M`, so a
+/// structured `Δ` has the same meaning for both).
 struct Ctx<'a> {
     m: &'a CMatrix,
+    e: &'a CMatrix,
     s: &'a BlockStructure,
     p: usize,
     q: usize,
@@ -222,9 +317,10 @@ struct Ctx<'a> {
 }
 
 impl<'a> Ctx<'a> {
-    fn new(m: &'a CMatrix, s: &'a BlockStructure) -> Self {
+    fn new(m: &'a CMatrix, e: &'a CMatrix, s: &'a BlockStructure) -> Self {
         Self {
             m,
+            e,
             s,
             p: m.nrows(),
             q: m.ncols(),
@@ -354,7 +450,7 @@ impl<'a> Ctx<'a> {
 
     /// Eigenvalues of `Δ M` (`q×q`).
     fn eigs(&self, delta: &CMatrix) -> Result<Vec<Complex64>, MuError> {
-        let dm = delta * self.m;
+        let dm = delta * self.e;
         let n = dm.nrows();
         let schur = nalgebra::linalg::Schur::try_new(dm, f64::EPSILON, 1000 * n.max(1))
             .ok_or(MuError::NoConvergence("complex Schur iteration"))?;
@@ -464,7 +560,7 @@ impl<'a> Ctx<'a> {
         else {
             return Ok(None);
         };
-        let a = delta * self.m;
+        let a = delta * self.e;
         let n = a.nrows();
         let shift = lam + Complex64::new(1.0, 1.0) * (1e-10 * (lam.norm() + 1e-300));
         let sh = &a - CMatrix::identity(n, n) * shift;
@@ -500,7 +596,7 @@ impl<'a> Ctx<'a> {
         if !(yx.norm() > 1e-14) {
             return None;
         }
-        let u = self.m * x;
+        let u = self.e * x;
         let mut dtheta = c(0.0);
         let mut out = Vec::with_capacity(self.nreal + 1);
         for (i, blk) in self.s.blocks.iter().enumerate() {
@@ -523,45 +619,104 @@ impl<'a> Ctx<'a> {
     /// Drives `Im λ` to zero by minimum-norm Newton steps over `θ` (common phase of the
     /// complex blocks) and the real parameters (kept in `[−1, 1]`), tracking the
     /// eigenvalue of `Δ M` nearest the previous one.
+    ///
+    /// A real parameter at a bound whose Newton step points outwards is held there and the
+    /// step is re-solved over the others (an active set), so the iteration keeps its
+    /// quadratic rate when worst-case parameters sit at vertices of the box. `Im λ` cannot
+    /// go below the rounding level of the eigenvalue (about `ε ‖Δ M‖` times its condition
+    /// number, far above `ε |λ|` for ill-conditioned eigenvalues): once a step fails to
+    /// halve `|Im λ|` and it is below [`REAL_ACCEPT`]` · |λ|`, the best iterate is returned
+    /// and [`Ctx::finish`] decides by its singularity check (near an ill-conditioned
+    /// eigenvalue `I − M Δ/Re λ` is still nearly singular). Each step is halved up to
+    /// [`POLISH_BACKTRACKS`] times until `|Im λ|/|λ|` decreases: where two eigenvalues
+    /// collide `Im λ` has a square-root singularity and full Newton steps oscillate.
     fn polish(&self, base: &CMatrix, lam0: Complex64) -> Result<Option<Candidate>, MuError> {
         let nth = usize::from(self.has_complex);
+        let rel = |l: Complex64| l.im.abs() / l.norm();
         let mut theta = 0.0;
         let mut reals = self.reals(base);
-        let mut lam = lam0;
-        for _ in 0..30 {
-            let delta = self.with_params(base, theta, &reals);
-            let Some((l, x, y)) = self.eigpair(&delta, lam)? else {
-                return Ok(None);
-            };
-            lam = l;
-            if lam.im.abs() <= 1e-13 * lam.norm() {
-                let nd = self.delta_norm(&delta)?;
-                if !(nd > 0.0 && lam.norm() > 0.0) {
-                    return Ok(None);
-                }
-                return Ok(Some(Candidate {
-                    value: lam.norm() / nd,
-                    delta,
-                    lambda: lam,
-                }));
+        let mut delta = self.with_params(base, theta, &reals);
+        let Some((mut lam, mut x, mut y)) = self.eigpair(&delta, lam0)? else {
+            return Ok(None);
+        };
+        let mut cur = rel(lam);
+        for _ in 0..POLISH_STEPS {
+            if !(cur > 1e-13) {
+                break;
             }
             let Some(sens) = self.sensitivities(&delta, &x, &y) else {
-                return Ok(None);
+                break;
             };
-            let gi: Vec<f64> = sens.iter().map(|z| z.im).collect();
-            let gg: f64 = gi.iter().map(|v| v * v).sum();
-            if !(gg > 0.0) {
-                return Ok(None);
-            }
+            let mut gi: Vec<f64> = sens.iter().map(|z| z.im).collect();
             let f = lam.im;
-            if nth > 0 {
-                theta -= f * gi[0] / gg;
+            // Active set: hold real parameters whose step leaves the box at a bound.
+            let gg = loop {
+                let gg: f64 = gi.iter().map(|v| v * v).sum();
+                if !(gg > 0.0) {
+                    break gg;
+                }
+                let mut held = false;
+                for (j, r) in reals.iter().enumerate() {
+                    let step = -f * gi[nth + j] / gg;
+                    if (*r >= 1.0 - 1e-12 && step > 0.0) || (*r <= -1.0 + 1e-12 && step < 0.0) {
+                        gi[nth + j] = 0.0;
+                        held = true;
+                    }
+                }
+                if !held {
+                    break gg;
+                }
+            };
+            if !(gg > 0.0) {
+                break;
             }
-            for (j, r) in reals.iter_mut().enumerate() {
-                *r = (*r - f * gi[nth + j] / gg).clamp(-1.0, 1.0);
+            // Backtracking: the step is halved until |Im λ|/|λ| decreases (near a
+            // collision of eigenvalues Im λ is not smooth and full steps overshoot).
+            let mut moved = false;
+            let mut t = 1.0;
+            for trial in 0..POLISH_BACKTRACKS {
+                let th = if nth > 0 {
+                    theta - t * f * gi[0] / gg
+                } else {
+                    0.0
+                };
+                let rs: Vec<f64> = reals
+                    .iter()
+                    .enumerate()
+                    .map(|(j, r)| (r - t * f * gi[nth + j] / gg).clamp(-1.0, 1.0))
+                    .collect();
+                let d = self.with_params(base, th, &rs);
+                if let Some((l, xn, yn)) = self.eigpair(&d, lam)? {
+                    let r = rel(l);
+                    if r < cur {
+                        let stalled = trial == 0 && cur <= REAL_ACCEPT && r > 0.5 * cur;
+                        (theta, reals, delta, lam, x, y, cur) = (th, rs, d, l, xn, yn, r);
+                        moved = !stalled;
+                        break;
+                    }
+                }
+                if trial == 0 && cur <= REAL_ACCEPT {
+                    // Already at the rounding level: no backtracking.
+                    break;
+                }
+                t *= 0.5;
+            }
+            if !moved {
+                break;
             }
         }
-        Ok(None)
+        if !(cur <= REAL_ACCEPT) {
+            return Ok(None);
+        }
+        let nd = self.delta_norm(&delta)?;
+        if !(nd > 0.0 && lam.norm() > 0.0) {
+            return Ok(None);
+        }
+        Ok(Some(Candidate {
+            value: lam.norm() / nd,
+            delta,
+            lambda: lam,
+        }))
     }
 
     /// Projected-gradient ascent of `|λ|/σ̄(Δ)` along `Im λ = 0` from a polished
@@ -642,6 +797,32 @@ impl<'a> Ctx<'a> {
         })
     }
 
+    /// The first candidate (in the given order) that passes the check of [`Ctx::finish`];
+    /// if none does, the trivial bound `0` with the first unchecked perturbation kept for
+    /// diagnosis.
+    fn first_checked(
+        &self,
+        cands: Vec<Candidate>,
+        m_orig: &CMatrix,
+        opts: &MuOptions,
+    ) -> Result<MuLower, MuError> {
+        let mut first_failed = None;
+        for cand in cands {
+            let res = self.finish(Some(cand), m_orig, opts)?;
+            if res.checked {
+                return Ok(res);
+            }
+            first_failed.get_or_insert(res);
+        }
+        match first_failed {
+            Some(mut r) => {
+                r.value = 0.0;
+                Ok(r)
+            }
+            None => self.finish(None, m_orig, opts),
+        }
+    }
+
     /// Scales the best candidate into the destabilising `Δ` and checks it.
     fn finish(
         &self,
@@ -668,9 +849,14 @@ impl<'a> Ctx<'a> {
             c(1.0 / cand.lambda.re)
         };
         let delta = &cand.delta * scale;
-        let value = cand.value;
+        // With real blocks, |λ| ≥ |Re λ|: the value is 1/σ̄ of the real-scaled Δ.
+        let value = if nreal == 0 {
+            cand.value
+        } else {
+            cand.value * cand.lambda.re.abs() / cand.lambda.norm()
+        };
         let nd = self.delta_norm(&delta)?;
-        let md = self.m * &delta;
+        let md = self.e * &delta;
         let i_md = CMatrix::identity(self.p, self.p) - &md;
         let residual = singular_values(&i_md)?
             .iter()

@@ -18,6 +18,15 @@
 //!   upper bound differ by more than the factor [`SweepOptions::jump_ratio`] is bisected
 //!   (geometric mean), up to [`SweepOptions::jump_points`] extra points.
 //!
+//! * Lower-bound continuation: where the checked lower bound is missing or more than
+//!   [`LOWER_RETRY_GAP`] below the upper bound (the power iteration and the polish on
+//!   `Im λ = 0` can miss for mixed structures even where μ is continuous), the point is
+//!   retried from the checked perturbation of its neighbour — the worst-case real
+//!   parameters, the phases of the complex blocks and the worst-case direction carry over —
+//!   in an ascending and then a descending pass over the sorted points, so a perturbation
+//!   found at one end of a gap propagates through it. Only a retry that passes the check
+//!   is kept, so every lower bound stays a proven bound.
+//!
 //! The returned points are sorted by frequency; every point carries its certified upper
 //! bound with `block_d`, `block_g` (for the D–K fit) and its checked lower bound.
 
@@ -38,6 +47,13 @@ pub const DEFAULT_JUMP_POINTS: usize = 16;
 /// Relative gap between the warm-started upper bound and the checked lower bound below
 /// which a sweep point skips the cold start (see `point`).
 pub const WARM_ACCEPT_GAP: f64 = 1e-3;
+/// Relative gap below the certified upper bound under which a point's lower bound is
+/// retried by frequency continuation from its neighbours' perturbations (see
+/// `continue_lower`).
+pub const LOWER_RETRY_GAP: f64 = 0.02;
+/// A point is also retried from a neighbour whose ratio `lower / upper` exceeds its own by
+/// more than this (see `continue_lower`).
+pub const LOWER_RETRY_MARGIN: f64 = 2e-3;
 /// Default tolerance on the closed loop's spectral abscissa (stability check).
 pub const DEFAULT_STABILITY_TOL: f64 = 1e-9;
 
@@ -217,6 +233,7 @@ pub fn mu_sweep(
     pts.sort_by(|a, b| a.0.total_cmp(&b.0));
     refine_peak(&ev, s, opts, &mut pts)?;
     refine_jumps(&ev, s, opts, &mut pts)?;
+    continue_lower(&ev, s, opts, &mut pts)?;
     Ok(assemble(pts))
 }
 
@@ -307,6 +324,60 @@ fn refine_jumps(
         pts.push((w, true, b));
     }
     pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+    Ok(())
+}
+
+/// Ratio `lower / upper` of a point (`0` without a checked lower bound or a certified,
+/// positive upper bound).
+fn lower_ratio(b: &MuBounds) -> f64 {
+    if b.lower.checked && b.upper.certified && b.upper.value > 0.0 {
+        b.lower.value / b.upper.value
+    } else {
+        0.0
+    }
+}
+
+/// `true` if point `b` is retried from its neighbour `nb`: `b`'s upper bound is certified,
+/// `nb` has a checked positive lower bound, and `b`'s lower bound is missing or more than
+/// [`LOWER_RETRY_GAP`] below its upper bound, or its ratio `lower / upper` is more than
+/// [`LOWER_RETRY_MARGIN`] below the neighbour's.
+fn retry_from(b: &MuBounds, nb: &MuBounds) -> bool {
+    let (r, rn) = (lower_ratio(b), lower_ratio(nb));
+    b.upper.certified
+        && nb.lower.checked
+        && nb.lower.value > 0.0
+        && (r < 1.0 - LOWER_RETRY_GAP || rn > r + LOWER_RETRY_MARGIN)
+}
+
+/// Frequency continuation of the lower bound: an ascending, then a descending pass over
+/// the sorted points retries every point with a poor lower bound ([`retry_from`]) from the
+/// checked perturbation of the neighbour just visited ([`lower::mu_lower_from`]), keeping
+/// the retry only if it passes the check and is larger. A perturbation found at one end
+/// of a gap so propagates through it within a pass. Sequential and independent of the
+/// thread count.
+fn continue_lower(
+    ev: &FrequencyEvaluator,
+    s: &BlockStructure,
+    opts: &SweepOptions,
+    pts: &mut [(f64, bool, MuBounds)],
+) -> Result<(), MuError> {
+    if !opts.lower || pts.len() < 2 {
+        return Ok(());
+    }
+    let n = pts.len();
+    let ascending = (1..n).map(|k| (k, k - 1));
+    let descending = (0..n - 1).rev().map(|k| (k, k + 1));
+    for (k, nb) in ascending.chain(descending) {
+        if !retry_from(&pts[k].2, &pts[nb].2) {
+            continue;
+        }
+        let m = ev.eval(pts[k].0)?;
+        let cur = &pts[k].2;
+        let r = lower::mu_lower_from(&m, s, &opts.mu, Some(&cur.upper), &pts[nb].2.lower.delta)?;
+        if r.checked && (!cur.lower.checked || r.value > cur.lower.value) {
+            pts[k].2.lower = r;
+        }
+    }
     Ok(())
 }
 
