@@ -880,3 +880,98 @@ impl<'a> Ctx<'a> {
         })
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::analysis::blocks::Block;
+
+    fn paper_structure() -> BlockStructure {
+        let mut v = vec![Block::real(1); 5];
+        v.push(Block::full(2, 2));
+        v.push(Block::full(4, 8));
+        BlockStructure::new(v).expect("valid structure")
+    }
+
+    fn cmat(rng: &mut SplitMix64, p: usize, q: usize) -> CMatrix {
+        CMatrix::from_fn(p, q, |_, _| Complex64::new(rng.normal(), rng.normal()))
+    }
+
+    /// `σ_min(I − M Δ) / (1 + σ̄(M Δ))` and `σ̄(Δ)` by SVDs.
+    fn independent(m: &CMatrix, delta: &CMatrix) -> (f64, f64) {
+        let md = m * delta;
+        let i_md = CMatrix::identity(m.nrows(), m.nrows()) - &md;
+        let smin = i_md
+            .svd(false, false)
+            .singular_values
+            .iter()
+            .copied()
+            .fold(f64::INFINITY, f64::min);
+        let smd = md.svd(false, false).singular_values.max();
+        (
+            smin / (1.0 + smd),
+            delta.clone().svd(false, false).singular_values.max(),
+        )
+    }
+
+    #[test]
+    fn continuation_from_a_nearby_matrix_is_checked_and_destabilising() {
+        let s = paper_structure();
+        let opts = MuOptions::default();
+        let mut rng = SplitMix64::new(41);
+        let mut found = 0;
+        for _ in 0..6 {
+            let m = cmat(&mut rng, 15, 11);
+            let m_near = &m + cmat(&mut rng, 15, 11) * c(1e-3);
+            let near = super::super::mu_bounds(&m_near, &s, &opts).unwrap();
+            let up = super::super::mu_upper(&m, &s, &opts).unwrap();
+            if !near.lower.checked {
+                continue;
+            }
+            found += 1;
+            let r = mu_lower_from(&m, &s, &opts, Some(&up), &near.lower.delta).unwrap();
+            assert!(r.checked && r.value > 0.0);
+            assert!(r.value <= up.value * (1.0 + 1e-9));
+            let (res, sd) = independent(&m, &r.delta);
+            assert!(res <= 1e-12, "relative sigma_min {res:.3e}");
+            assert!((sd * r.value - 1.0).abs() <= 1e-12);
+        }
+        assert!(found >= 5);
+    }
+
+    #[test]
+    fn continuation_from_its_own_perturbation_never_loses() {
+        let s = paper_structure();
+        let opts = MuOptions::default();
+        let mut rng = SplitMix64::new(43);
+        for _ in 0..6 {
+            let m = cmat(&mut rng, 15, 11);
+            let b = super::super::mu_bounds(&m, &s, &opts).unwrap();
+            if !b.lower.checked {
+                continue;
+            }
+            let r = mu_lower_from(&m, &s, &opts, Some(&b.upper), &b.lower.delta).unwrap();
+            assert!(r.checked);
+            assert!(r.value >= b.lower.value * (1.0 - 1e-12));
+            assert!(r.value <= b.upper.value * (1.0 + 1e-9));
+        }
+    }
+
+    #[test]
+    fn bad_continuation_starts_are_errors() {
+        let s = paper_structure();
+        let opts = MuOptions::default();
+        let m = cmat(&mut SplitMix64::new(3), 15, 11);
+        let bad = [
+            CMatrix::zeros(15, 11),
+            CMatrix::zeros(11, 15),
+            CMatrix::from_element(11, 15, Complex64::new(f64::NAN, 0.0)),
+        ];
+        for d in &bad {
+            assert!(matches!(
+                mu_lower_from(&m, &s, &opts, None, d),
+                Err(MuError::InvalidOptions(_))
+            ));
+        }
+    }
+}
