@@ -3,6 +3,12 @@
 //! random stable system; and the analysis sweep of the paper's mixed structure closed with the
 //! regression controller of `tests/data/regress/mixed_controller_gap.json` (the default
 //! 120-point grid plus the closed loop's pole frequencies). Run with `cargo bench --bench mu`.
+//!
+//! Figures (2 shared cores, CPU time), before → after the lower-bound continuation and
+//! polish fixes: paper closed-loop sweep 1.34 s → 1.19 s CPU (0.72 s → 0.69 s wall), its
+//! lower bounds ≥ 0.5 upper at 139 → 156 of 156 points (14 → 0 zero, mean lower/upper
+//! 0.889 → 0.997); random paper-like lower bound 2.59 → 1.80 ms; cold upper + lower on
+//! the closed loop's matrices 7.7 → 4.9 ms per frequency.
 
 use num_complex::Complex64;
 use std::time::Instant;
@@ -174,6 +180,13 @@ fn paper_closed_loop_sweep() {
         up,
         wp,
         lp
+    );
+    let n = sw.omega.len();
+    let good = (0..n).filter(|&k| sw.lower[k] >= 0.5 * sw.upper[k]).count();
+    let zero = sw.lower.iter().filter(|&&l| l == 0.0).count();
+    let mean = (0..n).map(|k| sw.lower[k] / sw.upper[k]).sum::<f64>() / n as f64;
+    println!(
+        "  lower bounds: >= 0.5 upper at {good} of {n} points, {zero} zero, mean lower/upper {mean:.4}"
     );
     let ev = suspmu::lti::FrequencyEvaluator::new(&cl);
     let ms: Vec<CMatrix> = omegas

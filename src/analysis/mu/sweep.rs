@@ -373,7 +373,12 @@ fn continue_lower(
         }
         let m = ev.eval(pts[k].0)?;
         let cur = &pts[k].2;
-        let r = lower::mu_lower_from(&m, s, &opts.mu, Some(&cur.upper), &pts[nb].2.lower.delta)?;
+        // A retry is optional: if its eigenvalue iteration fails, the point keeps the
+        // bound it has (which was computed without error).
+        let Ok(r) = lower::mu_lower_from(&m, s, &opts.mu, Some(&cur.upper), &pts[nb].2.lower.delta)
+        else {
+            continue;
+        };
         if r.checked && (!cur.lower.checked || r.value > cur.lower.value) {
             pts[k].2.lower = r;
         }
