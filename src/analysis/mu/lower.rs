@@ -68,7 +68,7 @@ const MEETS_UPPER: f64 = 1e-4;
 /// Largest relative imaginary part `|Im λ|/|λ|` at which a polished eigenvalue whose
 /// Newton iteration has stalled (rounding; ill-conditioned eigenvalues stall well above
 /// `ε`) is handed to the singularity check of [`Ctx::finish`], which decides.
-const REAL_ACCEPT: f64 = 1e-6;
+const REAL_ACCEPT: f64 = 1e-9;
 /// Maximum number of Newton steps of the polish on `Im λ = 0`.
 const POLISH_STEPS: usize = 30;
 /// Maximum number of step halvings per Newton step of the polish.
