@@ -17,9 +17,9 @@
 //! * Sharp features (real μ can be discontinuous): every interval whose end values of the
 //!   upper bound differ by more than the factor [`SweepOptions::jump_ratio`] is bisected
 //!   (geometric mean), up to [`SweepOptions::jump_points`] extra points.
-//!
 //! * Lower-bound continuation: where the checked lower bound is missing or more than
-//!   [`LOWER_RETRY_GAP`] below the upper bound (the power iteration and the polish on
+//!   [`LOWER_RETRY_GAP`] below the upper bound, or its ratio `lower / upper` is more than
+//!   [`LOWER_RETRY_MARGIN`] below its neighbour's (the power iteration and the polish on
 //!   `Im λ = 0` can miss for mixed structures even where μ is continuous), the point is
 //!   retried from the checked perturbation of its neighbour — the worst-case real
 //!   parameters, the phases of the complex blocks and the worst-case direction carry over —
