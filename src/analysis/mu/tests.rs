@@ -245,6 +245,46 @@ fn gamma_condition_holds_with_block_scalars() {
     }
 }
 
+/// For a real scalar block and a real `m`, `G` cancels from the LMI exactly
+/// (`j(gm − m̄g) = 0`), so `μ = |m|` and any `β < |m|` is false. With a huge `G` the
+/// rounding tolerance of `GM − M*G*` dwarfs the LMI's true value `d(m² − β²) > 0`: such a
+/// certificate proves nothing and must fail, not pass within its tolerance.
+#[test]
+fn huge_g_cannot_certify_a_bound_below_mu() {
+    let m = CMatrix::from_element(1, 1, c(0.7));
+    let f = MuOptions::default().certificate_factor;
+    let honest = MuCertificate {
+        beta: 0.7 * (1.0 + 1e-6),
+        d_rows: CMatrix::identity(1, 1),
+        d_cols: CMatrix::identity(1, 1),
+        g: CMatrix::from_element(1, 1, c(1e12)),
+    };
+    let false_one = MuCertificate {
+        beta: 0.7 * (1.0 - 1e-6),
+        ..honest.clone()
+    };
+    let check = false_one.check(&m, f).unwrap();
+    assert!(
+        check.max_eig <= check.tol,
+        "the plain tolerance test is fooled"
+    );
+    assert!(!check.ok);
+    // The same huge G is just as uninformative for a true bound; with G = 0 both the
+    // true bound passes and the false one fails.
+    assert!(!honest.check(&m, f).unwrap().ok);
+    let small = MuCertificate {
+        g: CMatrix::zeros(1, 1),
+        ..honest.clone()
+    };
+    let check = small.check(&m, f).unwrap();
+    assert!(check.ok && check.slack <= 1e-12, "{check:?}");
+    let small_false = MuCertificate {
+        beta: 0.7 * (1.0 - 1e-6),
+        ..small
+    };
+    assert!(!small_false.check(&m, f).unwrap().ok);
+}
+
 #[test]
 fn tampered_certificates_are_rejected() {
     let mut rng = SplitMix64::new(7);

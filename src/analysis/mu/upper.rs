@@ -48,8 +48,10 @@
 //! 3. Certify: assemble the LMI in the original coordinates with the returned
 //!    `D_r, D_c, G, β`, equilibrate it by the inertia-preserving congruence with
 //!    `diag(D_c)^(−1/2)` and require its largest eigenvalue (Hermitian eigen-decomposition)
-//!    to be at most a rounding-error tolerance (see [`MuCertificate::check`]). If that
-//!    fails, the D-only bound `σ̄(D̂_r M D̂_c⁻¹)` with `G = 0` is certified instead, and
+//!    to be at most a rounding-error tolerance (see [`MuCertificate::check`]), and that
+//!    tolerance to be small against `β²` ([`MAX_RELATIVE_SLACK`]): huge real-block `G`
+//!    make `GM − M*G*` lose the digits of the LMI, and such a certificate proves nothing
+//!    (the bounded-G run then wins). If the check fails, the D-only bound `σ̄(D̂_r M D̂_c⁻¹)` with `G = 0` is certified instead, and
 //!    failing that `σ̄(M)` with `D = I`, `G = 0`.
 //!
 //! # Scalings for D–K fitting
@@ -132,6 +134,12 @@ pub struct CertificateCheck {
     pub tol: f64,
     /// `max_eig ≤ tol`, all entries finite and `d_rows`, `d_cols` positive definite.
     pub ok: bool,
+    /// What the check proves despite rounding: the exact `λ_max(S L S)` is at most
+    /// `max_eig + tol`, so the exact LMI is guaranteed at `β² + slack`, `slack =
+    /// max(0, max_eig + tol) / λ_min(S D_c S)` (`∞` when the check fails). The check
+    /// fails when `slack > MAX_RELATIVE_SLACK · β²`, so a certified `β` is proven up to a
+    /// relative `MAX_RELATIVE_SLACK / 2`.
+    pub slack: f64,
 }
 
 impl MuCertificate {
@@ -170,6 +178,7 @@ impl MuCertificate {
                 max_eig: f64::NAN,
                 tol: 0.0,
                 ok: false,
+                slack: f64::INFINITY,
             });
         }
         // Equilibrate by the congruence S(·)S, S = diag(D_c)^(-1/2): it preserves the
@@ -187,6 +196,7 @@ impl MuCertificate {
                 max_eig: f64::NAN,
                 tol: 0.0,
                 ok: false,
+                slack: f64::INFINITY,
             });
         };
         let mh = m.adjoint();
@@ -207,14 +217,32 @@ impl MuCertificate {
         }
         let tol = factor * f64::EPSILON * (p + q) as f64 * scale.sqrt();
         let max_eig = herm_max_eig(&lmi)?;
-        let pd = |d: &CMatrix, s: &[f64]| -> Result<bool, MuError> {
+        // Smallest eigenvalue of the unit-diagonal S D S.
+        let min_eig = |d: &CMatrix, s: &[f64]| -> Result<f64, MuError> {
             let n = d.nrows();
             let e = CMatrix::from_fn(n, n, |i, j| d[(i, j)] * (s[i] * s[j]));
-            let min = -herm_max_eig(&(-e))?;
-            Ok(min > factor * f64::EPSILON * n as f64)
+            Ok(-herm_max_eig(&(-e))?)
         };
-        let ok = max_eig <= tol && pd(&self.d_rows, &sr)? && pd(&self.d_cols, &sc)?;
-        Ok(CertificateCheck { max_eig, tol, ok })
+        let pd_tol = |n: usize| factor * f64::EPSILON * n as f64;
+        let dc_min = min_eig(&self.d_cols, &sc)?;
+        let mut ok =
+            max_eig <= tol && min_eig(&self.d_rows, &sr)? > pd_tol(p) && dc_min > pd_tol(q);
+        let slack = if ok {
+            (max_eig + tol).max(0.0) / dc_min
+        } else {
+            f64::INFINITY
+        };
+        // A certificate whose rounding guard is not small against β² proves little (huge
+        // real-block G make GM − M*G* lose the digits of the LMI).
+        if slack > MAX_RELATIVE_SLACK * self.beta * self.beta {
+            ok = false;
+        }
+        Ok(CertificateCheck {
+            max_eig,
+            tol,
+            ok,
+            slack,
+        })
     }
 }
 
@@ -250,6 +278,12 @@ pub struct MuUpper {
     /// and the bounded-G run).
     pub evaluations: usize,
 }
+
+/// Largest rounding guard `slack / β²` of a passing certificate (see
+/// [`CertificateCheck::slack`]): a certified bound is proven up to a relative `5·10⁻⁹`
+/// (in practice far less: the tolerance carries the factor
+/// [`super::DEFAULT_CERTIFICATE_FACTOR`] over the rounding-error estimate).
+pub const MAX_RELATIVE_SLACK: f64 = 1e-8;
 
 /// Largest `|H_i|` of a warm start, relative to the scale `σ̄` of the balanced start (see
 /// `Problem::warm_start`).
