@@ -819,6 +819,7 @@ pub fn mu_report(m: &CMatrix, blocks: &BlockStructure) -> Result<MuReport, Kerne
     let b = mu_bounds(m, blocks, &MuOptions::default())?;
     let status = match b.upper.status {
         UpperStatus::Certified => "certified",
+            UpperStatus::CertifiedGammaForm => "certified_gamma_form",
         UpperStatus::DOnlyFallback => "d_only_fallback",
         UpperStatus::SigmaMaxFallback => "sigma_max_fallback",
         UpperStatus::NotCertified => {

@@ -8,6 +8,7 @@
 //! used here are independent of the warm-started sweep: checked lower bounds (a proof that
 //! `μ ≥ lower`) and long multi-stage cold solves with many lower-bound restarts.
 
+use suspmu::analysis::mu::{gamma_condition, UpperStatus};
 use suspmu::analysis::{
     mu_bounds, mu_sweep, mu_upper, mu_upper_warm, BlockStructure, MuBounds, MuOptions, SweepOptions,
 };
@@ -77,8 +78,21 @@ fn warm_start_with_switched_off_real_channels_reaches_the_optimum() {
     let (cl, s, _) = closed_loop();
     let ev = FrequencyEvaluator::new(&cl);
     // The optimum at 65.3 rad/s switches the tyre channels off (|G| ≈ 10⁷).
-    let warm = mu_upper(&ev.eval(65.332).unwrap(), &s, &MuOptions::default()).unwrap();
+    let m65 = ev.eval(65.332).unwrap();
+    let warm = mu_upper(&m65, &s, &MuOptions::default()).unwrap();
     assert!(warm.block_g[3].abs() > 1e5 && warm.block_g[4].abs() > 1e5);
+    // There the LMI check is too inaccurate to decide (its tolerance grows with |G||M|);
+    // the bound is certified by the well-conditioned Γ form instead, which the test
+    // re-evaluates, and a checked destabilising Δ stays below it.
+    eprintln!("65.332: {:?} {:.7}", warm.status, warm.value);
+    assert!(warm.certified, "{:?}", warm.status);
+    if warm.status == UpperStatus::CertifiedGammaForm {
+        assert!(!warm.check.ok);
+        let g = gamma_condition(&m65, &s, warm.value, &warm.block_d, &warm.block_g).unwrap();
+        assert!(g <= 1.0, "{g}");
+    }
+    let b65 = mu_bounds(&m65, &s, &long_options()).unwrap();
+    assert!(b65.lower.checked && b65.lower.value <= warm.value * (1.0 + 1e-12));
     for w in [79.2793, 83.77] {
         let m = ev.eval(w).unwrap();
         let truth = mu_bounds(&m, &s, &long_options()).unwrap();

@@ -96,6 +96,7 @@ impl MuReport {
     pub fn of(b: &MuBounds) -> Self {
         let status = match b.upper.status {
             UpperStatus::Certified => "certified",
+            UpperStatus::CertifiedGammaForm => "certified_gamma_form",
             UpperStatus::DOnlyFallback => "d_only_fallback",
             UpperStatus::SigmaMaxFallback => "sigma_max_fallback",
             UpperStatus::NotCertified => "not_certified",

@@ -81,6 +81,10 @@ pub enum UpperStatus {
     Certified,
     /// The optimised bound failed the check; the D-only bound with the same `D` passed.
     DOnlyFallback,
+    /// The optimised D,G bound (possibly raised slightly) passed the Γ-form test
+    /// ([`gamma_condition`] ≤ 1 with a rounding guard) where the LMI check was too
+    /// inaccurate to decide (huge real-block `G`, see [`MAX_RELATIVE_SLACK`]).
+    CertifiedGammaForm,
     /// Both failed; the trivial bound `σ̄(M)` (`D = I`, `G = 0`) passed.
     SigmaMaxFallback,
     /// No bound passed the check (only with pathological, e.g. huge, entries).
@@ -251,7 +255,9 @@ impl MuCertificate {
 pub struct MuUpper {
     /// The upper bound `β` (the certified one when `certified`).
     pub value: f64,
-    /// `true` if `certificate` passed [`MuCertificate::check`].
+    /// `true` if `certificate` passed [`MuCertificate::check`], or (status
+    /// [`UpperStatus::CertifiedGammaForm`], `check.ok == false`) the Γ-form test of
+    /// `value`, `block_d`, `block_g` where the LMI check was too inaccurate to decide.
     pub certified: bool,
     /// Which bound is reported.
     pub status: UpperStatus,
@@ -1162,7 +1168,9 @@ fn finish(
             },
             _ => sc.clone(),
         };
-        let result = build_result(s, cert, check, status, use_sc, sigma, evals);
+        let mut result = build_result(s, cert, check, status, use_sc, sigma, evals);
+        let ok = ok
+            || (with_g && check.max_eig <= check.tol && gamma_certify(m, s, &mut result, factor)?);
         if ok {
             // A later (fallback) candidate replaces an earlier one only if clearly smaller.
             if best
@@ -1182,6 +1190,48 @@ fn finish(
     r.status = UpperStatus::NotCertified;
     r.certified = false;
     Ok(r)
+}
+
+/// Relative raises of β tried by [`gamma_certify`].
+const GAMMA_RAISES: [f64; 10] = [0.0, 1e-12, 1e-10, 1e-8, 1e-6, 1e-5, 1e-4, 1e-3, 3e-3, 1e-2];
+
+/// Certifies `u` by the Γ form where the LMI check cannot decide.
+///
+/// With huge real-block `G` the assembled LMI `M*D_rM + j(GM − M*G*) − β²D_c` carries
+/// entries of size `|G||M|` whose rounding swamps its eigenvalues near zero, while the Γ
+/// form `σ̄((DMD⁻¹/β − jG)(I + G*G)^(−1/2))` stays of order one (the huge `G` is divided
+/// out column by column) and is evaluated to rounding accuracy. Any `block_g` with a Γ
+/// value `≤ 1` proves `μ ≤ β` (Fan, Tits & Doyle 1991; Young, Newlin & Doyle 1995), so β
+/// is raised by the steps [`GAMMA_RAISES`] (same `D`, same `G`) until the value is below
+/// `1 − c ε (p+q)`. Only for structures whose scalings the per-block scalars represent
+/// exactly (`1×1` scalars and full blocks). Returns whether `u` was certified (then with
+/// its new `value` and status [`UpperStatus::CertifiedGammaForm`]).
+fn gamma_certify(
+    m: &CMatrix,
+    s: &BlockStructure,
+    u: &mut MuUpper,
+    factor: f64,
+) -> Result<bool, MuError> {
+    let exact = s
+        .blocks
+        .iter()
+        .all(|b| b.kind == BlockKind::Full || b.inputs == 1);
+    if !exact || !(u.value > 0.0) || !u.value.is_finite() {
+        return Ok(false);
+    }
+    let guard = factor * f64::EPSILON * (m.nrows() + m.ncols()) as f64;
+    for raise in GAMMA_RAISES {
+        let beta = u.value * (1.0 + raise);
+        let gamma = gamma_condition(m, s, beta, &u.block_d, &u.block_g)?;
+        if gamma <= 1.0 - guard {
+            u.value = beta;
+            u.certificate.beta = beta;
+            u.certified = true;
+            u.status = UpperStatus::CertifiedGammaForm;
+            return Ok(true);
+        }
+    }
+    Ok(false)
 }
 
 /// Identity scalings (`D = I`, `H = 0`).
