@@ -1202,8 +1202,10 @@ const GAMMA_RAISES: [f64; 10] = [0.0, 1e-12, 1e-10, 1e-8, 1e-6, 1e-5, 1e-4, 1e-3
 /// form `σ̄((DMD⁻¹/β − jG)(I + G*G)^(−1/2))` stays of order one (the huge `G` is divided
 /// out column by column) and is evaluated to rounding accuracy. Any `block_g` with a Γ
 /// value `≤ 1` proves `μ ≤ β` (Fan, Tits & Doyle 1991; Young, Newlin & Doyle 1995), so β
-/// is raised by the steps [`GAMMA_RAISES`] (same `D`, same `G`) until the value is below
-/// `1 − c ε (p+q)`. Only for structures whose scalings the per-block scalars represent
+/// is raised by the steps [`GAMMA_RAISES`] (same `D`, same `G`) until the value is at most
+/// `1 + c ε (p+q)` — the same rounding allowance as the LMI check's. (A channel switched
+/// off by `|G| → ∞` keeps a singular value `→ 1` whatever β, so no margin below 1 can be
+/// asked for.) Only for structures whose scalings the per-block scalars represent
 /// exactly (`1×1` scalars and full blocks). Returns whether `u` was certified (then with
 /// its new `value` and status [`UpperStatus::CertifiedGammaForm`]).
 fn gamma_certify(
@@ -1223,7 +1225,7 @@ fn gamma_certify(
     for raise in GAMMA_RAISES {
         let beta = u.value * (1.0 + raise);
         let gamma = gamma_condition(m, s, beta, &u.block_d, &u.block_g)?;
-        if gamma <= 1.0 - guard {
+        if gamma <= 1.0 + guard {
             u.value = beta;
             u.certificate.beta = beta;
             u.certified = true;
