@@ -286,10 +286,10 @@ pub struct MuUpper {
 }
 
 /// Largest rounding guard `slack / β²` of a passing certificate (see
-/// [`CertificateCheck::slack`]): a certified bound is proven up to a relative `5·10⁻⁹`
+/// [`CertificateCheck::slack`]): a certified bound is proven up to a relative `5·10⁻⁷`
 /// (in practice far less: the tolerance carries the factor
 /// [`super::DEFAULT_CERTIFICATE_FACTOR`] over the rounding-error estimate).
-pub const MAX_RELATIVE_SLACK: f64 = 1e-8;
+pub const MAX_RELATIVE_SLACK: f64 = 1e-6;
 
 /// Largest `|H_i|` of a warm start, relative to the scale `σ̄` of the balanced start (see
 /// `Problem::warm_start`).
@@ -1202,10 +1202,12 @@ const GAMMA_RAISES: [f64; 10] = [0.0, 1e-12, 1e-10, 1e-8, 1e-6, 1e-5, 1e-4, 1e-3
 /// form `σ̄((DMD⁻¹/β − jG)(I + G*G)^(−1/2))` stays of order one (the huge `G` is divided
 /// out column by column) and is evaluated to rounding accuracy. Any `block_g` with a Γ
 /// value `≤ 1` proves `μ ≤ β` (Fan, Tits & Doyle 1991; Young, Newlin & Doyle 1995), so β
-/// is raised by the steps [`GAMMA_RAISES`] (same `D`, same `G`) until the value is at most
-/// `1 + c ε (p+q)` — the same rounding allowance as the LMI check's. (A channel switched
-/// off by `|G| → ∞` keeps a singular value `→ 1` whatever β, so no margin below 1 can be
-/// asked for.) Only for structures whose scalings the per-block scalars represent
+/// is raised by the steps [`GAMMA_RAISES`] (same `D`, same `G`) until the value is below
+/// `1 − c ε (p+q)`, a margin that covers its rounding. A channel switched off by
+/// `|G| → ∞` keeps a singular value `→ 1` whatever β; such a certificate cannot be told
+/// from a false one at working precision and is not accepted (accepting `1 + c ε (p+q)`
+/// let a bound 1e-3 below a checked lower bound through). Only for structures whose
+/// scalings the per-block scalars represent
 /// exactly (`1×1` scalars and full blocks). Returns whether `u` was certified (then with
 /// its new `value` and status [`UpperStatus::CertifiedGammaForm`]).
 fn gamma_certify(
@@ -1225,7 +1227,7 @@ fn gamma_certify(
     for raise in GAMMA_RAISES {
         let beta = u.value * (1.0 + raise);
         let gamma = gamma_condition(m, s, beta, &u.block_d, &u.block_g)?;
-        if gamma <= 1.0 + guard {
+        if gamma <= 1.0 - guard {
             u.value = beta;
             u.certificate.beta = beta;
             u.certified = true;
