@@ -29,6 +29,7 @@ use super::schur::RealSchur;
 use super::LinalgError;
 use crate::lti::StateSpace;
 use nalgebra::DMatrix;
+use num_complex::Complex64;
 
 /// Largest accepted relative residual of a Sylvester/Lyapunov solution (a sanity bound:
 /// Bartels–Stewart is backward stable, so healthy solves sit near `n·eps`).
@@ -252,6 +253,223 @@ pub fn observability_gramian(sys: &StateSpace) -> Result<DMatrix<f64>, LinalgErr
     lyapunov_with_schur(&at, &s, &(sys.c.transpose() * &sys.c))
 }
 
+/// Complex Schur form `A = Z T Zᴴ` (`Z` unitary, `T` upper triangular) from a real Schur
+/// form `A = Q S Qᵀ`: each 2×2 diagonal block of `S`, holding the pair `λ, λ̄`
+/// (`Im λ > 0`), is triangularized by the 2×2 unitary `G = [v, w]` whose first column is
+/// the unit eigenvector `v` of the block for `λ` and `w = (−v̄₂, v̄₁)`; then
+/// `Gᴴ S_kk G = [λ ∗; 0 λ̄]`. The blocks are disjoint, so the rotations commute.
+fn complex_schur(s: &RealSchur) -> (DMatrix<Complex64>, DMatrix<Complex64>) {
+    let n = s.t.nrows();
+    let mut t = s.t.map(|x| Complex64::new(x, 0.0));
+    let mut z = s.q.map(|x| Complex64::new(x, 0.0));
+    let eigs = s.eigenvalues();
+    let mut k = 0;
+    for &size in &s.blocks {
+        if size == 2 {
+            let lambda = if eigs[k].im > 0.0 {
+                eigs[k]
+            } else {
+                eigs[k + 1]
+            };
+            let (b11, b12, b21, b22) = (
+                s.t[(k, k)],
+                s.t[(k, k + 1)],
+                s.t[(k + 1, k)],
+                s.t[(k + 1, k + 1)],
+            );
+            let va = (Complex64::new(b12, 0.0), lambda - b11);
+            let vb = (lambda - b22, Complex64::new(b21, 0.0));
+            let na = (va.0.norm_sqr() + va.1.norm_sqr()).sqrt();
+            let nb = (vb.0.norm_sqr() + vb.1.norm_sqr()).sqrt();
+            let (v, nv) = if na >= nb { (va, na) } else { (vb, nb) };
+            let (v1, v2) = (v.0 / nv, v.1 / nv);
+            let (w1, w2) = (-v2.conj(), v1.conj());
+            for j in k..n {
+                let (x, y) = (t[(k, j)], t[(k + 1, j)]);
+                t[(k, j)] = v1.conj() * x + v2.conj() * y;
+                t[(k + 1, j)] = w1.conj() * x + w2.conj() * y;
+            }
+            for i in 0..k + 2 {
+                let (x, y) = (t[(i, k)], t[(i, k + 1)]);
+                t[(i, k)] = x * v1 + y * v2;
+                t[(i, k + 1)] = x * w1 + y * w2;
+            }
+            for i in 0..n {
+                let (x, y) = (z[(i, k)], z[(i, k + 1)]);
+                z[(i, k)] = x * v1 + y * v2;
+                z[(i, k + 1)] = x * w1 + y * w2;
+            }
+            t[(k + 1, k)] = Complex64::new(0.0, 0.0);
+        }
+        k += size;
+    }
+    (z, t)
+}
+
+/// Hammarling's recursion on a triangular Lyapunov equation `T Y + Y Tᴴ + G Gᴴ = 0`
+/// (`T` upper triangular with `Re t_kk < 0`, `G` n×m): returns the upper triangular
+/// `R` with real non-negative diagonal and `Y = R Rᴴ`.
+///
+/// Step `k = n−1, …, 0` on the leading `(k+1)×(k+1)` problem `T = [T₁ t; 0 τ]`,
+/// `R = [R₁ r; 0 α]`: a Householder reflection from the right (which leaves `G Gᴴ`
+/// unchanged) turns the last row of `G` into `(0 … 0 β)`, so `G = [G₁ u; 0 β]`. The
+/// trailing equation `2 Re τ α² + |β|² = 0` gives `α = |β| / sqrt(−2 Re τ)`; with
+/// `ν = β / α` (`|ν|² = −2 Re τ`) the off-diagonal equation is the triangular system
+/// `(T₁ + τ̄ I) r = −(t α + u ν̄)`, and the leading problem keeps the form
+/// `T₁ Y₁ + Y₁ T₁ᴴ + G₁' G₁'ᴴ = 0` with `G₁' = [G₁, u − r ν]` (Hammarling 1982, §§4–5).
+/// Only positive-definite scalars and reflections enter `R`: the factor is found without
+/// forming `G Gᴴ` or `Y`.
+fn hammarling_triangular(t: &DMatrix<Complex64>, g0: &DMatrix<Complex64>) -> DMatrix<Complex64> {
+    let n = t.nrows();
+    let m = g0.ncols();
+    let zero = Complex64::new(0.0, 0.0);
+    let mut g = g0.clone();
+    let mut r = DMatrix::<Complex64>::zeros(n, n);
+    if m == 0 {
+        return r;
+    }
+    let last = m - 1;
+    let mut x = vec![zero; n];
+    let mut v = vec![zero; m];
+    for k in (0..n).rev() {
+        let norm = (0..m).map(|j| g[(k, j)].norm_sqr()).sum::<f64>().sqrt();
+        if norm == 0.0 {
+            continue;
+        }
+        if m > 1 {
+            // Reflection H = I − 2 v vᴴ / (vᴴ v) with H y = γ e_m for y = (row k of G)ᴴ.
+            let ym = g[(k, last)].conj();
+            let phase = if ym.norm() > 0.0 {
+                ym / ym.norm()
+            } else {
+                Complex64::new(1.0, 0.0)
+            };
+            let gamma = -phase * norm;
+            for (j, vj) in v.iter_mut().enumerate() {
+                *vj = g[(k, j)].conj();
+            }
+            v[last] -= gamma;
+            let vv: f64 = v.iter().map(|c| c.norm_sqr()).sum();
+            for i in 0..=k {
+                let gv: Complex64 = (0..m).map(|j| g[(i, j)] * v[j]).sum();
+                let f = gv * (2.0 / vv);
+                for (j, vj) in v.iter().enumerate() {
+                    g[(i, j)] -= f * vj.conj();
+                }
+            }
+            for j in 0..last {
+                g[(k, j)] = zero;
+            }
+            g[(k, last)] = gamma.conj();
+        }
+        let tau = t[(k, k)];
+        let alpha = norm / (-2.0 * tau.re).sqrt();
+        let nu = g[(k, last)] / alpha;
+        r[(k, k)] = Complex64::new(alpha, 0.0);
+        for i in 0..k {
+            x[i] = -(t[(i, k)] * alpha + g[(i, last)] * nu.conj());
+        }
+        let shift = tau.conj();
+        for i in (0..k).rev() {
+            let mut s = x[i];
+            for j in i + 1..k {
+                s -= t[(i, j)] * x[j];
+            }
+            x[i] = s / (t[(i, i)] + shift);
+        }
+        for i in 0..k {
+            r[(i, k)] = x[i];
+            g[(i, last)] -= x[i] * nu;
+        }
+    }
+    r
+}
+
+/// Cholesky factor of the solution of the stable Lyapunov equation
+/// `A X + X Aᵀ + B Bᵀ = 0`: the upper triangular `U` (n×n, non-negative diagonal) with
+/// `X = Uᵀ U`, computed without forming `X` (Hammarling 1982).
+///
+/// The observability Gramian of `(A, C)`, `Aᵀ Wo + Wo A + Cᵀ C = 0`, is
+/// `lyapunov_cholesky(Aᵀ, Cᵀ)`. Because `U` is found directly from `B` by orthogonal
+/// transformations and positive square roots, its singular values (the square roots of
+/// the eigenvalues of `X`) carry errors of order `eps·‖U‖` rather than the `sqrt(eps)·‖U‖`
+/// of a factor of a computed `X`; Hankel singular values far below `sqrt(eps)·σ_1` stay
+/// resolved (Hammarling 1982, §1; Tombs & Postlethwaite 1987).
+///
+/// Method: the real Schur form `A = Q S Qᵀ` ([`RealSchur::new`], bounded iteration);
+/// each 2×2 block of `S` (a complex pair) is triangularized by a 2×2 unitary, giving
+/// `A = Z T Zᴴ` with `T` triangular; Hammarling's recursion (one 1×1 step per eigenvalue,
+/// see the private `hammarling_triangular`) on `T Y + Y Tᴴ + (Zᴴ B)(Zᴴ B)ᴴ = 0` gives `Y = R Rᴴ`;
+/// then `X = F Fᴴ = [Re F, Im F] [Re F, Im F]ᵀ` with `F = Z R`, and a Householder QR
+/// `[Re F, Im F]ᵀ = Q_f U` yields the real triangular `U`. Cost `O(n³ + n² m)`.
+/// The residual `‖A X + X Aᵀ + B Bᵀ‖_F / (2‖A‖_F ‖X‖_F + ‖B Bᵀ‖_F)` is checked.
+///
+/// # Errors
+/// [`LinalgError::NotSquare`], [`LinalgError::Dimension`], [`LinalgError::NonFinite`] on
+/// bad input; [`LinalgError::Unstable`] if some eigenvalue has `Re λ ≥ 0` (the equation is
+/// then singular or its solution not positive semidefinite); Schur failures as in
+/// [`RealSchur::new`]; [`LinalgError::Residual`] if the residual check fails.
+///
+/// References: S. J. Hammarling, "Numerical solution of the stable, non-negative definite
+/// Lyapunov equation", IMA J. Numer. Anal. 2 (1982) 303–323; M. S. Tombs &
+/// I. Postlethwaite, "Truncated balanced realization of a stable non-minimal state-space
+/// system", Int. J. Control 46(4) (1987) 1319–1330.
+pub fn lyapunov_cholesky(a: &DMatrix<f64>, b: &DMatrix<f64>) -> Result<DMatrix<f64>, LinalgError> {
+    let n = a.nrows();
+    if a.ncols() != n {
+        return Err(LinalgError::NotSquare {
+            rows: n,
+            cols: a.ncols(),
+        });
+    }
+    if b.nrows() != n {
+        return Err(LinalgError::Dimension(format!(
+            "lyapunov_cholesky: A {}x{}, B {}x{}",
+            n,
+            n,
+            b.nrows(),
+            b.ncols()
+        )));
+    }
+    if !b.iter().all(|x| x.is_finite()) {
+        return Err(LinalgError::NonFinite);
+    }
+    if n == 0 {
+        return Ok(DMatrix::zeros(0, 0));
+    }
+    let s = stable_schur(a)?;
+    let (z, t) = complex_schur(&s);
+    let g = z.adjoint() * b.map(|x| Complex64::new(x, 0.0));
+    let r = hammarling_triangular(&t, &g);
+    let f = z * r;
+    let real_factor = if s.blocks.contains(&2) {
+        DMatrix::from_fn(n, 2 * n, |i, j| {
+            if j < n {
+                f[(i, j)].re
+            } else {
+                f[(i, j - n)].im
+            }
+        })
+    } else {
+        f.map(|c| c.re)
+    };
+    let mut u = real_factor.transpose().qr().r();
+    for i in 0..n {
+        if u[(i, i)] < 0.0 {
+            for j in i..n {
+                u[(i, j)] = -u[(i, j)];
+            }
+        }
+    }
+    if !u.iter().all(|x| x.is_finite()) {
+        return Err(LinalgError::NonFinite);
+    }
+    let x = u.transpose() * &u;
+    let q = b * b.transpose();
+    check_residual(relative_residual(a, &a.transpose(), &(-q), &x))?;
+    Ok(u)
+}
+
 /// A symmetric square-root factor `W ≈ L Lᵀ` of a positive semidefinite matrix.
 #[derive(Debug, Clone)]
 pub struct GramianFactor {
@@ -308,24 +526,23 @@ pub fn gramian_factor(w: &DMatrix<f64>) -> Result<GramianFactor, LinalgError> {
     })
 }
 
-/// Hankel singular values of a stable system, descending: the singular values of
-/// `Loᵀ Lc` with `Wc = Lc Lcᵀ`, `Wo = Lo Loᵀ` (so `σ_i² = λ_i(Wc Wo)`). Values lost in the
-/// rank clip of the factors are returned as zeros, so the length is always `n`.
+/// Hankel singular values of a stable system, descending: `σ_i² = λ_i(Wc Wo)`, computed
+/// as the singular values of `Uo Ucᵀ` with the Cholesky factors `Wc = Ucᵀ Uc`,
+/// `Wo = Uoᵀ Uo` of [`lyapunov_cholesky`] (so the Gramians themselves are never formed
+/// and values far below `sqrt(eps)·σ_1` are resolved). The length is always `n`.
 ///
 /// # Errors
-/// As [`controllability_gramian`].
+/// As [`lyapunov_cholesky`] (`Unstable` for an unstable `A`).
 pub fn hankel_singular_values(sys: &StateSpace) -> Result<Vec<f64>, LinalgError> {
-    let n = sys.nstates();
-    let lc = gramian_factor(&controllability_gramian(sys)?)?;
-    let lo = gramian_factor(&observability_gramian(sys)?)?;
-    let m = lo.l.transpose() * &lc.l;
-    let mut sv: Vec<f64> = if m.nrows() == 0 || m.ncols() == 0 {
+    let uc = lyapunov_cholesky(&sys.a, &sys.b)?;
+    let uo = lyapunov_cholesky(&sys.a.transpose(), &sys.c.transpose())?;
+    let m = uo * uc.transpose();
+    let mut sv: Vec<f64> = if m.nrows() == 0 {
         Vec::new()
     } else {
         m.singular_values().iter().copied().collect()
     };
     sv.sort_by(|a, b| b.total_cmp(a));
-    sv.resize(n, 0.0);
     Ok(sv)
 }
 
@@ -430,5 +647,155 @@ mod tests {
             controllability_gramian(&unstable),
             Err(LinalgError::Unstable { .. })
         ));
+    }
+
+    /// `‖A X + X Aᵀ + B Bᵀ‖_F / (‖A‖_F ‖X‖_F + ‖B‖_F²)`.
+    fn factor_residual(a: &DMatrix<f64>, b: &DMatrix<f64>, x: &DMatrix<f64>) -> f64 {
+        let r = a * x + x * a.transpose() + b * b.transpose();
+        r.norm() / (a.norm() * x.norm() + b.norm_squared())
+    }
+
+    fn spectral_norm(m: &DMatrix<f64>) -> f64 {
+        m.singular_values().iter().copied().fold(0.0, f64::max)
+    }
+
+    #[test]
+    fn cholesky_factor_residual_triangularity_and_bartels_stewart() {
+        let mut r = SplitMix64::new(2024);
+        let mut pairs_seen = 0;
+        for &(n, m) in &[
+            (1usize, 1usize),
+            (2, 1),
+            (2, 3),
+            (5, 2),
+            (17, 1),
+            (23, 3),
+            (40, 2),
+        ] {
+            let a = stable(&mut r, n);
+            pairs_seen += RealSchur::new(&a)
+                .unwrap()
+                .blocks
+                .iter()
+                .filter(|&&b| b == 2)
+                .count();
+            let b = random(&mut r, n, m);
+            let u = lyapunov_cholesky(&a, &b).unwrap();
+            assert_eq!(u.shape(), (n, n));
+            for j in 0..n {
+                assert!(u[(j, j)] >= 0.0);
+                for i in j + 1..n {
+                    assert_eq!(u[(i, j)], 0.0, "U not upper triangular at ({i},{j})");
+                }
+            }
+            let x = u.transpose() * &u;
+            let res = factor_residual(&a, &b, &x);
+            assert!(
+                res <= 10.0 * n as f64 * f64::EPSILON,
+                "n={n} m={m}: residual {res:e}"
+            );
+            // Forward comparison with Bartels–Stewart: both solve the equation up to their
+            // residuals E_1, E_2; since L⁻¹(E) ≤ ‖E‖₂ L⁻¹(I) in the Loewner order for the
+            // Lyapunov operator L(X) = −(A X + X Aᵀ), ‖X_1 − X_2‖₂ ≤ ‖X_I‖₂ (‖E_1‖₂ + ‖E_2‖₂),
+            // with X_I the solution for Q = I. The slack covers the rounding of the residuals
+            // themselves (eps·n·‖A‖‖X‖ each).
+            let q = &b * b.transpose();
+            let xb = lyapunov(&a, &q).unwrap();
+            let xi = lyapunov(&a, &DMatrix::identity(n, n)).unwrap();
+            let e1 = spectral_norm(&(&a * &x + &x * a.transpose() + &q));
+            let e2 = spectral_norm(&(&a * &xb + &xb * a.transpose() + &q));
+            let slack = 2.0 * n as f64 * f64::EPSILON * a.norm() * x.norm();
+            let bound = spectral_norm(&xi) * (e1 + e2 + slack);
+            let diff = spectral_norm(&(&x - &xb));
+            assert!(
+                diff <= bound,
+                "n={n}: |X_chol - X_bs| {diff:e} > bound {bound:e}"
+            );
+            assert!(diff <= 1e-10 * spectral_norm(&xb), "n={n}: {diff:e}");
+        }
+        assert!(
+            pairs_seen >= 10,
+            "only {pairs_seen} complex-pair blocks exercised"
+        );
+    }
+
+    #[test]
+    fn cholesky_factor_edge_cases() {
+        // Zero input: X = 0. Uncontrollable mode: a zero row in U.
+        let a = DMatrix::from_row_slice(3, 3, &[-1.0, 2.0, 0.0, -3.0, -1.0, 0.0, 0.0, 0.0, -4.0]);
+        let u0 = lyapunov_cholesky(&a, &DMatrix::zeros(3, 2)).unwrap();
+        assert_eq!(u0, DMatrix::zeros(3, 3));
+        let u = lyapunov_cholesky(&a, &DMatrix::zeros(3, 0)).unwrap();
+        assert_eq!(u, DMatrix::zeros(3, 3));
+        let b = DMatrix::from_column_slice(3, 1, &[1.0, 0.5, 0.0]);
+        let u = lyapunov_cholesky(&a, &b).unwrap();
+        let x = u.transpose() * &u;
+        assert!(factor_residual(&a, &b, &x) <= 30.0 * f64::EPSILON);
+        assert!(x[(2, 2)].abs() <= f64::EPSILON * x.norm());
+        // Scalar: X = b² / (−2a).
+        let u1 = lyapunov_cholesky(
+            &DMatrix::from_element(1, 1, -0.25),
+            &DMatrix::from_element(1, 1, 3.0),
+        )
+        .unwrap();
+        assert!((u1[(0, 0)] - (9.0f64 / 0.5).sqrt()).abs() <= 4.0 * f64::EPSILON * u1[(0, 0)]);
+        // Errors.
+        let unstable = DMatrix::from_row_slice(2, 2, &[0.0, 1.0, -1.0, 0.0]);
+        assert!(matches!(
+            lyapunov_cholesky(&unstable, &DMatrix::from_element(2, 1, 1.0)),
+            Err(LinalgError::Unstable { .. })
+        ));
+        assert!(matches!(
+            lyapunov_cholesky(&a, &DMatrix::zeros(2, 1)),
+            Err(LinalgError::Dimension(_))
+        ));
+        assert!(matches!(
+            lyapunov_cholesky(&DMatrix::zeros(2, 3), &DMatrix::zeros(2, 1)),
+            Err(LinalgError::NotSquare { .. })
+        ));
+        let mut bad = b.clone();
+        bad[(0, 0)] = f64::NAN;
+        assert_eq!(lyapunov_cholesky(&a, &bad), Err(LinalgError::NonFinite));
+    }
+
+    /// A balanced realization with prescribed Gramians `Wc = Wo = Σ = diag(σ)`: for rows
+    /// `b_i` of `B`, the symmetric `a_ij = −b_i b_jᵀ / (σ_i + σ_j)` satisfies
+    /// `A Σ + Σ Aᵀ + B Bᵀ = 0` entrywise, and `C = Bᵀ` gives `Aᵀ Σ + Σ A + Cᵀ C = 0`.
+    /// `A = −(Cauchy ∘ Gram)` is negative definite (Schur product theorem) when the rows
+    /// `b_i` are nonzero, so the system is stable and its Hankel singular values are `σ`.
+    fn graded_balanced(r: &mut SplitMix64, sigma: &[f64], m: usize) -> StateSpace {
+        let n = sigma.len();
+        let b = DMatrix::from_fn(n, m, |i, _| sigma[i].sqrt() * (1.0 + 0.5 * r.uniform()));
+        let a = DMatrix::from_fn(n, n, |i, j| {
+            -(b.row(i) * b.row(j).transpose())[(0, 0)] / (sigma[i] + sigma[j])
+        });
+        let c = b.transpose();
+        StateSpace::new(a, b, c, DMatrix::zeros(m, m)).unwrap()
+    }
+
+    #[test]
+    fn graded_hankel_singular_values_to_high_relative_accuracy() {
+        let sigma: Vec<f64> = (0..=12).map(|i| 10f64.powi(-i)).collect();
+        let mut r = SplitMix64::new(7);
+        for m in [1usize, 2] {
+            let sys = graded_balanced(&mut r, &sigma, m);
+            // The construction is verified by its residual, not assumed.
+            let s = DMatrix::from_diagonal(&nalgebra::DVector::from_column_slice(&sigma));
+            let res = &sys.a * &s + &s * sys.a.transpose() + &sys.b * sys.b.transpose();
+            assert!(res.amax() <= 4.0 * f64::EPSILON * sys.a.amax());
+            // An orthogonal similarity makes the Gramians dense (Q Σ Qᵀ), with the same HSVs.
+            let q = random(&mut r, sigma.len(), sigma.len()).qr().q();
+            let rotated = sys.similarity(&q).unwrap();
+            for test_sys in [&sys, &rotated] {
+                let hsv = hankel_singular_values(test_sys).unwrap();
+                for (i, (h, s)) in hsv.iter().zip(&sigma).enumerate() {
+                    let rel = (h - s).abs() / s;
+                    assert!(
+                        rel <= 1e-6,
+                        "m={m}: sigma_{i} = {h:e}, exact {s:e}, rel {rel:e}"
+                    );
+                }
+            }
+        }
     }
 }

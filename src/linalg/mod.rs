@@ -3,7 +3,8 @@
 //! - [`eig`]: eigenvalues only (Hessenberg + Francis double-shift QR, no Schur vectors);
 //! - [`schur`]: real Schur form with block bookkeeping and reordering by block swaps;
 //! - [`lyap`]: Sylvester `A X + X B = C` and Lyapunov `A X + X Aᵀ + Q = 0` by
-//!   Bartels–Stewart, Gramians and their square-root factors, Hankel singular values;
+//!   Bartels–Stewart, Cholesky factors of stable Lyapunov solutions by Hammarling's method,
+//!   Gramians and their square-root factors, Hankel singular values;
 //! - [`care`]: the stabilizing solution of the continuous algebraic Riccati equation.
 
 pub mod care;
@@ -14,7 +15,7 @@ pub mod schur;
 pub use care::{care, care_with, CareOptions, CareSolution};
 pub use eig::eigenvalues;
 pub use lyap::{
-    controllability_gramian, gramian_factor, hankel_singular_values, lyapunov,
+    controllability_gramian, gramian_factor, hankel_singular_values, lyapunov, lyapunov_cholesky,
     observability_gramian, sylvester, GramianFactor,
 };
 pub use schur::{ordered_schur_stable, RealSchur};

@@ -1,7 +1,7 @@
 //! Square-root balanced realization and balanced truncation.
 
 use super::{tail_sum, ReduceError, Reduced, Reducer};
-use crate::linalg::{controllability_gramian, gramian_factor, observability_gramian};
+use crate::linalg::lyapunov_cholesky;
 use crate::lti::StateSpace;
 use nalgebra::DMatrix;
 
@@ -30,7 +30,10 @@ pub struct Balanced {
 
 /// Square-root balanced realization of a stable system (Tombs & Postlethwaite 1987).
 ///
-/// With Gramian factors `Wc = Lc Lcᵀ`, `Wo = Lo Loᵀ` and the SVD `Loᵀ Lc = U Σ Vᵀ`, the
+/// With Gramian factors `Wc = Lc Lcᵀ`, `Wo = Lo Loᵀ` — here `Lc = Ucᵀ`, `Lo = Uoᵀ` with
+/// the triangular Cholesky factors of [`lyapunov_cholesky`] (Hammarling 1982), computed
+/// without forming the Gramians so that small Hankel singular values are resolved to
+/// `eps`-level accuracy in the factors — and the SVD `Loᵀ Lc = U Σ Vᵀ`, the
 /// projections `T_l = Σ_k^{-1/2} U_kᵀ Loᵀ`, `T_r = Lc V_k Σ_k^{-1/2}` give
 /// `(T_l A T_r, T_l B, C T_r, D)`, whose controllability and observability Gramians are
 /// both `Σ_k`. `k` counts the singular values above `10·n·eps·σ_1`; the others belong
@@ -42,9 +45,9 @@ pub struct Balanced {
 /// solve); [`ReduceError::SvdNoConvergence`].
 pub fn balanced_realization(sys: &StateSpace) -> Result<Balanced, ReduceError> {
     let n = sys.nstates();
-    let lc = gramian_factor(&controllability_gramian(sys)?)?;
-    let lo = gramian_factor(&observability_gramian(sys)?)?;
-    let prod = lo.l.transpose() * &lc.l;
+    let lc = lyapunov_cholesky(&sys.a, &sys.b)?.transpose();
+    let lo = lyapunov_cholesky(&sys.a.transpose(), &sys.c.transpose())?.transpose();
+    let prod = lo.transpose() * &lc;
     let (u, sv, vt) = if prod.nrows() == 0 || prod.ncols() == 0 {
         (
             DMatrix::zeros(prod.nrows(), 0),
@@ -67,8 +70,8 @@ pub fn balanced_realization(sys: &StateSpace) -> Result<Balanced, ReduceError> {
         k,
         sv.iter().take(k).map(|s| 1.0 / s.sqrt()),
     ));
-    let t_left = &scale * u.columns(0, k).transpose() * lo.l.transpose();
-    let t_right = &lc.l * vt.rows(0, k).transpose() * &scale;
+    let t_left = &scale * u.columns(0, k).transpose() * lo.transpose();
+    let t_right = &lc * vt.rows(0, k).transpose() * &scale;
     let bal = StateSpace {
         a: &t_left * &sys.a * &t_right,
         b: &t_left * &sys.b,
@@ -136,6 +139,7 @@ pub fn balanced_truncation(sys: &StateSpace, r: usize) -> Result<Reduced, Reduce
 mod tests {
     use super::super::test_systems::stable_random;
     use super::*;
+    use crate::linalg::{controllability_gramian, observability_gramian};
 
     #[test]
     fn balanced_gramians_are_diagonal_hsv() {
