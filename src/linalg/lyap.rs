@@ -783,10 +783,15 @@ mod tests {
             let s = DMatrix::from_diagonal(&nalgebra::DVector::from_column_slice(&sigma));
             let res = &sys.a * &s + &s * sys.a.transpose() + &sys.b * sys.b.transpose();
             assert!(res.amax() <= 4.0 * f64::EPSILON * sys.a.amax());
-            // An orthogonal similarity makes the Gramians dense (Q Σ Qᵀ), with the same HSVs.
-            let q = random(&mut r, sigma.len(), sigma.len()).qr().q();
+            // An orthogonal similarity makes the Gramians dense (Q Σ Qᵀ), with the same HSVs;
+            // the diagonal similarity x = Σ^{1/2} x' gives the input-normal realization
+            // (Wc = I, Wo = Σ², eigenvalues of Wo down to 1e-24·σ_1²).
+            let n = sigma.len();
+            let q = random(&mut r, n, n).qr().q();
             let rotated = sys.similarity(&q).unwrap();
-            for test_sys in [&sys, &rotated] {
+            let root = nalgebra::DVector::from_iterator(n, sigma.iter().map(|s| s.sqrt()));
+            let input_normal = sys.similarity(&DMatrix::from_diagonal(&root)).unwrap();
+            for test_sys in [&sys, &rotated, &input_normal] {
                 let hsv = hankel_singular_values(test_sys).unwrap();
                 for (i, (h, s)) in hsv.iter().zip(&sigma).enumerate() {
                     let rel = (h - s).abs() / s;
