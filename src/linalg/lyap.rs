@@ -14,11 +14,17 @@
 //! lower quasi-triangular, processed from the last block). Every solution is checked by
 //! its relative residual `‖A X + X B − C‖_F / ((‖A‖_F + ‖B‖_F) ‖X‖_F + ‖C‖_F)`.
 //!
-//! Gramian factors are symmetric square roots from the eigen-decomposition
-//! `W = V Λ Vᵀ`: eigenvalues below `n·eps·λ_max` (rounding can make them slightly negative)
-//! are dropped, and `L = V_r Λ_r^{1/2}` (n × r) satisfies `W ≈ L Lᵀ`. This is simpler than
-//! Hammarling's direct Cholesky-factor method and as accurate for the large Hankel singular
-//! values; the smallest (below `sqrt(eps)·σ_1`) are not resolved to full relative accuracy.
+//! Cholesky factors of stable Lyapunov solutions, [`lyapunov_cholesky`]: `X = Uᵀ U` with
+//! `U` upper triangular, found directly from `B` by Hammarling's method on the real Schur
+//! form (1×1 and 2×2 blocks) without forming `X`, so the square roots of the small
+//! eigenvalues of `X` — and the small Hankel singular values computed from two such factors
+//! ([`hankel_singular_values`], `crate::reduce::balanced_realization`) — keep `eps`-level
+//! accuracy relative to `‖U‖` instead of `sqrt(eps)`.
+//!
+//! [`gramian_factor`] (kept for callers that hold a Gramian matrix) is the symmetric square
+//! root from the eigen-decomposition `W = V Λ Vᵀ`: eigenvalues below `n·eps·λ_max` are
+//! dropped and `L = V_r Λ_r^{1/2}` (n × r) satisfies `W ≈ L Lᵀ`; it cannot resolve
+//! eigenvalues of `W` below `eps·λ_max`, i.e. factor singular values below `sqrt(eps)`.
 //!
 //! References: R. H. Bartels & G. W. Stewart, "Solution of the matrix equation
 //! AX + XB = C", Comm. ACM 15(9), 1972; S. J. Hammarling, "Numerical solution of the stable,
@@ -253,59 +259,6 @@ pub fn observability_gramian(sys: &StateSpace) -> Result<DMatrix<f64>, LinalgErr
     lyapunov_with_schur(&at, &s, &(sys.c.transpose() * &sys.c))
 }
 
-/// Complex Schur form `A = Z T Zᴴ` (`Z` unitary, `T` upper triangular) from a real Schur
-/// form `A = Q S Qᵀ`: each 2×2 diagonal block of `S`, holding the pair `λ, λ̄`
-/// (`Im λ > 0`), is triangularized by the 2×2 unitary `G = [v, w]` whose first column is
-/// the unit eigenvector `v` of the block for `λ` and `w = (−v̄₂, v̄₁)`; then
-/// `Gᴴ S_kk G = [λ ∗; 0 λ̄]`. The blocks are disjoint, so the rotations commute.
-fn complex_schur(s: &RealSchur) -> (DMatrix<Complex64>, DMatrix<Complex64>) {
-    let n = s.t.nrows();
-    let mut t = s.t.map(|x| Complex64::new(x, 0.0));
-    let mut z = s.q.map(|x| Complex64::new(x, 0.0));
-    let eigs = s.eigenvalues();
-    let mut k = 0;
-    for &size in &s.blocks {
-        if size == 2 {
-            let lambda = if eigs[k].im > 0.0 {
-                eigs[k]
-            } else {
-                eigs[k + 1]
-            };
-            let (b11, b12, b21, b22) = (
-                s.t[(k, k)],
-                s.t[(k, k + 1)],
-                s.t[(k + 1, k)],
-                s.t[(k + 1, k + 1)],
-            );
-            let va = (Complex64::new(b12, 0.0), lambda - b11);
-            let vb = (lambda - b22, Complex64::new(b21, 0.0));
-            let na = (va.0.norm_sqr() + va.1.norm_sqr()).sqrt();
-            let nb = (vb.0.norm_sqr() + vb.1.norm_sqr()).sqrt();
-            let (v, nv) = if na >= nb { (va, na) } else { (vb, nb) };
-            let (v1, v2) = (v.0 / nv, v.1 / nv);
-            let (w1, w2) = (-v2.conj(), v1.conj());
-            for j in k..n {
-                let (x, y) = (t[(k, j)], t[(k + 1, j)]);
-                t[(k, j)] = v1.conj() * x + v2.conj() * y;
-                t[(k + 1, j)] = w1.conj() * x + w2.conj() * y;
-            }
-            for i in 0..k + 2 {
-                let (x, y) = (t[(i, k)], t[(i, k + 1)]);
-                t[(i, k)] = x * v1 + y * v2;
-                t[(i, k + 1)] = x * w1 + y * w2;
-            }
-            for i in 0..n {
-                let (x, y) = (z[(i, k)], z[(i, k + 1)]);
-                z[(i, k)] = x * v1 + y * v2;
-                z[(i, k + 1)] = x * w1 + y * w2;
-            }
-            t[(k + 1, k)] = Complex64::new(0.0, 0.0);
-        }
-        k += size;
-    }
-    (z, t)
-}
-
 /// Hammarling's recursion on a triangular Lyapunov equation `T Y + Y Tᴴ + G Gᴴ = 0`
 /// (`T` upper triangular with `Re t_kk < 0`, `G` n×m): returns the upper triangular
 /// `R` with real non-negative diagonal and `Y = R Rᴴ`.
@@ -385,6 +338,173 @@ fn hammarling_triangular(t: &DMatrix<Complex64>, g0: &DMatrix<Complex64>) -> DMa
     r
 }
 
+/// The 2×2 step of Hammarling's method: for a real 2×2 block `s` with eigenvalues
+/// `λ, λ̄` (`Re λ < 0`, `Im λ ≠ 0`) and an upper triangular `β`, the upper triangular `r`
+/// with `s r rᵀ + r rᵀ sᵀ + β βᵀ = 0`, together with `m = r⁻¹ s r` and `n = r⁻¹ β`
+/// (`m + mᵀ = −n nᵀ`), or `None` if `β = 0` (then `r = 0`).
+///
+/// Method (Hammarling 1982, §6): the unitary `W = [v, w]` built from the unit eigenvector
+/// `v` of `s` for `λ` triangularizes the block, `Wᴴ s W = [λ τ; 0 λ̄]`; the complex
+/// recursion ([`hammarling_triangular`]) gives `ρ` with `Wᴴ Y W = ρ ρᴴ`; the real factor of
+/// `Y = F Fᴴ = [Re F, Im F] [Re F, Im F]ᵀ`, `F = W ρ`, comes from the QR factorization of
+/// the reversed rows, and `m`, `n` from triangular solves with the 2×2 `r` (nonsingular:
+/// a block with non-real eigenvalues is controllable from any nonzero `β`).
+fn block_step_2x2(
+    s: &DMatrix<f64>,
+    beta: &DMatrix<f64>,
+) -> Option<(DMatrix<f64>, DMatrix<f64>, DMatrix<f64>)> {
+    if beta.iter().all(|&x| x == 0.0) {
+        return None;
+    }
+    let (b11, b12, b21, b22) = (s[(0, 0)], s[(0, 1)], s[(1, 0)], s[(1, 1)]);
+    let half_tr = 0.5 * (b11 + b22);
+    let disc = 0.25 * (b11 - b22) * (b11 - b22) + b12 * b21;
+    let lambda = Complex64::new(half_tr, (-disc).max(0.0).sqrt());
+    let va = (Complex64::new(b12, 0.0), lambda - b11);
+    let vb = (lambda - b22, Complex64::new(b21, 0.0));
+    let na = (va.0.norm_sqr() + va.1.norm_sqr()).sqrt();
+    let nb = (vb.0.norm_sqr() + vb.1.norm_sqr()).sqrt();
+    let (v, nv) = if na >= nb { (va, na) } else { (vb, nb) };
+    let (v1, v2) = (v.0 / nv, v.1 / nv);
+    let w = DMatrix::from_row_slice(2, 2, &[v1, -v2.conj(), v2, v1.conj()]);
+    let sc = s.map(|x| Complex64::new(x, 0.0));
+    let mut t = w.adjoint() * &sc * &w;
+    t[(1, 0)] = Complex64::new(0.0, 0.0);
+    let g = w.adjoint() * beta.map(|x| Complex64::new(x, 0.0));
+    let f = &w * hammarling_triangular(&t, &g);
+    // Rows reversed: [Re F, Im F] reversed = J F_r; QR of (J F_r)ᵀ = Q L̃ gives
+    // J Y J = L̃ᵀ L̃, so r = J L̃ᵀ J is upper triangular with r rᵀ = Y.
+    let fr = DMatrix::from_fn(4, 2, |i, j| {
+        let c = f[(1 - j, i % 2)];
+        if i < 2 {
+            c.re
+        } else {
+            c.im
+        }
+    });
+    let l = fr.qr().r();
+    let mut r = DMatrix::from_fn(2, 2, |i, j| l[(1 - j, 1 - i)]);
+    for j in 0..2 {
+        if r[(j, j)] < 0.0 {
+            for i in 0..=j {
+                r[(i, j)] = -r[(i, j)];
+            }
+        }
+    }
+    if r[(0, 0)] <= 0.0 || r[(1, 1)] <= 0.0 {
+        return None;
+    }
+    let rinv = DMatrix::from_row_slice(
+        2,
+        2,
+        &[
+            1.0 / r[(0, 0)],
+            -r[(0, 1)] / (r[(0, 0)] * r[(1, 1)]),
+            0.0,
+            1.0 / r[(1, 1)],
+        ],
+    );
+    let m = &rinv * s * &r;
+    let n = &rinv * beta;
+    Some((r, m, n))
+}
+
+/// Hammarling's recursion on the real Schur form: for `S` upper quasi-triangular (blocks
+/// `blocks`, all eigenvalues in the open left half plane) and `G` (n×m, m ≥ 2), the upper
+/// triangular `R` with `S Y + Y Sᵀ + G Gᵀ = 0`, `Y = R Rᵀ`.
+///
+/// Step over the diagonal blocks from the last, on the leading problem
+/// `S = [S₁ s; 0 s_kk]`, `R = [R₁ r; 0 r_kk]` with `s_kk` p×p (p = 1, 2): reflections from
+/// the right (which keep `G Gᵀ`) bring the last p rows of `G` to `[0 β]`, `β` p×p upper
+/// triangular, `G = [G₁ u; 0 β]`. The trailing equation
+/// `s_kk r_kk r_kkᵀ + r_kk r_kkᵀ s_kkᵀ + β βᵀ = 0` gives `r_kk` (p = 1:
+/// `r_kk = |β| / sqrt(−2 s_kk)`; p = 2: [`block_step_2x2`]); with `M = r_kk⁻¹ s_kk r_kk`,
+/// `N = r_kk⁻¹ β` the off-diagonal block solves the quasi-triangular Sylvester equation
+/// `S₁ r + r Mᵀ = −(s r_kk + u Nᵀ)`, and since `M + Mᵀ = −N Nᵀ` the leading problem keeps
+/// its form with `G₁' = [G₁, u − r N]` (Hammarling 1982, §§5–6).
+fn hammarling_real(
+    st: &DMatrix<f64>,
+    blocks: &[usize],
+    g0: &DMatrix<f64>,
+) -> Result<DMatrix<f64>, LinalgError> {
+    let n = st.nrows();
+    let mw = g0.ncols().max(2);
+    let mut g = DMatrix::<f64>::zeros(n, mw);
+    g.columns_mut(mw - g0.ncols(), g0.ncols()).copy_from(g0);
+    let mut r = DMatrix::<f64>::zeros(n, n);
+    let starts = block_starts(blocks);
+    let scale = st.norm();
+    let mut v = vec![0.0; mw];
+    for bk in (0..blocks.len()).rev() {
+        let (k, p) = (starts[bk], blocks[bk]);
+        // Reflect row k + p − 1 into the last column, then row k (p = 2) into column mw − 2.
+        for step in 0..p {
+            let row = k + p - 1 - step;
+            let width = mw - step;
+            let norm = (0..width).map(|j| g[(row, j)].powi(2)).sum::<f64>().sqrt();
+            if norm == 0.0 {
+                continue;
+            }
+            let last = width - 1;
+            let gamma = if g[(row, last)] >= 0.0 { -norm } else { norm };
+            for j in 0..width {
+                v[j] = g[(row, j)];
+            }
+            v[last] -= gamma;
+            let vv: f64 = v[..width].iter().map(|x| x * x).sum();
+            for i in 0..=row {
+                let gv: f64 = (0..width).map(|j| g[(i, j)] * v[j]).sum();
+                let f = 2.0 * gv / vv;
+                for j in 0..width {
+                    g[(i, j)] -= f * v[j];
+                }
+            }
+            for j in 0..last {
+                g[(row, j)] = 0.0;
+            }
+            g[(row, last)] = gamma;
+        }
+        let beta = g.view((k, mw - p), (p, p)).into_owned();
+        let skk = st.view((k, k), (p, p)).into_owned();
+        let (rkk, m, nn) = if p == 1 {
+            let b = beta[(0, 0)];
+            if b == 0.0 {
+                continue;
+            }
+            let alpha = b.abs() / (-2.0 * skk[(0, 0)]).sqrt();
+            (
+                DMatrix::from_element(1, 1, alpha),
+                skk.clone(),
+                DMatrix::from_element(1, 1, b / alpha),
+            )
+        } else {
+            match block_step_2x2(&skk, &beta) {
+                Some(x) => x,
+                None => continue,
+            }
+        };
+        r.view_mut((k, k), (p, p)).copy_from(&rkk);
+        if k == 0 {
+            continue;
+        }
+        let u = g.view((0, mw - p), (k, p)).into_owned();
+        let rhs = -(st.view((0, k), (k, p)) * &rkk + &u * nn.transpose());
+        let mt = m.transpose();
+        let mut x = DMatrix::<f64>::zeros(k, p);
+        for ib in (0..bk).rev() {
+            let (i, q) = (starts[ib], blocks[ib]);
+            let ri = rhs.rows(i, q) - st.view((i, 0), (q, k)) * &x;
+            let sii = st.view((i, i), (q, q)).into_owned();
+            let z = small_sylvester(&sii, &mt, &ri, scale)?;
+            x.rows_mut(i, q).copy_from(&z);
+        }
+        r.view_mut((0, k), (k, p)).copy_from(&x);
+        let upd = u - &x * &nn;
+        g.view_mut((0, mw - p), (k, p)).copy_from(&upd);
+    }
+    Ok(r)
+}
+
 /// Cholesky factor of the solution of the stable Lyapunov equation
 /// `A X + X Aᵀ + B Bᵀ = 0`: the upper triangular `U` (n×n, non-negative diagonal) with
 /// `X = Uᵀ U`, computed without forming `X` (Hammarling 1982).
@@ -397,18 +517,20 @@ fn hammarling_triangular(t: &DMatrix<Complex64>, g0: &DMatrix<Complex64>) -> DMa
 /// resolved (Hammarling 1982, §1; Tombs & Postlethwaite 1987).
 ///
 /// Method: the real Schur form `A = Q S Qᵀ` ([`RealSchur::new`], bounded iteration);
-/// each 2×2 block of `S` (a complex pair) is triangularized by a 2×2 unitary, giving
-/// `A = Z T Zᴴ` with `T` triangular; Hammarling's recursion (one 1×1 step per eigenvalue,
-/// see the private `hammarling_triangular`) on `T Y + Y Tᴴ + (Zᴴ B)(Zᴴ B)ᴴ = 0` gives `Y = R Rᴴ`;
-/// then `X = F Fᴴ = [Re F, Im F] [Re F, Im F]ᵀ` with `F = Z R`, and a Householder QR
-/// `[Re F, Im F]ᵀ = Q_f U` yields the real triangular `U`. Cost `O(n³ + n² m)`.
+/// Hammarling's recursion over the 1×1 and 2×2 diagonal blocks of `S` (private
+/// `hammarling_real`, 2×2 blocks by `block_step_2x2`) on
+/// `S Y + Y Sᵀ + (Qᵀ B)(Qᵀ B)ᵀ = 0` gives the upper triangular `R` with `Y = R Rᵀ`; then
+/// `X = (Q R)(Q R)ᵀ` and the Householder QR `(Q R)ᵀ = Q_f U` yields the triangular `U`.
+/// Cost `O(n³ + n² m)`, in real arithmetic except for the 2×2 kernels.
 /// The residual `‖A X + X Aᵀ + B Bᵀ‖_F / (2‖A‖_F ‖X‖_F + ‖B Bᵀ‖_F)` is checked.
 ///
 /// # Errors
 /// [`LinalgError::NotSquare`], [`LinalgError::Dimension`], [`LinalgError::NonFinite`] on
 /// bad input; [`LinalgError::Unstable`] if some eigenvalue has `Re λ ≥ 0` (the equation is
 /// then singular or its solution not positive semidefinite); Schur failures as in
-/// [`RealSchur::new`]; [`LinalgError::Residual`] if the residual check fails.
+/// [`RealSchur::new`]; [`LinalgError::SingularSylvester`] if a block Sylvester step is
+/// singular to working precision (eigenvalues `λ_i + λ_j` at rounding level of `‖A‖`);
+/// [`LinalgError::Residual`] if the residual check fails.
 ///
 /// References: S. J. Hammarling, "Numerical solution of the stable, non-negative definite
 /// Lyapunov equation", IMA J. Numer. Anal. 2 (1982) 303–323; M. S. Tombs &
@@ -438,21 +560,8 @@ pub fn lyapunov_cholesky(a: &DMatrix<f64>, b: &DMatrix<f64>) -> Result<DMatrix<f
         return Ok(DMatrix::zeros(0, 0));
     }
     let s = stable_schur(a)?;
-    let (z, t) = complex_schur(&s);
-    let g = z.adjoint() * b.map(|x| Complex64::new(x, 0.0));
-    let r = hammarling_triangular(&t, &g);
-    let f = z * r;
-    let real_factor = if s.blocks.contains(&2) {
-        DMatrix::from_fn(n, 2 * n, |i, j| {
-            if j < n {
-                f[(i, j)].re
-            } else {
-                f[(i, j - n)].im
-            }
-        })
-    } else {
-        f.map(|c| c.re)
-    };
+    let r = hammarling_real(&s.t, &s.blocks, &(s.q.transpose() * b))?;
+    let real_factor = &s.q * r;
     let mut u = real_factor.transpose().qr().r();
     for i in 0..n {
         if u[(i, i)] < 0.0 {
@@ -549,6 +658,60 @@ pub fn hankel_singular_values(sys: &StateSpace) -> Result<Vec<f64>, LinalgError>
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Complex Schur form `A = Z T Zᴴ` (`Z` unitary, `T` upper triangular) from a real Schur
+    /// form `A = Q S Qᵀ`: each 2×2 diagonal block of `S`, holding the pair `λ, λ̄`
+    /// (`Im λ > 0`), is triangularized by the 2×2 unitary `G = [v, w]` whose first column is
+    /// the unit eigenvector `v` of the block for `λ` and `w = (−v̄₂, v̄₁)`; then
+    /// `Gᴴ S_kk G = [λ ∗; 0 λ̄]`. The blocks are disjoint, so the rotations commute.
+    fn complex_schur(s: &RealSchur) -> (DMatrix<Complex64>, DMatrix<Complex64>) {
+        let n = s.t.nrows();
+        let mut t = s.t.map(|x| Complex64::new(x, 0.0));
+        let mut z = s.q.map(|x| Complex64::new(x, 0.0));
+        let eigs = s.eigenvalues();
+        let mut k = 0;
+        for &size in &s.blocks {
+            if size == 2 {
+                let lambda = if eigs[k].im > 0.0 {
+                    eigs[k]
+                } else {
+                    eigs[k + 1]
+                };
+                let (b11, b12, b21, b22) = (
+                    s.t[(k, k)],
+                    s.t[(k, k + 1)],
+                    s.t[(k + 1, k)],
+                    s.t[(k + 1, k + 1)],
+                );
+                let va = (Complex64::new(b12, 0.0), lambda - b11);
+                let vb = (lambda - b22, Complex64::new(b21, 0.0));
+                let na = (va.0.norm_sqr() + va.1.norm_sqr()).sqrt();
+                let nb = (vb.0.norm_sqr() + vb.1.norm_sqr()).sqrt();
+                let (v, nv) = if na >= nb { (va, na) } else { (vb, nb) };
+                let (v1, v2) = (v.0 / nv, v.1 / nv);
+                let (w1, w2) = (-v2.conj(), v1.conj());
+                for j in k..n {
+                    let (x, y) = (t[(k, j)], t[(k + 1, j)]);
+                    t[(k, j)] = v1.conj() * x + v2.conj() * y;
+                    t[(k + 1, j)] = w1.conj() * x + w2.conj() * y;
+                }
+                for i in 0..k + 2 {
+                    let (x, y) = (t[(i, k)], t[(i, k + 1)]);
+                    t[(i, k)] = x * v1 + y * v2;
+                    t[(i, k + 1)] = x * w1 + y * w2;
+                }
+                for i in 0..n {
+                    let (x, y) = (z[(i, k)], z[(i, k + 1)]);
+                    z[(i, k)] = x * v1 + y * v2;
+                    z[(i, k + 1)] = x * w1 + y * w2;
+                }
+                t[(k + 1, k)] = Complex64::new(0.0, 0.0);
+            }
+            k += size;
+        }
+        (z, t)
+    }
+
     use crate::rng::SplitMix64;
 
     fn random(r: &mut SplitMix64, n: usize, m: usize) -> DMatrix<f64> {
@@ -802,5 +965,76 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// Independent factor by the complex recursion on the complex Schur form (every
+    /// eigenvalue a 1×1 step): `A = Z T Zᴴ`, `Y = R Rᴴ`, `X = [Re F, Im F] [Re F, Im F]ᵀ`
+    /// with `F = Z R`, and the triangular factor from a QR factorization.
+    fn complex_path_factor(a: &DMatrix<f64>, b: &DMatrix<f64>) -> DMatrix<f64> {
+        let n = a.nrows();
+        let (z, t) = complex_schur(&RealSchur::new(a).unwrap());
+        let g = z.adjoint() * b.map(|x| Complex64::new(x, 0.0));
+        let f = z * hammarling_triangular(&t, &g);
+        let fr = DMatrix::from_fn(n, 2 * n, |i, j| {
+            if j < n {
+                f[(i, j)].re
+            } else {
+                f[(i, j - n)].im
+            }
+        });
+        let mut u = fr.transpose().qr().r();
+        for i in 0..n {
+            if u[(i, i)] < 0.0 {
+                for j in i..n {
+                    u[(i, j)] = -u[(i, j)];
+                }
+            }
+        }
+        u
+    }
+
+    #[test]
+    fn real_block_recursion_matches_the_complex_recursion() {
+        // The factor with non-negative diagonal is unique for X > 0; the real 1×1/2×2
+        // recursion and the complex 1×1 recursion must agree. For the Cholesky factor,
+        // ‖δU‖_F ≤ κ₂(X) ‖δX‖_F / (√2 ‖U‖₂) to first order (Sun 1991); both factors have
+        // residuals at eps level, so ‖δX‖ ≤ ‖X_I‖₂ (‖E_1‖ + ‖E_2‖) as in the test above.
+        let mut r = SplitMix64::new(31);
+        let mut pairs = 0;
+        for &(n, m) in &[(2usize, 2usize), (6, 3), (11, 4), (16, 3)] {
+            let a = stable(&mut r, n);
+            let b = random(&mut r, n, m);
+            let u1 = lyapunov_cholesky(&a, &b).unwrap();
+            let u2 = complex_path_factor(&a, &b);
+            let (x1, x2) = (u1.transpose() * &u1, u2.transpose() * &u2);
+            let q = &b * b.transpose();
+            let xi = lyapunov(&a, &DMatrix::identity(n, n)).unwrap();
+            let e1 = spectral_norm(&(&a * &x1 + &x1 * a.transpose() + &q));
+            let e2 = spectral_norm(&(&a * &x2 + &x2 * a.transpose() + &q));
+            let slack = 2.0 * n as f64 * f64::EPSILON * a.norm() * x1.norm();
+            let dx = spectral_norm(&xi) * (e1 + e2 + slack);
+            let ev = x1.clone().symmetric_eigenvalues();
+            let kappa = ev.max() / ev.min();
+            let bound = kappa * dx / spectral_norm(&u1);
+            let diff = (&u1 - &u2).norm();
+            assert!(
+                diff <= bound,
+                "n={n}: |U_real - U_complex| {diff:e} > {bound:e}"
+            );
+            // In practice both are backward stable in the factor itself: agreement to
+            // rounding, far inside the first-order bound.
+            let close = 10.0 * n as f64 * f64::EPSILON * u1.norm();
+            assert!(
+                diff <= close,
+                "n={n}: |U_real - U_complex| {diff:e} > {close:e}"
+            );
+            pairs += RealSchur::new(&a)
+                .unwrap()
+                .blocks
+                .iter()
+                .filter(|&&b| b == 2)
+                .count();
+        }
+        assert!(pairs >= 5, "only {pairs} complex-pair blocks exercised");
     }
 }
