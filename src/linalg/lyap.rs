@@ -902,6 +902,22 @@ mod tests {
         )
         .unwrap();
         assert!((u1[(0, 0)] - (9.0f64 / 0.5).sqrt()).abs() <= 4.0 * f64::EPSILON * u1[(0, 0)]);
+        // Strongly non-normal 2×2 blocks (eigenvalues −1 ± i, ‖s‖ up to 1e6): the 2×2
+        // kernel solves with its triangular factor; the residual must stay at eps level.
+        for c in [1e2, 1e4, 1e6] {
+            let a =
+                DMatrix::from_row_slice(3, 3, &[-1.0, c, 0.3, -1.0 / c, -1.0, 0.2, 0.0, 0.0, -2.0]);
+            assert_eq!(RealSchur::new(&a).unwrap().blocks, vec![2, 1]);
+            let b = DMatrix::from_column_slice(3, 1, &[0.0, 1.0, 1.0]);
+            let x = {
+                let u = lyapunov_cholesky(&a, &b).unwrap();
+                u.transpose() * &u
+            };
+            assert!(
+                factor_residual(&a, &b, &x) <= 30.0 * f64::EPSILON,
+                "c = {c:e}"
+            );
+        }
         // Errors.
         let unstable = DMatrix::from_row_slice(2, 2, &[0.0, 1.0, -1.0, 0.0]);
         assert!(matches!(

@@ -174,4 +174,30 @@ mod tests {
         assert_eq!(bal.hsv.len(), 7);
         assert!(bal.hsv[6] <= 1e-12 * bal.hsv[0]);
     }
+
+    #[test]
+    fn graded_hankel_singular_values_from_the_cholesky_factors() {
+        // Balanced by construction with Σ = diag(10^0 … 10^−12): a_ij = −b_i b_j /
+        // (σ_i + σ_j), c = bᵀ (A Σ + Σ Aᵀ + b bᵀ = 0 entrywise), then taken to the
+        // input-normal realization x = Σ^{1/2} x' (Wc = I, Wo = Σ²), where a factor of
+        // the computed Wo could not resolve σ_i below ~1e-8.
+        let sigma: Vec<f64> = (0..=12).map(|i| 10f64.powi(-i)).collect();
+        let n = sigma.len();
+        let b = DMatrix::from_fn(n, 1, |i, _| sigma[i].sqrt() * (1.0 + 0.1 * i as f64));
+        let a = DMatrix::from_fn(n, n, |i, j| -b[(i, 0)] * b[(j, 0)] / (sigma[i] + sigma[j]));
+        let s = DMatrix::from_diagonal(&nalgebra::DVector::from_column_slice(&sigma));
+        assert!((&a * &s + &s * a.transpose() + &b * b.transpose()).amax() <= 4.0 * f64::EPSILON);
+        let sys = StateSpace::new(a, b.clone(), b.transpose(), DMatrix::zeros(1, 1)).unwrap();
+        let root = nalgebra::DVector::from_iterator(n, sigma.iter().map(|s| s.sqrt()));
+        let sys = sys.similarity(&DMatrix::from_diagonal(&root)).unwrap();
+        let bal = balanced_realization(&sys).unwrap();
+        assert_eq!(bal.sys.nstates(), n);
+        for (i, (h, s)) in bal.hsv.iter().zip(&sigma).enumerate() {
+            assert!((h - s).abs() <= 1e-6 * s, "sigma_{i}: {h:e} vs {s:e}");
+        }
+        let eye = &bal.t_left * &bal.t_right - DMatrix::<f64>::identity(n, n);
+        // ‖T_l‖ ‖T_r‖ grows like sqrt(σ_1/σ_n): rounding in T_l T_r is of that order.
+        let tol = n as f64 * f64::EPSILON * (sigma[0] / sigma[n - 1]).sqrt();
+        assert!(eye.amax() < tol, "{:e}", eye.amax());
+    }
 }
