@@ -341,7 +341,8 @@ fn hammarling_triangular(t: &DMatrix<Complex64>, g0: &DMatrix<Complex64>) -> DMa
 /// The 2×2 step of Hammarling's method: for a real 2×2 block `s` with eigenvalues
 /// `λ, λ̄` (`Re λ < 0`, `Im λ ≠ 0`) and an upper triangular `β`, the upper triangular `r`
 /// with `s r rᵀ + r rᵀ sᵀ + β βᵀ = 0`, together with `m = r⁻¹ s r` and `n = r⁻¹ β`
-/// (`m + mᵀ = −n nᵀ`), or `None` if `β = 0` (then `r = 0`).
+/// (`m + mᵀ = −n nᵀ`), or `None` if `β = 0` (then `r = 0`) or `r` underflows to
+/// singular.
 ///
 /// Method (Hammarling 1982, §6): the unitary `W = [v, w]` built from the unit eigenvector
 /// `v` of `s` for `λ` triangularizes the block, `Wᴴ s W = [λ τ; 0 λ̄]`; the complex
@@ -410,8 +411,9 @@ fn block_step_2x2(
 }
 
 /// Hammarling's recursion on the real Schur form: for `S` upper quasi-triangular (blocks
-/// `blocks`, all eigenvalues in the open left half plane) and `G` (n×m, m ≥ 2), the upper
-/// triangular `R` with `S Y + Y Sᵀ + G Gᵀ = 0`, `Y = R Rᵀ`.
+/// `blocks`, all eigenvalues in the open left half plane) and `G` (n×m, padded with zero
+/// columns to at least 2), the upper triangular `R` with `S Y + Y Sᵀ + G Gᵀ = 0`,
+/// `Y = R Rᵀ`.
 ///
 /// Step over the diagonal blocks from the last, on the leading problem
 /// `S = [S₁ s; 0 s_kk]`, `R = [R₁ r; 0 r_kk]` with `s_kk` p×p (p = 1, 2): reflections from
