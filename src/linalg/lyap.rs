@@ -270,8 +270,8 @@ pub fn observability_gramian(sys: &StateSpace) -> Result<DMatrix<f64>, LinalgErr
 /// `ν = β / α` (`|ν|² = −2 Re τ`) the off-diagonal equation is the triangular system
 /// `(T₁ + τ̄ I) r = −(t α + u ν̄)`, and the leading problem keeps the form
 /// `T₁ Y₁ + Y₁ T₁ᴴ + G₁' G₁'ᴴ = 0` with `G₁' = [G₁, u − r ν]` (Hammarling 1982, §§4–5).
-/// Only reflections, square roots of positive numbers and triangular solves enter `R`: it is found without
-/// forming `G Gᴴ` or `Y`.
+/// Only reflections, square roots of positive numbers and triangular solves enter `R`:
+/// it is found without forming `G Gᴴ` or `Y`.
 fn hammarling_triangular(t: &DMatrix<Complex64>, g0: &DMatrix<Complex64>) -> DMatrix<Complex64> {
     let n = t.nrows();
     let m = g0.ncols();
