@@ -1,7 +1,7 @@
 //! Square-root balanced realization and balanced truncation.
 
 use super::{tail_sum, ReduceError, Reduced, Reducer};
-use crate::linalg::{controllability_gramian, gramian_factor, observability_gramian};
+use crate::linalg::lyapunov_cholesky;
 use crate::lti::StateSpace;
 use nalgebra::DMatrix;
 
@@ -30,7 +30,10 @@ pub struct Balanced {
 
 /// Square-root balanced realization of a stable system (Tombs & Postlethwaite 1987).
 ///
-/// With Gramian factors `Wc = Lc Lcᵀ`, `Wo = Lo Loᵀ` and the SVD `Loᵀ Lc = U Σ Vᵀ`, the
+/// With Gramian factors `Wc = Lc Lcᵀ`, `Wo = Lo Loᵀ` — here `Lc = Ucᵀ`, `Lo = Uoᵀ` with
+/// the triangular Cholesky factors of [`lyapunov_cholesky`] (Hammarling 1982), computed
+/// without forming the Gramians so that small Hankel singular values are resolved to
+/// `eps`-level accuracy in the factors — and the SVD `Loᵀ Lc = U Σ Vᵀ`, the
 /// projections `T_l = Σ_k^{-1/2} U_kᵀ Loᵀ`, `T_r = Lc V_k Σ_k^{-1/2}` give
 /// `(T_l A T_r, T_l B, C T_r, D)`, whose controllability and observability Gramians are
 /// both `Σ_k`. `k` counts the singular values above `10·n·eps·σ_1`; the others belong
@@ -42,9 +45,9 @@ pub struct Balanced {
 /// solve); [`ReduceError::SvdNoConvergence`].
 pub fn balanced_realization(sys: &StateSpace) -> Result<Balanced, ReduceError> {
     let n = sys.nstates();
-    let lc = gramian_factor(&controllability_gramian(sys)?)?;
-    let lo = gramian_factor(&observability_gramian(sys)?)?;
-    let prod = lo.l.transpose() * &lc.l;
+    let lc = lyapunov_cholesky(&sys.a, &sys.b)?.transpose();
+    let lo = lyapunov_cholesky(&sys.a.transpose(), &sys.c.transpose())?.transpose();
+    let prod = lo.transpose() * &lc;
     let (u, sv, vt) = if prod.nrows() == 0 || prod.ncols() == 0 {
         (
             DMatrix::zeros(prod.nrows(), 0),
@@ -67,8 +70,8 @@ pub fn balanced_realization(sys: &StateSpace) -> Result<Balanced, ReduceError> {
         k,
         sv.iter().take(k).map(|s| 1.0 / s.sqrt()),
     ));
-    let t_left = &scale * u.columns(0, k).transpose() * lo.l.transpose();
-    let t_right = &lc.l * vt.rows(0, k).transpose() * &scale;
+    let t_left = &scale * u.columns(0, k).transpose() * lo.transpose();
+    let t_right = &lc * vt.rows(0, k).transpose() * &scale;
     let bal = StateSpace {
         a: &t_left * &sys.a * &t_right,
         b: &t_left * &sys.b,
@@ -136,6 +139,7 @@ pub fn balanced_truncation(sys: &StateSpace, r: usize) -> Result<Reduced, Reduce
 mod tests {
     use super::super::test_systems::stable_random;
     use super::*;
+    use crate::linalg::{controllability_gramian, observability_gramian};
 
     #[test]
     fn balanced_gramians_are_diagonal_hsv() {
@@ -169,5 +173,31 @@ mod tests {
         assert_eq!(bal.sys.nstates(), 6);
         assert_eq!(bal.hsv.len(), 7);
         assert!(bal.hsv[6] <= 1e-12 * bal.hsv[0]);
+    }
+
+    #[test]
+    fn graded_hankel_singular_values_from_the_cholesky_factors() {
+        // Balanced by construction with Σ = diag(10^0 … 10^−12): a_ij = −b_i b_j /
+        // (σ_i + σ_j), c = bᵀ (A Σ + Σ Aᵀ + b bᵀ = 0 entrywise), then taken to the
+        // input-normal realization x = Σ^{1/2} x' (Wc = I, Wo = Σ²), where a factor of
+        // the computed Wo could not resolve σ_i below ~1e-8.
+        let sigma: Vec<f64> = (0..=12).map(|i| 10f64.powi(-i)).collect();
+        let n = sigma.len();
+        let b = DMatrix::from_fn(n, 1, |i, _| sigma[i].sqrt() * (1.0 + 0.1 * i as f64));
+        let a = DMatrix::from_fn(n, n, |i, j| -b[(i, 0)] * b[(j, 0)] / (sigma[i] + sigma[j]));
+        let s = DMatrix::from_diagonal(&nalgebra::DVector::from_column_slice(&sigma));
+        assert!((&a * &s + &s * a.transpose() + &b * b.transpose()).amax() <= 4.0 * f64::EPSILON);
+        let sys = StateSpace::new(a, b.clone(), b.transpose(), DMatrix::zeros(1, 1)).unwrap();
+        let root = nalgebra::DVector::from_iterator(n, sigma.iter().map(|s| s.sqrt()));
+        let sys = sys.similarity(&DMatrix::from_diagonal(&root)).unwrap();
+        let bal = balanced_realization(&sys).unwrap();
+        assert_eq!(bal.sys.nstates(), n);
+        for (i, (h, s)) in bal.hsv.iter().zip(&sigma).enumerate() {
+            assert!((h - s).abs() <= 1e-6 * s, "sigma_{i}: {h:e} vs {s:e}");
+        }
+        let eye = &bal.t_left * &bal.t_right - DMatrix::<f64>::identity(n, n);
+        // ‖T_l‖ ‖T_r‖ grows like sqrt(σ_1/σ_n): rounding in T_l T_r is of that order.
+        let tol = n as f64 * f64::EPSILON * (sigma[0] / sigma[n - 1]).sqrt();
+        assert!(eye.amax() < tol, "{:e}", eye.amax());
     }
 }
