@@ -32,7 +32,8 @@ pub struct Cli {
     /// Hide progress bars (they are hidden anyway when stderr is not a terminal).
     #[arg(long, global = true)]
     pub no_progress: bool,
-    /// design and simulate write no SVG plots and no report.html.
+    /// design, simulate and sweep write no SVG plots and no report.html (sweep: also none
+    /// in its points).
     #[arg(long, global = true)]
     pub no_plots: bool,
     /// The command.
