@@ -307,7 +307,10 @@ fn simulation_section(
             for sig in crate::simulate::BUMP_SIGNALS {
                 let mut row = vec![escape(sig), escape(figures::unit(sig))];
                 for n in &names {
-                    let m = designs[n.as_str()].get("signals").and_then(|x| x.get(sig));
+                    let m = designs
+                        .get(n.as_str())
+                        .and_then(|d| d.get("signals"))
+                        .and_then(|x| x.get(sig));
                     for key in ["peak", "rms", "settling_time_s"] {
                         row.push(cell(m.and_then(|m| m.get(key))));
                     }
