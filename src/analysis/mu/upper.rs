@@ -142,7 +142,8 @@ pub struct CertificateCheck {
     /// `max_eig + tol`, so the exact LMI is guaranteed at `β² + slack`, `slack =
     /// max(0, max_eig + tol) / λ_min(S D_c S)` (`∞` when the check fails). The check
     /// fails when `slack > MAX_RELATIVE_SLACK · β²`, so a certified `β` is proven up to a
-    /// relative `MAX_RELATIVE_SLACK / 2`.
+    /// relative `MAX_RELATIVE_SLACK / 2` — unless the strict test in the
+    /// rounding-equilibrated congruence passed, which proves the LMI at `β` (`slack = 0`).
     pub slack: f64,
 }
 
@@ -205,22 +206,27 @@ impl MuCertificate {
         };
         let mh = m.adjoint();
         let gm = &self.g * m;
-        let mut lmi = &mh * &self.d_rows * m + (&gm - gm.adjoint()) * J
+        let raw = &mh * &self.d_rows * m + (&gm - gm.adjoint()) * J
             - &self.d_cols * c(self.beta * self.beta);
         // Rounding-error scale of the assembled terms: |M|ᵀ|D_r||M| + 2|G||M| + β²|D_c|.
         let am = m.map(|z| z.norm());
         let bound = am.transpose() * self.d_rows.map(|z| z.norm()) * &am
             + self.g.map(|z| z.norm()) * &am * 2.0
             + self.d_cols.map(|z| z.norm()) * (self.beta * self.beta);
-        let mut scale = 0.0;
-        for i in 0..q {
-            for j in 0..q {
-                lmi[(i, j)] *= sc[i] * sc[j];
-                scale += (bound[(i, j)] * sc[i] * sc[j]).powi(2);
+        // λ_max of S L S and its tolerance c ε (p+q) ‖S B S‖_F for a diagonal congruence S.
+        let scaled = |s: &[f64]| -> Result<(f64, f64), MuError> {
+            let mut lmi = raw.clone();
+            let mut scale = 0.0;
+            for i in 0..q {
+                for j in 0..q {
+                    lmi[(i, j)] *= s[i] * s[j];
+                    scale += (bound[(i, j)] * s[i] * s[j]).powi(2);
+                }
             }
-        }
-        let tol = factor * f64::EPSILON * (p + q) as f64 * scale.sqrt();
-        let max_eig = herm_max_eig(&lmi)?;
+            let tol = factor * f64::EPSILON * (p + q) as f64 * scale.sqrt();
+            Ok((herm_max_eig(&lmi)?, tol))
+        };
+        let (max_eig, tol) = scaled(&sc)?;
         // Smallest eigenvalue of the unit-diagonal S D S.
         let min_eig = |d: &CMatrix, s: &[f64]| -> Result<f64, MuError> {
             let n = d.nrows();
@@ -229,9 +235,9 @@ impl MuCertificate {
         };
         let pd_tol = |n: usize| factor * f64::EPSILON * n as f64;
         let dc_min = min_eig(&self.d_cols, &sc)?;
-        let mut ok =
-            max_eig <= tol && min_eig(&self.d_rows, &sr)? > pd_tol(p) && dc_min > pd_tol(q);
-        let slack = if ok {
+        let definite = min_eig(&self.d_rows, &sr)? > pd_tol(p) && dc_min > pd_tol(q);
+        let mut ok = max_eig <= tol && definite;
+        let mut slack = if ok {
             (max_eig + tol).max(0.0) / dc_min
         } else {
             f64::INFINITY
@@ -240,6 +246,26 @@ impl MuCertificate {
         // real-block G make GM − M*G* lose the digits of the LMI).
         if slack > MAX_RELATIVE_SLACK * self.beta * self.beta {
             ok = false;
+        }
+        // Strict test in the congruence that equilibrates the rounding scale instead,
+        // S = diag(B)^(−1/2): a channel switched off by a huge G has a huge negative
+        // diagonal that this scaling brings to order one with the rest, so the errors of
+        // its row stay small against the eigenvalues. λ_max(S L S) ≤ −tol proves L < 0
+        // outright (no slack).
+        if !ok && definite {
+            let sb: Option<Vec<f64>> = (0..q)
+                .map(|i| {
+                    let v = bound[(i, i)];
+                    (v > 0.0 && v.is_finite()).then(|| 1.0 / v.sqrt())
+                })
+                .collect();
+            if let Some(sb) = sb {
+                let (max_b, tol_b) = scaled(&sb)?;
+                if max_b <= -tol_b {
+                    ok = true;
+                    slack = 0.0;
+                }
+            }
         }
         Ok(CertificateCheck {
             max_eig,
@@ -1169,8 +1195,7 @@ fn finish(
             _ => sc.clone(),
         };
         let mut result = build_result(s, cert, check, status, use_sc, sigma, evals);
-        let ok = ok
-            || (with_g && check.max_eig <= check.tol && gamma_certify(m, s, &mut result, factor)?);
+        let ok = ok || (with_g && raise_certify(m, s, &mut result, factor)?);
         if ok {
             // A later (fallback) candidate replaces an earlier one only if clearly smaller.
             if best
@@ -1192,42 +1217,57 @@ fn finish(
     Ok(r)
 }
 
-/// Relative raises of β tried by [`gamma_certify`].
-const GAMMA_RAISES: [f64; 10] = [0.0, 1e-12, 1e-10, 1e-8, 1e-6, 1e-5, 1e-4, 1e-3, 3e-3, 1e-2];
+/// Relative raises of β tried by [`raise_certify`].
+const RAISES: [f64; 9] = [1e-12, 1e-10, 1e-8, 1e-6, 1e-5, 1e-4, 1e-3, 3e-3, 1e-2];
 
-/// Certifies `u` by the Γ form where the LMI check cannot decide.
+/// Certifies a D,G optimum that failed its check at the optimised β by raising β.
 ///
-/// With huge real-block `G` the assembled LMI `M*D_rM + j(GM − M*G*) − β²D_c` carries
-/// entries of size `|G||M|` whose rounding swamps its eigenvalues near zero, while the Γ
-/// form `σ̄((DMD⁻¹/β − jG)(I + G*G)^(−1/2))` stays of order one (the huge `G` is divided
-/// out column by column) and is evaluated to rounding accuracy. Any `block_g` with a Γ
-/// value `≤ 1` proves `μ ≤ β` (Fan, Tits & Doyle 1991; Young, Newlin & Doyle 1995), so β
-/// is raised by the steps [`GAMMA_RAISES`] (same `D`, same `G`) until the value is below
-/// `1 − c ε (p+q)`, a margin that covers its rounding. A channel switched off by
-/// `|G| → ∞` keeps a singular value `→ 1` whatever β; such a certificate cannot be told
-/// from a false one at working precision and is not accepted (accepting `1 + c ε (p+q)`
-/// let a bound 1e-3 below a checked lower bound through). Only for structures whose
-/// scalings the per-block scalars represent
-/// exactly (`1×1` scalars and full blocks). Returns whether `u` was certified (then with
-/// its new `value` and status [`UpperStatus::CertifiedGammaForm`]).
-fn gamma_certify(
+/// At the optimum the LMI is tight (`λ_max ≈ 0`), and where a huge real-block `G`
+/// switches a channel off its rounding tolerance can exceed any slack that β could absorb.
+/// For each raise of [`RAISES`] (same `D`, same `H`) two tests are tried:
+/// 1. the certificate check at the raised β ([`MuCertificate::check`], whose strict test in
+///    the rounding-equilibrated congruence needs the margin that the raise creates);
+/// 2. for structures whose scalings the per-block scalars represent exactly (`1×1`
+///    scalars and full blocks), the Γ form `σ̄((DMD⁻¹/β − jG)(I + G*G)^(−1/2))` below
+///    `1 − c ε (p+q)` (Fan, Tits & Doyle 1991; Young, Newlin & Doyle 1995). A channel
+///    switched off by `|G| → ∞` pins one of its singular values at 1 whatever β, so such a
+///    certificate passes only test 1.
+///
+/// Returns whether `u` was certified, then with the raised `value` (status
+/// [`UpperStatus::Certified`] or [`UpperStatus::CertifiedGammaForm`]).
+fn raise_certify(
     m: &CMatrix,
     s: &BlockStructure,
     u: &mut MuUpper,
     factor: f64,
 ) -> Result<bool, MuError> {
+    if !(u.value > 0.0) || !u.value.is_finite() {
+        return Ok(false);
+    }
     let exact = s
         .blocks
         .iter()
         .all(|b| b.kind == BlockKind::Full || b.inputs == 1);
-    if !exact || !(u.value > 0.0) || !u.value.is_finite() {
-        return Ok(false);
-    }
     let guard = factor * f64::EPSILON * (m.nrows() + m.ncols()) as f64;
-    for raise in GAMMA_RAISES {
-        let beta = u.value * (1.0 + raise);
-        let gamma = gamma_condition(m, s, beta, &u.block_d, &u.block_g)?;
-        if gamma <= 1.0 - guard {
+    let beta0 = u.value;
+    for raise in RAISES {
+        let beta = beta0 * (1.0 + raise);
+        let mut cert = u.certificate.clone();
+        cert.beta = beta;
+        let check = cert.check(m, factor)?;
+        if check.ok {
+            u.value = beta;
+            u.certificate = cert;
+            u.check = check;
+            u.certified = true;
+            u.status = UpperStatus::Certified;
+            // The Γ-form scalars are H/β: keep H, divide by the new β.
+            for g in &mut u.block_g {
+                *g *= beta0 / beta;
+            }
+            return Ok(true);
+        }
+        if exact && gamma_condition(m, s, beta, &u.block_d, &u.block_g)? <= 1.0 - guard {
             u.value = beta;
             u.certificate.beta = beta;
             u.certified = true;
