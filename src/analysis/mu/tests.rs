@@ -285,6 +285,46 @@ fn huge_g_cannot_certify_a_bound_below_mu() {
     assert!(!small_false.check(&m, f).unwrap().ok);
 }
 
+/// A real channel switched off by a huge `G` (its `m₁₁` is complex, so no real `δ₁` can
+/// destabilise through it) next to a real channel with `μ = |m₂₂| = 0.5`. With `D = I`,
+/// `G = diag(10⁹, 0)` the LMI holds exactly for β² ≥ 0.25 + gε²/4 (Schur complement on
+/// channel 1, `ε = 10⁻⁹` the coupling). Its rounding tolerance in the `D_c` congruence is
+/// far above `10⁻⁶ β²`, so only the strict test in the rounding-equilibrated congruence
+/// can decide: it must prove the true bound `0.5 (1 + 10⁻⁶)` and refuse `0.5 (1 − 10⁻⁶)`,
+/// which `δ₂ = 2` (δ₁ = 0) shows to be false.
+#[test]
+fn switched_off_channel_is_certified_soundly() {
+    let eps = 1e-9;
+    let m = CMatrix::from_row_slice(2, 2, &[Complex64::new(0.3, 2.0), c(eps), c(eps), c(0.5)]);
+    let f = MuOptions::default().certificate_factor;
+    let honest = MuCertificate {
+        beta: 0.5 * (1.0 + 1e-6),
+        d_rows: CMatrix::identity(2, 2),
+        d_cols: CMatrix::identity(2, 2),
+        g: CMatrix::from_diagonal(&nalgebra::DVector::from_vec(vec![c(1e9), c(0.0)])),
+    };
+    let check = honest.check(&m, f).unwrap();
+    assert!(check.tol > 1e-6 * honest.beta * honest.beta, "{check:?}");
+    assert!(check.ok && check.slack == 0.0, "{check:?}");
+    let false_one = MuCertificate {
+        beta: 0.5 * (1.0 - 1e-6),
+        ..honest
+    };
+    assert!(!false_one.check(&m, f).unwrap().ok);
+    // And the optimiser's own bound on this matrix is certified and not below 0.5.
+    let s = structure(vec![Block::real(1), Block::real(1)]);
+    let b = mu_bounds(&m, &s, &MuOptions::default()).unwrap();
+    assert!(b.upper.certified && b.upper.value >= 0.5 * (1.0 - 1e-12));
+    assert!(
+        b.lower.checked && b.lower.value <= b.upper.value * (1.0 + 1e-12),
+        "upper {} {:?}, lower {} checked {}",
+        b.upper.value,
+        b.upper.status,
+        b.lower.value,
+        b.lower.checked
+    );
+}
+
 #[test]
 fn tampered_certificates_are_rejected() {
     let mut rng = SplitMix64::new(7);
