@@ -14,24 +14,10 @@
 //! SVDs — and every lower bound must stay below the certified upper bound.
 
 use suspmu::analysis::{mu_sweep, BlockKind, BlockStructure, MuSweep, SweepOptions};
-use suspmu::lti::{CMatrix, FrequencyEvaluator, StateSpace};
+use suspmu::lti::{CMatrix, FrequencyEvaluator};
 
-fn closed_loop() -> (StateSpace, BlockStructure, Vec<f64>) {
-    let (_, spec) = suspmu::config::load(None, &[]).expect("default config");
-    let models = suspmu::design::build_models(&spec).expect("models");
-    let path = format!(
-        "{}/tests/data/regress/mixed_controller_gap.json",
-        env!("CARGO_MANIFEST_DIR")
-    );
-    let text = std::fs::read_to_string(&path).expect("controller file");
-    let k = suspmu::report::SystemJson::parse(&text, &path)
-        .expect("controller JSON")
-        .to_system(&path)
-        .expect("controller");
-    let cl = models.plant_mixed.sys.lft_lower(&k).expect("closed loop");
-    let grid = suspmu::design::analysis_omegas(&spec.synthesis.grid.omegas(), &cl);
-    (cl, models.plant_mixed.blocks.clone(), grid)
-}
+mod common;
+use common::closed_loop;
 
 fn svd_values(a: &CMatrix) -> Vec<f64> {
     a.clone()

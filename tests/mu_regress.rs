@@ -10,26 +10,12 @@
 
 use suspmu::analysis::mu::{gamma_condition, UpperStatus};
 use suspmu::analysis::{
-    mu_bounds, mu_sweep, mu_upper, mu_upper_warm, BlockStructure, MuBounds, MuOptions, SweepOptions,
+    mu_bounds, mu_sweep, mu_upper, mu_upper_warm, MuBounds, MuOptions, SweepOptions,
 };
-use suspmu::lti::{FrequencyEvaluator, StateSpace};
+use suspmu::lti::FrequencyEvaluator;
 
-fn closed_loop() -> (StateSpace, BlockStructure, Vec<f64>) {
-    let (_, spec) = suspmu::config::load(None, &[]).expect("default config");
-    let models = suspmu::design::build_models(&spec).expect("models");
-    let path = format!(
-        "{}/tests/data/regress/mixed_controller_gap.json",
-        env!("CARGO_MANIFEST_DIR")
-    );
-    let text = std::fs::read_to_string(&path).expect("controller file");
-    let k = suspmu::report::SystemJson::parse(&text, &path)
-        .expect("controller JSON")
-        .to_system(&path)
-        .expect("controller");
-    let cl = models.plant_mixed.sys.lft_lower(&k).expect("closed loop");
-    let grid = suspmu::design::analysis_omegas(&spec.synthesis.grid.omegas(), &cl);
-    (cl, models.plant_mixed.blocks.clone(), grid)
-}
+mod common;
+use common::closed_loop;
 
 /// A long cold solve: finer smoothing stages, many iterations, many lower-bound restarts.
 fn long_options() -> MuOptions {

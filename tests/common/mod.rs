@@ -1,0 +1,24 @@
+//! Shared set-up of the μ regression tests.
+
+use suspmu::analysis::BlockStructure;
+use suspmu::lti::StateSpace;
+
+/// The paper's mixed plant closed with the D,G–K controller of
+/// `tests/data/regress/mixed_controller_gap.json`, its block structure and the design's
+/// analysis grid (the synthesis grid, ω = 0 and the closed-loop pole frequencies).
+pub fn closed_loop() -> (StateSpace, BlockStructure, Vec<f64>) {
+    let (_, spec) = suspmu::config::load(None, &[]).expect("default config");
+    let models = suspmu::design::build_models(&spec).expect("models");
+    let path = format!(
+        "{}/tests/data/regress/mixed_controller_gap.json",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    let text = std::fs::read_to_string(&path).expect("controller file");
+    let k = suspmu::report::SystemJson::parse(&text, &path)
+        .expect("controller JSON")
+        .to_system(&path)
+        .expect("controller");
+    let cl = models.plant_mixed.sys.lft_lower(&k).expect("closed loop");
+    let grid = suspmu::design::analysis_omegas(&spec.synthesis.grid.omegas(), &cl);
+    (cl, models.plant_mixed.blocks.clone(), grid)
+}
