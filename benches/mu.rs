@@ -10,6 +10,9 @@
 //! 0.889 → 0.997); random paper-like lower bound 2.59 → 1.80 ms; cold upper + lower on
 //! the closed loop's matrices 7.7 → 4.9 ms per frequency.
 
+#[path = "../tests/common/mod.rs"]
+mod common;
+
 use num_complex::Complex64;
 use std::time::Instant;
 use suspmu::analysis::{
@@ -148,21 +151,8 @@ fn main() {
 /// Sweep of the paper's mixed plant closed with the regression controller, on the design's
 /// analysis grid, with the per-frequency cost of the bounds on its matrices.
 fn paper_closed_loop_sweep() {
-    let (_, spec) = suspmu::config::load(None, &[]).expect("default config");
-    let models = suspmu::design::build_models(&spec).expect("models");
-    let path = format!(
-        "{}/tests/data/regress/mixed_controller_gap.json",
-        env!("CARGO_MANIFEST_DIR")
-    );
-    let text = std::fs::read_to_string(&path).expect("controller file");
-    let k = suspmu::report::SystemJson::parse(&text, &path)
-        .expect("controller JSON")
-        .to_system(&path)
-        .expect("controller");
-    let cl = models.plant_mixed.sys.lft_lower(&k).expect("closed loop");
-    let s = &models.plant_mixed.blocks;
-    let grid = spec.synthesis.grid.omegas();
-    let omegas = suspmu::design::analysis_omegas(&grid, &cl);
+    let (cl, blocks, omegas) = common::closed_loop();
+    let s = &blocks;
     let t = Instant::now();
     let cpu0 = cpu_seconds();
     let sw = mu_sweep(&cl, s, &omegas, &SweepOptions::default()).expect("sweep");
@@ -171,8 +161,7 @@ fn paper_closed_loop_sweep() {
     let (wp, up) = sw.peak_upper();
     let (_, lp) = sw.peak_lower();
     println!(
-        "paper mixed structure, regression controller: {}-point grid ({} with pole frequencies, {} after refinement): {:.3} s wall, {} CPU; peak upper {:.5} at {:.3} rad/s, peak lower {:.5}",
-        grid.len(),
+        "paper mixed structure, regression controller: {}-point analysis grid (synthesis grid, ω = 0, pole frequencies; {} after refinement): {:.3} s wall, {} CPU; peak upper {:.5} at {:.3} rad/s, peak lower {:.5}",
         omegas.len(),
         sw.omega.len(),
         el,

@@ -177,17 +177,7 @@ pub(crate) fn mu_lower_with_hint(
             }
         }
     }
-    cands.sort_by(|x, y| y.value.total_cmp(&x.value));
-    if opts.lower_local_search && ctx.nreal > 0 {
-        if let Some(bst) = cands.first().cloned() {
-            if let Some(better) = ctx.ascend_from(bst.delta, bst.lambda, 0.2)? {
-                if better.value > cands[0].value {
-                    cands.insert(0, better);
-                }
-            }
-        }
-    }
-    ctx.first_checked(cands, m, opts)
+    ctx.best_checked(cands, m, opts)
 }
 
 /// [`mu_lower_with_hint`] continued from a perturbation `start` found at a neighbouring
@@ -249,17 +239,7 @@ pub(crate) fn mu_lower_from(
         let (a, b) = ctx.power(x, opts.lower_iterations);
         cands.extend(ctx.evaluate(ctx.aligned_delta(&a, &b))?);
     }
-    cands.sort_by(|x, y| y.value.total_cmp(&x.value));
-    if opts.lower_local_search && ctx.nreal > 0 {
-        if let Some(bst) = cands.first().cloned() {
-            if let Some(better) = ctx.ascend_from(bst.delta, bst.lambda, 0.2)? {
-                if better.value > cands[0].value {
-                    cands.insert(0, better);
-                }
-            }
-        }
-    }
-    ctx.first_checked(cands, m, opts)
+    ctx.best_checked(cands, m, opts)
 }
 
 /// The balanced `N = D̂_r M D̂_c⁻¹` with the smaller Frobenius norm of the upper bound's
@@ -795,6 +775,28 @@ impl<'a> Ctx<'a> {
             Some(cand) => Step::Moved(cand),
             None => Step::Failed,
         })
+    }
+
+    /// Sorts the candidates by value, tries the optional local search
+    /// ([`MuOptions::lower_local_search`]) from the best one and returns the best that
+    /// passes the check ([`Ctx::first_checked`]).
+    fn best_checked(
+        &self,
+        mut cands: Vec<Candidate>,
+        m_orig: &CMatrix,
+        opts: &MuOptions,
+    ) -> Result<MuLower, MuError> {
+        cands.sort_by(|x, y| y.value.total_cmp(&x.value));
+        if opts.lower_local_search && self.nreal > 0 {
+            if let Some(bst) = cands.first().cloned() {
+                if let Some(better) = self.ascend_from(bst.delta, bst.lambda, 0.2)? {
+                    if better.value > cands[0].value {
+                        cands.insert(0, better);
+                    }
+                }
+            }
+        }
+        self.first_checked(cands, m_orig, opts)
     }
 
     /// The first candidate (in the given order) that passes the check of [`Ctx::finish`];
