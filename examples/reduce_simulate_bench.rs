@@ -1,4 +1,4 @@
-//! Speed of the reduction order search and the bump simulation (issue 6 target: both
+//! Speed of the reduction order search and the bump simulation (target: both
 //! designs' order searches plus a 3 s bump at 1 ms within 2 s):
 //! `cargo run --release --example reduce_simulate_bench`.
 //!

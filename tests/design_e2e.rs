@@ -1,6 +1,6 @@
 //! End to end on the paper's example: `suspmu design` and `suspmu simulate` write the
 //! output contract of DESIGN.md §5, the iteration tables obey their order identity, the
-//! designs reach the acceptance figures of issue 5 (read against the controller-independent
+//! designs reach the documented acceptance figures (read against the controller-independent
 //! floors), μ recomputed from the exported plant and controller files on a denser grid
 //! agrees with `summary.json`, and a second run on one thread gives the same bytes.
 use assert_cmd::Command;

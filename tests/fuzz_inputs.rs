@@ -1,4 +1,4 @@
-//! Proptest-driven fuzz targets for the input readers (issue 8, item 6).
+//! Proptest-driven fuzz targets for the input readers.
 //!
 //! Property of every target: the reader never panics, and returns either `Ok` or an error
 //! whose message is non-empty. Targets:

@@ -1,4 +1,4 @@
-//! Interrupted runs (issue 8, item 4): `suspmu design --out DIR` killed with SIGKILL
+//! Interrupted runs: `suspmu design --out DIR` killed with SIGKILL
 //! (`Child::kill`) or SIGINT (`kill -INT`) at several moments leaves only complete output
 //! files: every CSV parses with one field count for the header and all records and ends
 //! with a newline, every JSON file and `manifest.toml` parse; the temporary files of
@@ -10,6 +10,7 @@
 //! work). The scenarios run one after another in one test so that the kill moments are not
 //! distorted by concurrent runs of this file.
 
+use std::os::unix::process::CommandExt;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
@@ -26,9 +27,25 @@ const LIGHT: [&str; 4] = [
 /// Longest wait for a run to end after a signal or for a full run.
 const RUN_TIMEOUT: Duration = Duration::from_secs(600);
 
+/// Starts `suspmu design` into `dir` with SIGINT at its default disposition.
+///
+/// A process started from a shell that ignores SIGINT (a background job, `nohup`)
+/// inherits the ignored disposition across `exec` (POSIX `execve`: ignored signals stay
+/// ignored), and `kill -INT` would then do nothing; resetting it in the child makes the
+/// test independent of how the suite was launched.
 fn spawn_design(dir: &Path) -> Child {
-    Command::new(env!("CARGO_BIN_EXE_suspmu"))
-        .args(["design", "--quiet", "--no-progress", "--out"])
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_suspmu"));
+    // SAFETY: `signal` is async-signal-safe (POSIX.1-2017, 2.4.3), the only call made
+    // between fork and exec.
+    unsafe {
+        cmd.pre_exec(|| {
+            if libc::signal(libc::SIGINT, libc::SIG_DFL) == libc::SIG_ERR {
+                return Err(std::io::Error::last_os_error());
+            }
+            Ok(())
+        });
+    }
+    cmd.args(["design", "--quiet", "--no-progress", "--out"])
         .arg(dir)
         .args(LIGHT.iter().flat_map(|s| ["--set", s]))
         .stdin(Stdio::null())

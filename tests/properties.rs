@@ -1,4 +1,4 @@
-//! Property tests on the LTI core (issue 8, item 7).
+//! Property tests on the LTI core.
 //!
 //! Every interconnection is checked against its frequency-domain formula evaluated
 //! independently from the blocks' own responses `G(jω) = C (jωI − A)⁻¹ B + D` (dense
