@@ -26,7 +26,7 @@ impl DkObserver for Table {
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let (_, spec) = suspmu::config::load(None, &[])?;
-    let m = suspmu::design::build_models(&spec).map_err(|e| e.to_string())?;
+    let m = suspmu::app::design::build_models(&spec).map_err(|e| e.to_string())?;
     let total = Instant::now();
     for (name, p) in [("complex", &m.plant_complex), ("mixed", &m.plant_mixed)] {
         let s = DkSettings::new(spec.synthesis.grid.omegas());

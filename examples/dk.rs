@@ -16,7 +16,7 @@ impl DkObserver for Print {
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let which = std::env::args().nth(1).unwrap_or_else(|| "complex".into());
     let (_, spec) = suspmu::config::load(None, &[])?;
-    let m = suspmu::design::build_models(&spec).map_err(|e| e.to_string())?;
+    let m = suspmu::app::design::build_models(&spec).map_err(|e| e.to_string())?;
     let p = if which == "mixed" {
         &m.plant_mixed
     } else {

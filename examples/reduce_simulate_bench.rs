@@ -12,7 +12,7 @@ use suspmu::synth::dk::{dk_iteration, DkSettings, Silent};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let (_, spec) = suspmu::config::load(None, &[])?;
-    let m = suspmu::design::build_models(&spec).map_err(|e| e.to_string())?;
+    let m = suspmu::app::design::build_models(&spec).map_err(|e| e.to_string())?;
     let omegas = spec.synthesis.grid.omegas();
     let mut inputs = Vec::new();
     for (name, p) in [("complex", &m.plant_complex), ("mixed", &m.plant_mixed)] {
@@ -36,7 +36,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let mut reduced = Vec::new();
         for (name, p, k, full) in &inputs {
             let t = Instant::now();
-            let out = suspmu::reduction::order_search(
+            let out = suspmu::reduce::order_search::order_search(
                 p,
                 k,
                 *full,
@@ -49,7 +49,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             reduced.push((name.to_string(), c.controller.clone()));
         }
         let t = Instant::now();
-        let b = suspmu::simulate::bump_run(&spec, &reduced)?;
+        let b = suspmu::app::simulate::bump_run(&spec, &reduced)?;
         println!("bump {} designs {:.2?}", b.designs.len(), t.elapsed());
         println!(
             "TOTAL wall {:.2?}, process cpu {:.2}s",
@@ -62,7 +62,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .iter()
         .map(|(n, _, k, _)| (n.to_string(), k.clone()))
         .collect();
-    let r = suspmu::simulate::sampled_vehicles(&spec, &ctrls)?;
+    let r = suspmu::app::simulate::sampled_vehicles(&spec, &ctrls)?;
     println!(
         "sampled vehicles: {} checked, {} model failures, {:.2?}",
         r.samples,

@@ -1,17 +1,8 @@
-//! Command-line interface: raw clap arguments, resolved into calls of the library.
-//!
-//! Exit codes (documented in README.md):
-//! * 0 — success (a design that misses its μ target without `--strict` is a success whose
-//!   `summary.json` says `robust_performance: false`);
-//! * 1 — internal error (a bug: please report it);
-//! * 2 — bad input (config, JSON file, arguments, unwritable output folder); nothing is
-//!   written;
-//! * 3 — a design or kernel that failed numerically, or with `--strict` missed its target, or
-//!   (sweep) at least one point failed;
-//!   the best result so far is still written.
+//! Command-line interface: raw clap arguments, resolved and dispatched into the commands
+//! of [`crate::app`] (exit codes: [`crate::app::error`]).
 
-use crate::config::{self, ConfigError, DesignMethod};
-use crate::report::OutputError;
+use crate::app::{AppError, Console};
+use crate::config::{self, DesignMethod};
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use std::path::PathBuf;
 
@@ -257,84 +248,14 @@ pub struct SimulateArgs {
     pub design: bool,
 }
 
-/// An error that ends the program, with its exit code.
-#[derive(Debug, thiserror::Error)]
-pub enum AppError {
-    /// Bad input: exit code 2.
-    #[error("{0}")]
-    BadInput(String),
-    /// A failed design or kernel: exit code 3.
-    #[error("{0}")]
-    Failed(String),
-    /// A bug: exit code 1.
-    #[error("internal error: {0}")]
-    Internal(String),
-}
-
-impl AppError {
-    /// The documented exit code.
-    pub fn exit_code(&self) -> i32 {
-        match self {
-            Self::BadInput(_) => 2,
-            Self::Failed(_) => 3,
-            Self::Internal(_) => 1,
-        }
-    }
-}
-
-impl From<ConfigError> for AppError {
-    fn from(e: ConfigError) -> Self {
-        Self::BadInput(e.to_string())
-    }
-}
-
-impl From<crate::kernels::KernelError> for AppError {
-    fn from(e: crate::kernels::KernelError) -> Self {
-        if e.is_bad_input() {
-            Self::BadInput(e.to_string())
-        } else if e.is_internal() {
-            Self::Internal(e.to_string())
-        } else {
-            Self::Failed(e.to_string())
-        }
-    }
-}
-
 /// Writes a kernel's file atomically, then prints its stdout and summary.
-fn emit(output: crate::kernels::KernelOutput, console: &Console) -> Result<(), AppError> {
+fn emit(output: crate::app::kernels::KernelOutput, console: &Console) -> Result<(), AppError> {
     if let Some((path, text)) = &output.file {
-        crate::report::atomic_write(path, text.as_bytes())?;
+        crate::io::atomic_write(path, text.as_bytes())?;
     }
     print!("{}", output.stdout);
     console.line(&output.summary);
     Ok(())
-}
-
-impl From<OutputError> for AppError {
-    fn from(e: OutputError) -> Self {
-        match e {
-            OutputError::Io { .. } => Self::BadInput(e.to_string()),
-            other => Self::Internal(other.to_string()),
-        }
-    }
-}
-
-/// Where console messages go (stderr unless quiet); tests can capture it.
-pub struct Console {
-    quiet: bool,
-}
-
-impl Console {
-    /// A console that prints to stderr unless `quiet`.
-    pub fn new(quiet: bool) -> Self {
-        Self { quiet }
-    }
-    /// Prints one line on stderr.
-    pub fn line(&self, text: &str) {
-        if !self.quiet {
-            eprintln!("{text}");
-        }
-    }
 }
 
 /// Default output folder: `out/<config stem>/`.
@@ -386,19 +307,20 @@ pub fn run(cli: Cli) -> Result<(), AppError> {
     }
     match cli.command {
         Command::Hinfsyn(args) => {
-            let out = crate::kernels::hinfsyn_command(&args.plant, args.tol, cli.out.as_deref())?;
+            let out =
+                crate::app::kernels::hinfsyn_command(&args.plant, args.tol, cli.out.as_deref())?;
             emit(out, &console)
         }
         Command::Mu(args) => {
             let out = match (&args.system, &args.matrix) {
                 (Some(system), _) => {
-                    let d = crate::kernels::SweepGrid::default();
-                    let grid = crate::kernels::SweepGrid {
+                    let d = crate::app::kernels::SweepGrid::default();
+                    let grid = crate::app::kernels::SweepGrid {
                         omega_min: args.omega_min.unwrap_or(d.omega_min),
                         omega_max: args.omega_max.unwrap_or(d.omega_max),
                         points: args.points.unwrap_or(d.points),
                     };
-                    crate::kernels::mu_sweep_command(
+                    crate::app::kernels::mu_sweep_command(
                         system,
                         args.controller.as_deref(),
                         args.blocks.as_deref(),
@@ -416,7 +338,7 @@ pub fn run(cli: Cli) -> Result<(), AppError> {
                         "mu: --controller, --omega-min, --omega-max and --points apply to a sweep (--system SYS.json), not to MATRIX.json".into(),
                     ))
                 }
-                (None, Some(matrix)) => crate::kernels::mu_matrix_command(
+                (None, Some(matrix)) => crate::app::kernels::mu_matrix_command(
                     matrix,
                     args.blocks.as_deref(),
                     cli.out.as_deref(),
@@ -434,7 +356,7 @@ pub fn run(cli: Cli) -> Result<(), AppError> {
                 ReduceMethodArg::Balanced => crate::reduce::Method::Balanced,
                 ReduceMethodArg::Hankel => crate::reduce::Method::Hankel,
             };
-            let out = crate::kernels::reduce_command(
+            let out = crate::app::kernels::reduce_command(
                 &args.system,
                 args.order,
                 method,
@@ -458,7 +380,7 @@ pub fn run(cli: Cli) -> Result<(), AppError> {
             Ok(())
         }
         Command::C2d(args) => {
-            let out = crate::kernels::c2d_command(
+            let out = crate::app::kernels::c2d_command(
                 &args.system,
                 args.ts,
                 args.prewarp,
@@ -499,7 +421,7 @@ pub fn run(cli: Cli) -> Result<(), AppError> {
                     )));
                 }
             }
-            let opts = crate::design::DesignOptions {
+            let opts = crate::app::design::DesignOptions {
                 out_dir: out,
                 strict: args.strict,
                 progress: !cli.no_progress && !cli.quiet,
@@ -510,7 +432,7 @@ pub fn run(cli: Cli) -> Result<(), AppError> {
             };
             let started = std::time::SystemTime::now();
             let summary_path = opts.out_dir.join("summary.json");
-            let result = crate::design::run_design(&raw, &spec, &opts, &console);
+            let result = crate::app::design::run_design(&raw, &spec, &opts, &console);
             if args.json && matches!(result, Ok(()) | Err(AppError::Failed(_))) {
                 print_fresh_summary(&summary_path, started)?;
             }
@@ -523,11 +445,11 @@ pub fn run(cli: Cli) -> Result<(), AppError> {
                 PathBuf::from(d)
             });
             let combine = if args.zip {
-                crate::sweep::Combine::Zip
+                crate::app::sweep::Combine::Zip
             } else {
-                crate::sweep::Combine::Grid
+                crate::app::sweep::Combine::Grid
             };
-            let mut plan = crate::sweep::plan(
+            let mut plan = crate::app::sweep::plan(
                 args.config.as_deref(),
                 &cli.set,
                 &args.vary,
@@ -542,7 +464,7 @@ pub fn run(cli: Cli) -> Result<(), AppError> {
                     AppError::Internal(format!("cannot locate the suspmu executable: {e}"))
                 })?,
             };
-            crate::sweep::sweep_command(
+            crate::app::sweep::sweep_command(
                 &plan,
                 args.emit_jobs.as_deref(),
                 &program,
@@ -569,23 +491,24 @@ pub fn run(cli: Cli) -> Result<(), AppError> {
             let from = args.from.clone().unwrap_or_else(|| out.clone());
             let has_design = from.join("summary.json").is_file();
             if !has_design && args.design {
-                let opts = crate::design::DesignOptions {
+                let opts = crate::app::design::DesignOptions {
                     out_dir: from.clone(),
                     strict: false,
                     progress: !cli.no_progress && !cli.quiet,
                     deadline: None,
                     plots: !cli.no_plots,
                 };
-                crate::design::run_design(&raw, &spec, &opts, &console)?;
+                crate::app::design::run_design(&raw, &spec, &opts, &console)?;
             } else if !has_design {
                 return Err(AppError::BadInput(format!(
                     "'{}' holds no design (no summary.json): run `suspmu design` first, or pass --design",
                     from.display()
                 )));
             }
-            let result = crate::simulate::run_simulation(&spec, &from, &out, args.full, &console);
+            let result =
+                crate::app::simulate::run_simulation(&spec, &from, &out, args.full, &console);
             if !cli.no_plots && matches!(result, Ok(()) | Err(AppError::Failed(_))) {
-                crate::design::write_plots(&out, &console)?;
+                crate::app::design::write_plots(&out, &console)?;
             }
             result
         }

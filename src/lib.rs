@@ -6,21 +6,18 @@
 //! controller reduction and bump simulation.
 //!
 //! Data flow (DESIGN.md §1): `config` → `vehicle` → `plant` → `synth` (using `analysis`
-//! for μ) → `reduce` → `sim` → `report`; the orchestration lives in `design` only.
+//! for μ) → `reduce` → `sim` → `io`/`report`; the orchestration lives in `app` only.
 pub mod analysis;
+pub mod app;
 pub mod cli;
 pub mod config;
-pub mod design;
-pub mod kernels;
+pub mod io;
 pub mod linalg;
 pub mod lti;
 pub mod plant;
 pub mod reduce;
-pub mod reduction;
 pub mod report;
 pub mod rng;
 pub mod sim;
-pub mod simulate;
-pub mod sweep;
 pub mod synth;
 pub mod vehicle;

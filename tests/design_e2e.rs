@@ -7,8 +7,8 @@ use assert_cmd::Command;
 use std::path::Path;
 use suspmu::analysis::mu::{mu_bounds, MuOptions};
 use suspmu::analysis::BlockStructure;
+use suspmu::io::SystemJson;
 use suspmu::lti::{logspace, FrequencyEvaluator};
-use suspmu::report::SystemJson;
 
 fn read_json(path: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()

@@ -10,8 +10,8 @@
 //! * `config_overrides` — the valid config with random `--set key=value` overrides;
 //! * `system_json` — arbitrary text and structured JSON systems
 //!   ([`SystemJson::parse`] → [`SystemJson::to_system`] → [`SystemJson::plant_partition`],
-//!   and [`kernels::parse_system`]);
-//! * `mu_matrix` — arbitrary text and structured JSON matrices ([`kernels::parse_mu_matrix`]).
+//!   and [`system_json::parse_system`]);
+//! * `mu_matrix` — arbitrary text and structured JSON matrices ([`mu_matrix::parse_mu_matrix`]).
 //!
 //! The default suite runs a modest, fixed-seed number of cases. The `#[ignore]`d `long_*`
 //! variants run each target for `FUZZ_SECONDS` seconds (default 600) in chunks of 2000
@@ -30,8 +30,8 @@ use proptest::test_runner::{Config, RngAlgorithm, TestRng, TestRunner};
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 use suspmu::config::{self, RawConfig};
-use suspmu::kernels;
-use suspmu::report::system_json::SystemJson;
+use suspmu::io::SystemJson;
+use suspmu::io::{mu_matrix, system_json};
 
 const VALID_CONFIG: &str = include_str!("../configs/gaspar2003.toml");
 
@@ -67,7 +67,7 @@ fn check_system_text(text: &str) -> Result<(), TestCaseError> {
         },
         Err(e) => expect_message::<(), _>("SystemJson::parse", Err(e))?,
     }
-    match kernels::parse_system(text, "fuzz.json") {
+    match system_json::parse_system(text, "fuzz.json") {
         Ok(file) => expect_message(
             "parse_system plant_partition",
             file.json.plant_partition(&file.sys, "fuzz.json"),
@@ -79,7 +79,7 @@ fn check_system_text(text: &str) -> Result<(), TestCaseError> {
 fn check_mu_text(text: &str) -> Result<(), TestCaseError> {
     expect_message(
         "parse_mu_matrix",
-        kernels::parse_mu_matrix(text, "fuzz.json"),
+        mu_matrix::parse_mu_matrix(text, "fuzz.json"),
     )
 }
 

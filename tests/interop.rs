@@ -14,10 +14,10 @@ use num_complex::Complex64;
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
-use suspmu::kernels::read_system;
+use suspmu::app::simulate::{load_controllers, ControllerChoice};
+use suspmu::io::system_json::read_system;
+use suspmu::io::SystemJson;
 use suspmu::lti::{CMatrix, DiscreteStateSpace, StateSpace};
-use suspmu::report::SystemJson;
-use suspmu::simulate::{load_controllers, ControllerChoice};
 
 /// The sample time of the design run [s] (Nyquist frequency π/T ≈ 1571 rad/s).
 const TS: f64 = 0.002;

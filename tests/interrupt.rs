@@ -2,7 +2,7 @@
 //! (`Child::kill`) or SIGINT (`kill -INT`) at several moments leaves only complete output
 //! files: every CSV parses with one field count for the header and all records and ends
 //! with a newline, every JSON file and `manifest.toml` parse; the temporary files of
-//! [`suspmu::report::atomic_write`] (`.NAME.tmp.PID`) are hidden dot-files and never take
+//! [`suspmu::io::atomic_write`] (`.NAME.tmp.PID`) are hidden dot-files and never take
 //! an output's name. After the kills a full run into the same folder succeeds, and kills
 //! of a run over a complete folder leave every previous output in place and complete.
 //!

@@ -12,10 +12,10 @@ use num_complex::Complex64;
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 use suspmu::analysis::mu::{MuCertificate, DEFAULT_CERTIFICATE_FACTOR};
-use suspmu::kernels::read_system;
+use suspmu::io::system_json::read_system;
+use suspmu::io::SystemJson;
 use suspmu::lti::norm::hinf_norm;
 use suspmu::lti::{CMatrix, StateSpace};
-use suspmu::report::SystemJson;
 
 fn data(dir: &str) -> Vec<PathBuf> {
     let mut v: Vec<PathBuf> = std::fs::read_dir(Path::new(env!("CARGO_MANIFEST_DIR")).join(dir))
@@ -632,10 +632,11 @@ fn paper_plant_workflow_hinfsyn_then_mu_sweep_of_the_closed_loop() {
     // The check users run on exported files: plant_<design>.json (with its blocks) and a
     // controller, here the H∞ controller of the complex-design plant of the default config.
     let (_raw, spec) = suspmu::config::load(None, &[]).unwrap();
-    let models = suspmu::design::build_models(&spec).unwrap();
+    let models = suspmu::app::design::build_models(&spec).unwrap();
     let dir = tempfile::tempdir().unwrap();
     let plant_path = dir.path().join("plant_complex.json");
-    let text = serde_json::to_string(&suspmu::design::plant_json(&models.plant_complex)).unwrap();
+    let text =
+        serde_json::to_string(&suspmu::app::design::plant_json(&models.plant_complex)).unwrap();
     std::fs::write(&plant_path, text).unwrap();
     let k_path = dir.path().join("controller.json");
     let r = ok_json(&[

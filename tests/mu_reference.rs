@@ -4,7 +4,8 @@
 //! lower bound must not exceed the reference upper bound.
 
 use num_complex::Complex64;
-use suspmu::analysis::{mu_bounds, mu_report_from_json, BlockStructure, MuOptions, UpperStatus};
+use suspmu::analysis::{mu_bounds, BlockStructure, MuOptions, UpperStatus};
+use suspmu::io::mu_matrix::mu_report_from_json;
 use suspmu::lti::CMatrix;
 
 struct Case {

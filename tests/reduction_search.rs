@@ -3,11 +3,11 @@
 
 use nalgebra::DMatrix;
 use suspmu::analysis::mu::{mu_sweep, SweepOptions};
+use suspmu::app::design::Models;
 use suspmu::config::{load, ReductionMethod, ReductionSpec, Spec};
-use suspmu::design::Models;
 use suspmu::lti::StateSpace;
 use suspmu::plant::GeneralizedPlant;
-use suspmu::reduction::{
+use suspmu::reduce::order_search::{
     order_search, Criterion, ReductionError, ReductionOutcome, ReductionStatus, Verdict,
 };
 use suspmu::rng::SplitMix64;
@@ -19,7 +19,7 @@ const PAD_GAIN: f64 = 1e-4;
 
 fn setup() -> (Spec, Models) {
     let (_, spec) = load(None, &[]).unwrap();
-    let models = suspmu::design::build_models(&spec).unwrap();
+    let models = suspmu::app::design::build_models(&spec).unwrap();
     (spec, models)
 }
 
@@ -117,7 +117,7 @@ fn complex_design_keeps_robust_performance_below_the_target() {
     assert!((again - c.verification.mu_rp).abs() <= 1e-9 * again);
     assert!(c.verification.mu_np <= c.verification.mu_rp * (1.0 + 1e-6));
     assert!(c.verification.mu_rs <= c.verification.mu_rp * (1.0 + 1e-6));
-    let csv = out.csv();
+    let csv = suspmu::app::design::reduction_csv(&out);
     assert!(csv.starts_with("order,method,"));
     assert_eq!(csv.lines().count(), out.rows.len() + 1);
     for line in csv.lines().skip(1) {

@@ -195,7 +195,7 @@ fn design_and_simulate_write_plots_and_a_self_contained_report() {
         .args(["--set", "vehicle.m_s=600", "design"])
         .assert()
         .success();
-    for f in suspmu::simulate::OUTPUT_FILES {
+    for f in suspmu::io::contract::OUTPUT_FILES {
         assert!(!dir.join(f).exists(), "stale {f} kept");
     }
     let html = std::fs::read_to_string(dir.join("report.html")).unwrap();

@@ -1,13 +1,14 @@
 //! Bump runs, sampled vehicles and controller loading on the flexible half-car.
 
 use nalgebra::DMatrix;
-use suspmu::config::{load, Spec};
-use suspmu::lti::StateSpace;
-use suspmu::report::SystemJson;
-use suspmu::simulate::{
+use suspmu::app::simulate::{
     bump_run, load_controllers, sample_deltas, sampled_vehicles, ControllerChoice, RunStatus,
-    SimulateError, BUMP_SIGNALS, PASSIVE, VERTICES,
+    SimulateError, VERTICES,
 };
+use suspmu::config::{load, Spec};
+use suspmu::io::contract::{BUMP_SIGNALS, PASSIVE};
+use suspmu::io::SystemJson;
+use suspmu::lti::StateSpace;
 
 fn spec(overrides: &[&str]) -> Spec {
     let o: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
@@ -121,7 +122,7 @@ fn unstable_design_is_a_status_and_the_others_are_still_simulated() {
     assert_eq!(summary["designs"]["gain"]["status"], "simulated");
     assert!(summary["designs"]["gain"]["signals"]["heave_acc"]["rms"].is_number());
     let dir = tempfile::tempdir().unwrap();
-    suspmu::report::write_json(dir.path(), "bump_summary.json", &run.summary()).unwrap();
+    suspmu::io::write_json(dir.path(), "bump_summary.json", &run.summary()).unwrap();
 }
 
 #[test]

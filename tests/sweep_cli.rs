@@ -294,7 +294,7 @@ fn shell_loop_over_design_json() {
     let exe = assert_cmd::cargo::cargo_bin("suspmu");
     let sets: Vec<String> = CHEAP
         .iter()
-        .map(|s| format!("--set {}", suspmu::sweep::shell_quote(s)))
+        .map(|s| format!("--set {}", suspmu::app::sweep::shell_quote(s)))
         .collect();
     let script = format!(
         r#"for m in 560.0 600.0; do

@@ -31,6 +31,7 @@
 
 mod balanced;
 mod hankel;
+pub mod order_search;
 mod reducer;
 mod split;
 mod sweep;

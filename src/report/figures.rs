@@ -42,7 +42,7 @@ pub enum ReportError {
     Empty(PathBuf),
     /// Writing a plot or the report failed.
     #[error(transparent)]
-    Output(#[from] super::OutputError),
+    Output(#[from] crate::io::OutputError),
 }
 
 /// A CSV file as text cells.
@@ -324,7 +324,7 @@ fn bump_figure(csv: &Csv) -> Option<Figure> {
     }
     let mut designs: Vec<String> = Vec::new();
     for h in &csv.header {
-        if let Some((d, _)) = crate::simulate::BUMP_SIGNALS
+        if let Some((d, _)) = crate::io::contract::BUMP_SIGNALS
             .iter()
             .find_map(|s| h.strip_suffix(&format!("_{s}")).map(|d| (d, s)))
         {
@@ -335,7 +335,7 @@ fn bump_figure(csv: &Csv) -> Option<Figure> {
     }
     let designs = ordered(&designs);
     let mut panels = vec![road];
-    for signal in crate::simulate::BUMP_SIGNALS {
+    for signal in crate::io::contract::BUMP_SIGNALS {
         let mut p = Panel::new(
             signal,
             "t [s]",

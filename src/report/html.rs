@@ -61,7 +61,7 @@ fn cell(v: Option<&serde_json::Value>) -> String {
 /// A JSON number in its shortest round-trip form (for parameters, not results).
 fn plain(v: Option<&serde_json::Value>) -> String {
     match v.and_then(|x| x.as_f64()) {
-        Some(x) => super::format_number(x),
+        Some(x) => crate::io::format_number(x),
         None => cell(v),
     }
 }
@@ -304,7 +304,7 @@ fn simulation_section(
                 }
             }
             let mut rows = Vec::new();
-            for sig in crate::simulate::BUMP_SIGNALS {
+            for sig in crate::io::contract::BUMP_SIGNALS {
                 let mut row = vec![escape(sig), escape(figures::unit(sig))];
                 for n in &names {
                     let m = designs
@@ -379,7 +379,7 @@ pub fn render(dir: &Path) -> Result<Rendered, ReportError> {
     let mut svgs = Vec::new();
     for (file, fig) in &figs {
         let svg = fig.to_svg();
-        super::atomic_write(&dir.join(file), svg.as_bytes())?;
+        crate::io::atomic_write(&dir.join(file), svg.as_bytes())?;
         files.push(file.clone());
         svgs.push((file, fig, svg));
     }
@@ -444,7 +444,7 @@ pub fn render(dir: &Path) -> Result<Rendered, ReportError> {
         );
     }
     s.push_str("</body>\n</html>\n");
-    super::atomic_write(&dir.join("report.html"), s.as_bytes())?;
+    crate::io::atomic_write(&dir.join("report.html"), s.as_bytes())?;
     files.push("report.html".to_string());
     Ok(Rendered { files })
 }

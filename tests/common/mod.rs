@@ -8,17 +8,17 @@ use suspmu::lti::StateSpace;
 /// analysis grid (the synthesis grid, ω = 0 and the closed-loop pole frequencies).
 pub fn closed_loop() -> (StateSpace, BlockStructure, Vec<f64>) {
     let (_, spec) = suspmu::config::load(None, &[]).expect("default config");
-    let models = suspmu::design::build_models(&spec).expect("models");
+    let models = suspmu::app::design::build_models(&spec).expect("models");
     let path = format!(
         "{}/tests/data/regress/mixed_controller_gap.json",
         env!("CARGO_MANIFEST_DIR")
     );
     let text = std::fs::read_to_string(&path).expect("controller file");
-    let k = suspmu::report::SystemJson::parse(&text, &path)
+    let k = suspmu::io::SystemJson::parse(&text, &path)
         .expect("controller JSON")
         .to_system(&path)
         .expect("controller");
     let cl = models.plant_mixed.sys.lft_lower(&k).expect("closed loop");
-    let grid = suspmu::design::analysis_omegas(&spec.synthesis.grid.omegas(), &cl);
+    let grid = suspmu::app::design::analysis_omegas(&spec.synthesis.grid.omegas(), &cl);
     (cl, models.plant_mixed.blocks.clone(), grid)
 }

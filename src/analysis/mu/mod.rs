@@ -31,7 +31,6 @@
 // Comparisons written as `!(x > 0.0)` are meant to reject NaN as well.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
-pub mod io;
 mod linalg;
 pub mod lower;
 pub mod sweep;
@@ -39,7 +38,6 @@ pub mod sweep;
 mod tests;
 pub mod upper;
 
-pub use io::{mu_report_from_json, write_sweep_csv, MuIoError, MuMatrixFile, MuReport};
 pub use lower::{mu_lower, MuLower};
 pub use sweep::{mu_sweep, MuSweep, SweepOptions};
 pub use upper::{

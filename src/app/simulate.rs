@@ -1,4 +1,4 @@
-//! Bump simulation and sampled vehicles on the flexible half-car (issue 6, items 4–6).
+//! Bump simulation and sampled vehicles on the flexible half-car.
 //!
 //! The flexible half-car `G` ([`vehicle::flexible`], the paper's Fig. 2) with the
 //! actuators of the spec in front of its force inputs ([`plant::actuated_vehicle`]) has
@@ -22,11 +22,12 @@
 //! References: Gáspár, Szászi & Bokor, §2 and §5; C. F. Van Loan, "Computing integrals
 //! involving the matrix exponential", IEEE Trans. Automat. Control 23(3), 1978.
 
+use crate::app::design::plant_spec;
 use crate::config::Spec;
-use crate::design::plant_spec;
+use crate::io::contract::{BUMP_SIGNALS, MEASUREMENTS, PASSIVE};
+use crate::io::{SystemJson, SystemJsonError, Table};
 use crate::lti::{LtiError, StateSpace};
 use crate::plant::{self, PlantError, Structure};
-use crate::report::{SystemJson, SystemJsonError, Table};
 use crate::rng::SplitMix64;
 use crate::sim::{self, Metrics, SimError};
 use crate::vehicle::{self, HalfCar, VehicleError};
@@ -35,30 +36,6 @@ use rayon::prelude::*;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-/// Signals recorded per design, in column order of `bump.csv`.
-pub const BUMP_SIGNALS: [&str; 8] = [
-    "heave_acc",
-    "pitch_acc",
-    "sd_f",
-    "sd_r",
-    "td_f",
-    "td_r",
-    "force_f",
-    "force_r",
-];
-/// Measurements fed to the controller, in its input order.
-pub const MEASUREMENTS: [&str; 2] = ["acc_f", "acc_r"];
-/// Files `simulate` writes into its output folder (with the plot drawn from them). They
-/// belong to the controllers they were simulated with: `design` removes them from its
-/// folder before it writes new controllers.
-pub const OUTPUT_FILES: [&str; 4] = [
-    "bump.csv",
-    "bump_summary.json",
-    "robustness.json",
-    "plot_bump.svg",
-];
-/// Name of the uncontrolled vehicle in the outputs.
-pub const PASSIVE: &str = "passive";
 /// Default stability margin: a closed loop is stable when its largest pole real part is
 /// below `−margin` (rad/s).
 pub const DEFAULT_STABILITY_MARGIN: f64 = 1e-9;
@@ -680,16 +657,16 @@ pub fn load_controllers(
 /// `robustness.json` into `out`.
 ///
 /// # Errors
-/// [`crate::cli::AppError::BadInput`] for a folder without a design or unreadable files,
-/// [`crate::cli::AppError::Failed`] if the simulation fails.
+/// [`crate::app::AppError::BadInput`] for a folder without a design or unreadable files,
+/// [`crate::app::AppError::Failed`] if the simulation fails.
 pub fn run_simulation(
     spec: &Spec,
     from: &Path,
     out: &Path,
     full: bool,
-    console: &crate::cli::Console,
-) -> Result<(), crate::cli::AppError> {
-    use crate::cli::AppError;
+    console: &crate::app::Console,
+) -> Result<(), crate::app::AppError> {
+    use crate::app::AppError;
     let choice = if full {
         ControllerChoice::Full
     } else {
@@ -698,10 +675,10 @@ pub fn run_simulation(
     let ctrls = load_controllers(from, choice).map_err(|e| AppError::BadInput(e.to_string()))?;
     let run = bump_run(spec, &ctrls).map_err(|e| AppError::Failed(e.to_string()))?;
     let robustness = sampled_vehicles(spec, &ctrls).map_err(|e| AppError::Failed(e.to_string()))?;
-    crate::report::ensure_dir(out)?;
+    crate::io::ensure_dir(out)?;
     run.table().write(out, "bump.csv")?;
-    crate::report::write_json(out, "bump_summary.json", &run.summary())?;
-    crate::report::write_json(out, "robustness.json", &robustness)?;
+    crate::io::write_json(out, "bump_summary.json", &run.summary())?;
+    crate::io::write_json(out, "robustness.json", &robustness)?;
     let mut unstable = Vec::new();
     for d in &run.designs {
         console.line(&format!("bump: {}: {:?}", d.name, d.status));

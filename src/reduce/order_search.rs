@@ -1,4 +1,4 @@
-//! Controller order reduction that keeps robust performance (issue 6, item 2).
+//! Controller order reduction that keeps robust performance.
 //!
 //! For a controller `K` of order `n_k` closing the generalized plant as
 //! `M = F_l(P, K)` (`u = K y`), find the smallest order `r` and a reduced controller
@@ -71,7 +71,6 @@ use crate::reduce::{
     sweep_hinf_norm, Method, ReduceError, Reduced, Reducer, SweepSettings as ErrorSweepSettings,
 };
 use rayon::prelude::*;
-use std::fmt::Write as _;
 
 /// Default number of design-grid frequencies of the search grid.
 pub const DEFAULT_COARSE_POINTS: usize = 40;
@@ -290,7 +289,7 @@ pub enum Verdict {
 }
 
 impl Verdict {
-    fn label(&self) -> &'static str {
+    pub fn label(&self) -> &'static str {
         match self {
             Self::Accepted => "accepted",
             Self::SearchPassed => "search_passed",
@@ -433,44 +432,6 @@ impl ReductionOutcome {
             mu_peak: self.chosen.as_ref().map(|c| c.verification.mu_rp),
             mu_peak_omega: self.chosen.as_ref().map(|c| c.verification.mu_rp_omega),
         }
-    }
-
-    /// `reduction_<design>.csv`: header `order,method,reduced_order,error_bound,
-    /// hinf_error,stable,max_real_part,mu_rp,mu_rp_complete,mu_np,mu_rs,verdict`, one line
-    /// per row. Values not computed are empty fields (never NaN); `stable` and
-    /// `mu_rp_complete` are `true`/`false`, `method` and `verdict` words.
-    pub fn csv(&self) -> String {
-        let mut out = String::from(
-            "order,method,reduced_order,error_bound,hinf_error,stable,max_real_part,mu_rp,\
-             mu_rp_complete,mu_np,mu_rs,verdict\n",
-        );
-        let num = |v: Option<f64>| match v {
-            Some(x) if x.is_finite() => crate::report::format_number(x),
-            _ => String::new(),
-        };
-        for r in &self.rows {
-            let method = match r.method {
-                Method::Balanced => "balanced",
-                Method::Hankel => "hankel",
-            };
-            // Writing to a String cannot fail.
-            let _ = writeln!(
-                out,
-                "{},{method},{},{},{},{},{},{},{},{},{},{}",
-                r.order,
-                r.reduced_order,
-                num(Some(r.error_bound)),
-                num(r.hinf_error),
-                r.stable,
-                num(Some(r.max_real_part)),
-                num(r.mu_rp),
-                r.mu_rp_complete,
-                num(r.mu_np),
-                num(r.mu_rs),
-                r.verdict.label()
-            );
-        }
-        out
     }
 }
 

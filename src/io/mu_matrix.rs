@@ -1,16 +1,21 @@
-//! JSON and CSV forms of the μ kernels (DESIGN.md §5), for `suspmu mu`.
+//! The μ-matrix format and the CSV of μ sweeps (DESIGN.md §5), for `suspmu mu`.
 //!
 //! Input (`MATRIX.json`): `{"re": [[…]], "im": [[…]], "blocks": [{"kind", "inputs",
 //! "outputs"}, …]}` with row-major `re`, `im` of `M` (`Σ outputs × Σ inputs`); extra keys
 //! (e.g. a `reference` object) are ignored. Output: [`MuReport`]. Sweeps are written as
 //! CSV with the header `omega_rad_s,mu_upper,mu_lower`.
 
-use super::{mu_bounds, MuBounds, MuError, MuOptions, MuSweep, UpperStatus};
+use super::system_json::{
+    blocks_of, field_err, parse_object, read_text, required, rows_of, InputError, MAX_MU_DIM,
+};
 use crate::analysis::blocks::BlockStructure;
+use crate::analysis::mu::{mu_bounds, MuBounds, MuError, MuOptions, MuSweep, UpperStatus};
 use crate::lti::CMatrix;
 use num_complex::Complex64;
 use serde::{Deserialize, Serialize};
+use serde_json::Value;
 use std::io::Write;
+use std::path::Path;
 
 /// A constant matrix with its block structure, as read from JSON.
 #[derive(Debug, Clone, Deserialize)]
@@ -71,9 +76,9 @@ pub struct MuReport {
     pub upper: f64,
     /// Checked lower bound.
     pub lower: f64,
-    /// Per-block D scalars ([`super::MuUpper::block_d`]).
+    /// Per-block D scalars ([`crate::analysis::mu::MuUpper::block_d`]).
     pub d: Vec<f64>,
-    /// Per-block G scalars ([`super::MuUpper::block_g`]).
+    /// Per-block G scalars ([`crate::analysis::mu::MuUpper::block_g`]).
     pub g: Vec<f64>,
     /// The destabilising perturbation of the lower bound (`Σ inputs × Σ outputs`).
     pub delta: ComplexArrays,
@@ -179,6 +184,89 @@ pub fn write_sweep_csv<W: Write>(mut w: W, sweep: &MuSweep) -> Result<(), MuIoEr
     Ok(())
 }
 
+/// A complex matrix with a block structure, as read by [`parse_mu_matrix`].
+#[derive(Debug, Clone)]
+pub struct MuMatrix {
+    /// `M = re + j im`.
+    pub m: CMatrix,
+    /// The structure (`None` if the file has no `blocks`).
+    pub blocks: Option<BlockStructure>,
+}
+
+/// Parses `{"re": [[..]], "im": [[..]], "blocks": [..]}`; `im` may be omitted for a real
+/// matrix, `blocks` when given separately.
+///
+/// # Errors
+/// [`InputError::Input`] naming the field for empty, ragged, oversized or non-numeric
+/// matrices, a shape mismatch between `re` and `im`, or an invalid structure.
+pub fn parse_mu_matrix(text: &str, src: &str) -> Result<MuMatrix, InputError> {
+    let map = parse_object(text, src)?;
+    let re = rows_of(
+        required(&map, src, "re")?,
+        src,
+        "re",
+        MAX_MU_DIM,
+        MAX_MU_DIM,
+    )?;
+    let p = re.len();
+    let q = re.first().map_or(0, Vec::len);
+    if p == 0 || q == 0 {
+        return Err(field_err(src, "re", "empty matrix"));
+    }
+    let check_shape = |field: &str, rows: &[Vec<f64>]| -> Result<(), InputError> {
+        if rows.len() != p {
+            return Err(field_err(
+                src,
+                field,
+                format!("expected {p} rows, found {}", rows.len()),
+            ));
+        }
+        for (i, r) in rows.iter().enumerate() {
+            if r.len() != q {
+                return Err(field_err(
+                    src,
+                    field,
+                    format!("row {i}: expected {q} columns, found {}", r.len()),
+                ));
+            }
+        }
+        Ok(())
+    };
+    check_shape("re", &re)?;
+    let im = match map.get("im") {
+        None | Some(Value::Null) => vec![vec![0.0; q]; p],
+        Some(v) => rows_of(v, src, "im", MAX_MU_DIM, MAX_MU_DIM)?,
+    };
+    check_shape("im", &im)?;
+    let blocks = match map.get("blocks") {
+        None | Some(Value::Null) => None,
+        Some(v) => Some(blocks_of(v, src, "blocks")?),
+    };
+    let m = CMatrix::from_fn(p, q, |i, j| Complex64::new(re[i][j], im[i][j]));
+    Ok(MuMatrix { m, blocks })
+}
+
+/// A block structure given on the command line: JSON text (an array of blocks, or an
+/// object with a `blocks` field) or the path of a file holding such JSON.
+///
+/// # Errors
+/// [`InputError::Input`] for unreadable files, malformed JSON or an invalid structure.
+pub fn parse_blocks_arg(arg: &str) -> Result<BlockStructure, InputError> {
+    let trimmed = arg.trim_start();
+    let (text, src) = if trimmed.starts_with('[') || trimmed.starts_with('{') {
+        (arg.to_string(), "--blocks".to_string())
+    } else {
+        let path = Path::new(arg);
+        (read_text(path)?, path.display().to_string())
+    };
+    let v: Value = serde_json::from_str(&text)
+        .map_err(|e| InputError::Malformed(format!("{src}: invalid JSON: {e}")))?;
+    match &v {
+        Value::Object(map) => blocks_of(required(map, &src, "blocks")?, &src, "blocks"),
+        other => blocks_of(other, &src, "blocks"),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -225,7 +313,8 @@ mod tests {
         )
         .unwrap();
         let s = BlockStructure::new(vec![Block::full(1, 1)]).unwrap();
-        let sw = super::super::mu_sweep(&sys, &s, &[0.5, 1.0, 2.0], &Default::default()).unwrap();
+        let sw =
+            crate::analysis::mu_sweep(&sys, &s, &[0.5, 1.0, 2.0], &Default::default()).unwrap();
         let mut out = Vec::new();
         write_sweep_csv(&mut out, &sw).unwrap();
         let text = String::from_utf8(out).unwrap();

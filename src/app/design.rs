@@ -3,11 +3,14 @@
 
 use crate::analysis::mu::{mu_sweep, MuSweep, SweepOptions};
 use crate::analysis::BlockStructure;
-use crate::cli::{AppError, Console};
+use crate::app::{AppError, Console};
 use crate::config::{DesignMethod, RawConfig, Spec};
+use crate::io::summary::{DesignSummary, Summary};
+use crate::io::{self, atomic_write, response_table, SystemJson, Table};
 use crate::lti::{FrequencyEvaluator, StateSpace};
 use crate::plant::{self, GeneralizedPlant, PlantSpec, Structure};
-use crate::report::{self, atomic_write, response_table, SystemJson, Table};
+use crate::reduce::order_search::ReductionOutcome;
+use crate::report;
 use crate::synth::dk::{dk_iteration, DkObserver, DkResult, DkRow, DkSettings, DkStatus};
 use crate::synth::floor::{self, Floor};
 use crate::synth::h2::h2syn;
@@ -15,6 +18,7 @@ use crate::vehicle;
 use nalgebra::DMatrix;
 use serde::Serialize;
 use std::collections::BTreeMap;
+use std::fmt::Write as _;
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -158,7 +162,7 @@ pub fn weights_table(spec: &Spec, omegas: &[f64]) -> Table {
         .map(|&om| {
             let s = num_complex::Complex64::new(0.0, om);
             let mut row = vec![om];
-            row.extend(named.iter().map(|(_, tf)| report::db(tf.eval(s).norm())));
+            row.extend(named.iter().map(|(_, tf)| io::db(tf.eval(s).norm())));
             row
         })
         .collect();
@@ -404,64 +408,10 @@ fn write_discrete(
     };
     let file = format!("controller_{stem}_discrete.json");
     match crate::lti::tustin(k, ts, None) {
-        Ok(kd) => report::write_json(dir, &file, &crate::kernels::discrete_system_json(&kd, None))?,
+        Ok(kd) => io::write_json(dir, &file, &io::discrete_system_json(&kd, None))?,
         Err(e) => failures.push(format!("{file}: {e}")),
     }
     Ok(())
-}
-
-/// One design's entry of `summary.json`.
-#[derive(Debug, Clone, Serialize)]
-pub struct DesignSummary {
-    /// `target_reached`, `stalled`, `iteration_limit`, `time_limit`, `failed` (D–K), or
-    /// `ok` (LQG).
-    pub status: String,
-    /// Why it ended, in words.
-    pub reason: String,
-    /// Peak μ on the design's own structure ≤ the μ target.
-    pub robust_performance: bool,
-    /// The μ target.
-    pub mu_target: f64,
-    /// Controller-independent lower bound of peak μ on the design's structure.
-    pub mu_floor: Option<f64>,
-    /// Frequency of the floor [rad/s].
-    pub mu_floor_omega: Option<f64>,
-    /// The iteration table.
-    pub iterations: Vec<DkRow>,
-    /// States of the final controller.
-    pub controller_order: usize,
-    /// Peak μ (certified upper bound) on the design's own structure.
-    pub mu_peak: f64,
-    /// Frequency of that peak [rad/s].
-    pub mu_peak_omega: f64,
-    /// Peak of the μ lower bound on the design's own structure.
-    pub mu_lower_peak: f64,
-    /// Peak μ on the mixed structure (the true uncertainty), for every design.
-    pub mu_peak_mixed: f64,
-    /// Peak μ lower bound on the mixed structure.
-    pub mu_lower_peak_mixed: f64,
-    /// Peak σ̄ of the performance channels (nominal performance), own structure.
-    pub nominal_performance_peak: f64,
-    /// Peak μ of the uncertainty channels (robust stability), own structure.
-    pub robust_stability_peak: f64,
-    /// Peak robust stability on the mixed structure.
-    pub robust_stability_peak_mixed: f64,
-    /// All bounds of the final sweeps certified.
-    pub certified: bool,
-    /// The reduced controller (μ designs only).
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub reduced: Option<crate::reduction::ReducedSummary>,
-}
-
-/// `summary.json`.
-#[derive(Debug, Clone, Serialize)]
-pub struct Summary {
-    /// The program that wrote it.
-    pub suspmu_version: String,
-    /// Designs by name.
-    pub designs: BTreeMap<String, DesignSummary>,
-    /// Wall time per stage [s] (the only field that changes between identical runs).
-    pub timings_s: BTreeMap<String, f64>,
 }
 
 /// Streams the iteration table to the console and drives a progress bar.
@@ -527,7 +477,7 @@ struct MuDesign {
     dk: DkResult,
     own: Analysis,
     mixed: Analysis,
-    reduction: Option<crate::reduction::ReductionOutcome>,
+    reduction: Option<crate::reduce::order_search::ReductionOutcome>,
 }
 
 fn run_mu_design(
@@ -600,7 +550,7 @@ fn run_mu_design(
     };
     timings.insert(format!("{name}_analysis"), t.elapsed().as_secs_f64());
     let t = Instant::now();
-    let reduction = match crate::reduction::order_search(
+    let reduction = match crate::reduce::order_search::order_search(
         p,
         &dk.controller,
         own.mu_peak,
@@ -635,6 +585,44 @@ fn run_mu_design(
         mixed,
         reduction,
     })
+}
+
+/// `reduction_<design>.csv` of an order search: header `order,method,reduced_order,error_bound,
+/// hinf_error,stable,max_real_part,mu_rp,mu_rp_complete,mu_np,mu_rs,verdict`, one line
+/// per row. Values not computed are empty fields (never NaN); `stable` and
+/// `mu_rp_complete` are `true`/`false`, `method` and `verdict` words.
+pub fn reduction_csv(outcome: &ReductionOutcome) -> String {
+    let mut out = String::from(
+        "order,method,reduced_order,error_bound,hinf_error,stable,max_real_part,mu_rp,\
+         mu_rp_complete,mu_np,mu_rs,verdict\n",
+    );
+    let num = |v: Option<f64>| match v {
+        Some(x) if x.is_finite() => io::format_number(x),
+        _ => String::new(),
+    };
+    for r in &outcome.rows {
+        let method = match r.method {
+            crate::reduce::Method::Balanced => "balanced",
+            crate::reduce::Method::Hankel => "hankel",
+        };
+        // Writing to a String cannot fail.
+        let _ = writeln!(
+            out,
+            "{},{method},{},{},{},{},{},{},{},{},{},{}",
+            r.order,
+            r.reduced_order,
+            num(Some(r.error_bound)),
+            num(r.hinf_error),
+            r.stable,
+            num(Some(r.max_real_part)),
+            num(r.mu_rp),
+            r.mu_rp_complete,
+            num(r.mu_np),
+            num(r.mu_rs),
+            r.verdict.label()
+        );
+    }
+    out
 }
 
 /// Writes the SVG plots and `report.html` of `dir` from its files ([`report::render`]).
@@ -674,7 +662,7 @@ pub fn run_design(
         .to_toml()
         .map_err(|e| AppError::Internal(e.to_string()))?;
     let dir = &opts.out_dir;
-    report::ensure_dir(dir)?;
+    io::ensure_dir(dir)?;
     let models = build_models(spec)?;
     timings.insert("models".to_string(), start.elapsed().as_secs_f64());
     console.line(&format!(
@@ -686,7 +674,7 @@ pub fn run_design(
         models.plant_mixed.sys.nstates()
     ));
     let omegas = spec.output_grid.omegas();
-    for f in crate::simulate::OUTPUT_FILES {
+    for f in io::contract::OUTPUT_FILES {
         match std::fs::remove_file(dir.join(f)) {
             Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
                 return Err(AppError::BadInput(format!(
@@ -700,12 +688,12 @@ pub fn run_design(
     atomic_write(&dir.join("manifest.toml"), manifest.as_bytes())?;
     openloop_table(&models, &omegas)?.write(dir, "openloop.csv")?;
     weights_table(spec, &omegas).write(dir, "weights.csv")?;
-    report::write_json(
+    io::write_json(
         dir,
         "plant_complex.json",
         &plant_json(&models.plant_complex),
     )?;
-    report::write_json(dir, "plant_mixed.json", &plant_json(&models.plant_mixed))?;
+    io::write_json(dir, "plant_mixed.json", &plant_json(&models.plant_mixed))?;
 
     let mut failures = Vec::new();
     let mut designs = Vec::new();
@@ -772,10 +760,10 @@ pub fn run_design(
         if let Some(r) = &d.reduction {
             atomic_write(
                 &dir.join(format!("reduction_{name}.csv")),
-                r.csv().as_bytes(),
+                reduction_csv(r).as_bytes(),
             )?;
             if let Some(c) = &r.chosen {
-                report::write_json(
+                io::write_json(
                     dir,
                     &format!("controller_{name}_reduced.json"),
                     &controller_json(&c.controller),
@@ -816,7 +804,7 @@ pub fn run_design(
                 .table()
                 .write(dir, &format!("mu_{name}_mixed.csv"))?;
         }
-        report::write_json(
+        io::write_json(
             dir,
             &format!("controller_{name}.json"),
             &controller_json(&d.dk.controller),
@@ -857,7 +845,7 @@ pub fn run_design(
                     reduced: None,
                 },
             );
-            report::write_json(dir, "controller_lqg.json", &controller_json(&k))?;
+            io::write_json(dir, "controller_lqg.json", &controller_json(&k))?;
             write_discrete(dir, spec, "lqg", &k, &mut failures)?;
             own.table().write(dir, "mu_lqg.csv")?;
             mixed.table().write(dir, "mu_lqg_mixed.csv")?;
@@ -881,7 +869,7 @@ pub fn run_design(
         designs: summary,
         timings_s: timings,
     };
-    report::write_json(dir, "summary.json", &summary)?;
+    io::write_json(dir, "summary.json", &summary)?;
     if opts.plots {
         write_plots(dir, console)?;
     }

@@ -1,0 +1,177 @@
+//! `suspmu hinfsyn`: H∞ synthesis on a plant file, with the controller and its
+//! certificates.
+
+use super::*;
+
+/// One γ test of the iteration, as reported.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct GammaTestJson {
+    /// The γ tested.
+    pub gamma: f64,
+    /// Whether the Riccati test accepted it.
+    pub feasible: bool,
+    /// `ρ(X Y)` when both Riccati solutions exist, else `null`.
+    pub rho_xy: Option<f64>,
+}
+
+/// Result of `suspmu hinfsyn`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct HinfsynReport {
+    /// Smallest γ found feasible (`γ_high`).
+    pub gamma: f64,
+    /// Largest γ known infeasible (`γ_low`).
+    pub gamma_low: f64,
+    /// γ at which the controller was built (slightly above `gamma`).
+    pub gamma_controller: f64,
+    /// `‖F_l(P, K)‖∞`, computed independently of the synthesis (≤ `gamma_controller`).
+    pub closed_loop_hinf_norm: f64,
+    /// Frequency of the closed-loop peak (rad/s); `null` when attained as `ω → ∞`.
+    pub closed_loop_peak_omega_rad_s: Option<f64>,
+    /// Largest real part of the closed-loop poles (negative).
+    pub closed_loop_spectral_abscissa: f64,
+    /// Relative residual of the X Riccati equation at `gamma_controller`.
+    pub x_riccati_residual: f64,
+    /// Relative residual of the Y Riccati equation at `gamma_controller`.
+    pub y_riccati_residual: f64,
+    /// `ρ(X Y) / γ²` at `gamma_controller` (below 1).
+    pub coupling: f64,
+    /// `converged` or `max_iterations`.
+    pub status: &'static str,
+    /// Number of γ tests.
+    pub iterations: usize,
+    /// The γ tests in order.
+    pub gamma_tests: Vec<GammaTestJson>,
+    /// The controller `K` (inputs `y`, outputs `u`, `u = K y`) in the system format.
+    pub controller: SystemJson,
+}
+
+/// H∞ synthesis on a plant; see [`crate::synth::hinf::hinfsyn`].
+///
+/// # Errors
+/// [`KernelError::Hinf`] (assumptions, infeasibility, verification; bad `tol`),
+/// [`KernelError::NonFinite`].
+pub fn hinfsyn_report(
+    plant: &StateSpace,
+    n_meas: usize,
+    n_ctrl: usize,
+    tol: Option<f64>,
+) -> Result<HinfsynReport, KernelError> {
+    let mut opts = HinfOptions::default();
+    if let Some(t) = tol {
+        opts.tol = t;
+    }
+    let sol = hinfsyn(plant, n_meas, n_ctrl, &opts)?;
+    let gamma_tests = sol
+        .history
+        .iter()
+        .map(|t| {
+            Ok(GammaTestJson {
+                gamma: fin("gamma_tests.gamma", t.gamma)?,
+                feasible: t.rejection.is_none(),
+                rho_xy: t.rho_xy.filter(|r| r.is_finite()),
+            })
+        })
+        .collect::<Result<Vec<_>, KernelError>>()?;
+    Ok(HinfsynReport {
+        gamma: fin("gamma", sol.gamma)?,
+        gamma_low: fin("gamma_low", sol.gamma_low)?,
+        gamma_controller: fin("gamma_controller", sol.gamma_controller)?,
+        closed_loop_hinf_norm: fin("closed_loop_hinf_norm", sol.closed_loop_norm)?,
+        closed_loop_peak_omega_rad_s: Some(sol.closed_loop_peak_omega).filter(|w| w.is_finite()),
+        closed_loop_spectral_abscissa: fin(
+            "closed_loop_spectral_abscissa",
+            sol.closed_loop_abscissa,
+        )?,
+        x_riccati_residual: fin("x_riccati_residual", sol.x_residual)?,
+        y_riccati_residual: fin("y_riccati_residual", sol.y_residual)?,
+        coupling: fin("coupling", sol.coupling)?,
+        status: match sol.status {
+            HinfStatus::Converged => "converged",
+            HinfStatus::MaxIterations => "max_iterations",
+            HinfStatus::FixedGamma => "fixed_gamma",
+        },
+        iterations: sol.iterations,
+        gamma_tests,
+        controller: system_json("controller", &sol.controller)?,
+    })
+}
+
+/// `suspmu hinfsyn PLANT.json [--tol T] [--out FILE]`: the report on stdout, the
+/// controller in the system format to `out`.
+///
+/// # Errors
+/// As [`read_system`] (plus a missing or inconsistent `n_meas`/`n_ctrl`) and
+/// [`hinfsyn_report`].
+pub fn hinfsyn_command(
+    plant_path: &Path,
+    tol: Option<f64>,
+    out: Option<&Path>,
+) -> Result<KernelOutput, KernelError> {
+    if let Some(t) = tol {
+        HinfOptions {
+            tol: t,
+            ..HinfOptions::default()
+        }
+        .validate()
+        .map_err(|e| KernelError::Input(format!("--tol {t}: {e}")))?;
+    }
+    check_out(out)?;
+    let src = plant_path.display().to_string();
+    let file = read_system(plant_path)?;
+    let (n_meas, n_ctrl) = file.json.plant_partition(&file.sys, &src)?;
+    if file.sys.nstates() == 0 {
+        // `synth::hinf` assumes at least one state (its LU solves panic on 0×0 blocks).
+        return Err(field_err(
+            &src,
+            "a",
+            "the plant has no states; hinfsyn needs a dynamic plant (for a static plant the optimum is a Parrott matrix-dilation problem, which this command does not solve)",
+        )
+        .into());
+    }
+    let report = hinfsyn_report(&file.sys, n_meas, n_ctrl, tol)?;
+    let summary = format!(
+        "hinfsyn: gamma = {:.6e} (bracket [{:.6e}, {:.6e}], {} tests), controller order {}, closed-loop norm {:.6e}",
+        report.gamma,
+        report.gamma_low,
+        report.gamma,
+        report.iterations,
+        report.controller.a.len(),
+        report.closed_loop_hinf_norm
+    );
+    let file = match out {
+        Some(p) => Some((
+            p.to_path_buf(),
+            to_json(&report.controller, &p.display().to_string())?,
+        )),
+        None => None,
+    };
+    Ok(KernelOutput {
+        stdout: to_json(&report, "stdout")?,
+        file,
+        summary,
+    })
+}
+
+/// Refuses an output path whose folder does not exist or that is a folder, before any
+/// computation.
+pub(crate) fn check_out(out: Option<&Path>) -> Result<(), KernelError> {
+    let Some(p) = out else { return Ok(()) };
+    if p.is_dir() {
+        return Err(KernelError::Input(format!(
+            "--out '{}' is a directory; give a file name",
+            p.display()
+        )));
+    }
+    let dir = p
+        .parent()
+        .filter(|d| !d.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    if !dir.is_dir() {
+        return Err(KernelError::Input(format!(
+            "--out '{}': folder '{}' does not exist",
+            p.display(),
+            dir.display()
+        )));
+    }
+    Ok(())
+}

@@ -1,0 +1,13 @@
+//! The application layer: one module per command and the only place that chains the
+//! stages (DESIGN.md §1). Numerics never print; the commands report through [`Console`]
+//! and end with an [`AppError`] carrying the exit code.
+
+pub mod console;
+pub mod design;
+pub mod error;
+pub mod kernels;
+pub mod simulate;
+pub mod sweep;
+
+pub use console::Console;
+pub use error::AppError;
