@@ -12,7 +12,7 @@ use suspmu::lti::{logspace, CMatrix, StateSpace, TransferFunction};
 use suspmu::rng::SplitMix64;
 use suspmu::synth::fit::{
     even_spectral_factor, fit_g, fit_magnitude, g_spectral_factor, is_para_skew, poly_roots,
-    FitError, FitOptions, GFitOptions, GMethod,
+    FitError, FitOptions, GFitOptions, GMethod, PolyError,
 };
 use suspmu::synth::scale::{fit_block_scalings, scaled_plant, ScaleError};
 
@@ -58,7 +58,7 @@ fn poly_roots_residuals_and_conjugate_pairs() {
             }
         }
     }
-    assert_eq!(poly_roots(&[0.0, 0.0]), Err(FitError::ZeroPolynomial));
+    assert_eq!(poly_roots(&[0.0, 0.0]), Err(PolyError::ZeroPolynomial));
     let r = poly_roots(&[1.0, -3.0, 2.0, 0.0]).unwrap();
     let mut re: Vec<f64> = r.iter().map(|z| z.re).collect();
     re.sort_by(|a, b| a.partial_cmp(b).unwrap());

@@ -3,21 +3,23 @@
 //! - [`eig`]: eigenvalues only (Hessenberg + Francis double-shift QR, no Schur vectors);
 //! - [`schur`]: real Schur form with block bookkeeping and reordering by block swaps;
 //! - [`lyap`]: Sylvester `A X + X B = C` and Lyapunov `A X + X Aᵀ + Q = 0` by
-//!   Bartels–Stewart, Cholesky factors of stable Lyapunov solutions by Hammarling's method,
-//!   Gramians and their square-root factors, Hankel singular values;
+//!   Bartels–Stewart, the Gramians of `(A, B, C)`;
+//! - [`hammarling`]: Cholesky factors of stable Lyapunov solutions by Hammarling's method,
+//!   Gramian square-root factors, Hankel singular values of `(A, B, C)`;
 //! - [`care`]: the stabilizing solution of the continuous algebraic Riccati equation.
 
 pub mod care;
 pub mod eig;
+pub mod hammarling;
 pub mod lyap;
 pub mod schur;
+#[cfg(test)]
+mod test_matrices;
 
 pub use care::{care, care_with, CareOptions, CareSolution};
 pub use eig::eigenvalues;
-pub use lyap::{
-    controllability_gramian, gramian_factor, hankel_singular_values, lyapunov, lyapunov_cholesky,
-    observability_gramian, sylvester, GramianFactor,
-};
+pub use hammarling::{gramian_factor, hankel_singular_values, lyapunov_cholesky, GramianFactor};
+pub use lyap::{controllability_gramian, lyapunov, observability_gramian, sylvester};
 pub use schur::{ordered_schur_stable, RealSchur};
 
 /// Errors of the dense kernels.

@@ -20,12 +20,14 @@ mod connect;
 pub mod discrete;
 mod freq;
 pub mod norm;
+pub mod poly;
 mod tf;
 
 pub use connect::connect;
 pub use discrete::{tustin, DiscreteError, DiscreteFrequencyEvaluator, DiscreteStateSpace};
 pub use freq::{logspace, FrequencyEvaluator};
-pub use tf::{diag_tf, poly_eval, poly_mul, TransferFunction};
+pub use poly::{poly_eval, poly_mul};
+pub use tf::{diag_tf, TransferFunction};
 
 use nalgebra::DMatrix;
 use num_complex::Complex64;

@@ -272,7 +272,7 @@ pub fn h2_norm(sys: &StateSpace) -> Result<f64, NormError> {
     if sys.nstates() == 0 {
         return Ok(0.0);
     }
-    let wc = controllability_gramian(sys)?;
+    let wc = controllability_gramian(&sys.a, &sys.b)?;
     let t = (&sys.c * wc * sys.c.transpose()).trace();
     Ok(t.max(0.0).sqrt())
 }

@@ -1,5 +1,6 @@
 //! Scalar transfer functions `N(s)/D(s)` and their state-space realizations.
 
+use super::poly::{poly_eval, poly_mul};
 use super::{LtiError, StateSpace};
 use nalgebra::DMatrix;
 use num_complex::Complex64;
@@ -21,26 +22,6 @@ fn trim(p: &[f64]) -> Vec<f64> {
     } else {
         p[first..].to_vec()
     }
-}
-
-/// Multiplies two polynomials (descending coefficients).
-pub fn poly_mul(a: &[f64], b: &[f64]) -> Vec<f64> {
-    if a.is_empty() || b.is_empty() {
-        return Vec::new();
-    }
-    let mut out = vec![0.0; a.len() + b.len() - 1];
-    for (i, x) in a.iter().enumerate() {
-        for (j, y) in b.iter().enumerate() {
-            out[i + j] += x * y;
-        }
-    }
-    out
-}
-
-/// Evaluates a polynomial (descending coefficients) at a complex point by Horner's rule.
-pub fn poly_eval(p: &[f64], s: Complex64) -> Complex64 {
-    p.iter()
-        .fold(Complex64::new(0.0, 0.0), |acc, &c| acc * s + c)
 }
 
 impl TransferFunction {

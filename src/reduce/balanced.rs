@@ -147,8 +147,8 @@ mod tests {
         let bal = balanced_realization(&sys).unwrap();
         let k = bal.sys.nstates();
         assert_eq!(k, 12);
-        let wc = controllability_gramian(&bal.sys).unwrap();
-        let wo = observability_gramian(&bal.sys).unwrap();
+        let wc = controllability_gramian(&bal.sys.a, &bal.sys.b).unwrap();
+        let wo = observability_gramian(&bal.sys.a, &bal.sys.c).unwrap();
         let sigma = DMatrix::from_diagonal(&nalgebra::DVector::from_column_slice(&bal.hsv));
         let tol = 1e-10 * bal.hsv[0];
         assert!((&wc - &sigma).amax() < tol, "{:e}", (&wc - &sigma).amax());

@@ -118,7 +118,9 @@ pub struct Reduced {
 /// [`ReduceError::Linalg`] with [`LinalgError::Unstable`] if `A` is not stable, or if a
 /// Lyapunov solve fails.
 pub fn hankel_singular_values(sys: &StateSpace) -> Result<Vec<f64>, ReduceError> {
-    Ok(crate::linalg::hankel_singular_values(sys)?)
+    Ok(crate::linalg::hankel_singular_values(
+        &sys.a, &sys.b, &sys.c,
+    )?)
 }
 
 /// Reduces `sys` to order `r` with the given method; see [`balanced_truncation`] and

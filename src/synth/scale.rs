@@ -238,11 +238,11 @@ fn cascade(
     if n == 0 {
         return Ok(StateSpace::gain(DMatrix::from_element(1, 1, gain)));
     }
-    let poles = poly_roots(&tf.den)?;
+    let poles = poly_roots(&tf.den).map_err(FitError::from)?;
     if poles.iter().any(|p| p.re >= 0.0) {
         return Err(ScaleError::NotStable { block, which });
     }
-    let zeros = poly_roots(&tf.num)?;
+    let zeros = poly_roots(&tf.num).map_err(FitError::from)?;
     let (mut pq, mut pl) = real_factors(&poles);
     let (mut zq, mut zl) = real_factors(&zeros);
     let by_mag =
@@ -317,7 +317,12 @@ fn g_pair(
             which: "G_s",
         });
     }
-    if gs.order() > 0 && poly_roots(&gs.den)?.iter().any(|p| p.re >= 0.0) {
+    if gs.order() > 0
+        && poly_roots(&gs.den)
+            .map_err(FitError::from)?
+            .iter()
+            .any(|p| p.re >= 0.0)
+    {
         return Err(ScaleError::NotStable {
             block,
             which: "G_s",
@@ -339,7 +344,12 @@ fn g_pair(
         let num: Vec<f64> = gh.num.iter().map(|c| c * sign).collect();
         (TransferFunction::new(&num, &poly_mul(&d, &d))?, Some(u))
     } else {
-        if gh.order() > 0 && poly_roots(&gh.den)?.iter().any(|p| p.re >= 0.0) {
+        if gh.order() > 0
+            && poly_roots(&gh.den)
+                .map_err(FitError::from)?
+                .iter()
+                .any(|p| p.re >= 0.0)
+        {
             return Err(ScaleError::NotStable {
                 block,
                 which: "G_h",
