@@ -1,0 +1,469 @@
+//! The normalized plant (`D22 = 0`, `D12 = [0; I]`, `D21 = [0, I]`), its assumption
+//! checks, the Riccati pair at one γ, and the controller built and verified from it.
+
+use super::*;
+
+/// The plant after removing `D22` and normalizing `D12 = [0; I]`, `D21 = [0 I]`.
+#[derive(Debug, Clone)]
+pub(crate) struct NormalizedPlant {
+    pub a: DMatrix<f64>,
+    pub b1: DMatrix<f64>,
+    pub b2: DMatrix<f64>,
+    pub c1: DMatrix<f64>,
+    pub c2: DMatrix<f64>,
+    pub d11: DMatrix<f64>,
+    pub d12: DMatrix<f64>,
+    pub d21: DMatrix<f64>,
+    /// `u = r12 ũ`.
+    pub r12: DMatrix<f64>,
+    /// `ỹ = r21 y`.
+    pub r21: DMatrix<f64>,
+    /// Original `D22`.
+    pub d22: DMatrix<f64>,
+    pub m1: usize,
+    pub m2: usize,
+    pub p1: usize,
+    pub p2: usize,
+    /// Parrott lower bound on γ from `D11`.
+    pub parrott: f64,
+    /// Eigenvalues of `A`.
+    pub poles: Vec<Complex64>,
+}
+
+pub(super) fn hstack(a: &DMatrix<f64>, b: &DMatrix<f64>) -> DMatrix<f64> {
+    let mut out = DMatrix::zeros(a.nrows(), a.ncols() + b.ncols());
+    out.columns_mut(0, a.ncols()).copy_from(a);
+    out.columns_mut(a.ncols(), b.ncols()).copy_from(b);
+    out
+}
+
+pub(super) fn vstack(a: &DMatrix<f64>, b: &DMatrix<f64>) -> DMatrix<f64> {
+    let mut out = DMatrix::zeros(a.nrows() + b.nrows(), a.ncols());
+    out.rows_mut(0, a.nrows()).copy_from(a);
+    out.rows_mut(a.nrows(), b.nrows()).copy_from(b);
+    out
+}
+
+pub(super) fn sigma_max_real(m: &DMatrix<f64>) -> f64 {
+    if m.nrows() == 0 || m.ncols() == 0 {
+        0.0
+    } else {
+        m.singular_values().max()
+    }
+}
+
+/// For `M` (p × m, p ≥ m) of full column rank: an orthogonal `Θ` (p × p) and nonsingular
+/// `R` (m × m) with `Θᵀ M R = [0; I]`. Returns the numerical rank on failure.
+pub(super) fn column_compression(
+    m: &DMatrix<f64>,
+    scale: f64,
+) -> Result<(DMatrix<f64>, DMatrix<f64>), usize> {
+    let (p, k) = (m.nrows(), m.ncols());
+    if k == 0 {
+        return Ok((DMatrix::identity(p, p), DMatrix::zeros(0, 0)));
+    }
+    if p < k {
+        return Err(p);
+    }
+    let mut sq = DMatrix::zeros(p, p);
+    sq.columns_mut(0, k).copy_from(m);
+    let svd = sq.svd(true, false);
+    let u = svd.u.expect("SVD computed with U");
+    let sv = &svd.singular_values;
+    let mut idx: Vec<usize> = (0..p).collect();
+    idx.sort_by(|&i, &j| sv[j].total_cmp(&sv[i]));
+    let smax = sv[idx[0]];
+    let tol = RANK_TOL * smax.max(scale).max(1.0);
+    let rank = idx.iter().take(k).filter(|&&i| sv[i] > tol).count();
+    if rank < k {
+        return Err(rank);
+    }
+    // Θ = [U⊥, U1]: range columns last.
+    let mut theta = DMatrix::zeros(p, p);
+    for (c, &i) in idx[k..].iter().enumerate() {
+        theta.column_mut(c).copy_from(&u.column(i));
+    }
+    for (c, &i) in idx[..k].iter().enumerate() {
+        theta.column_mut(p - k + c).copy_from(&u.column(i));
+    }
+    let core = theta.columns(p - k, k).transpose() * m;
+    let r = core.try_inverse().ok_or(rank - 1)?;
+    Ok((theta, r))
+}
+
+/// Splits the plant and checks every assumption except the jω-axis zeros.
+pub(crate) fn normalize(
+    plant: &StateSpace,
+    n_meas: usize,
+    n_ctrl: usize,
+) -> Result<NormalizedPlant, HinfError> {
+    let (m, p) = (plant.ninputs(), plant.noutputs());
+    if n_ctrl > m || n_meas > p {
+        return Err(HinfError::Dimension(format!(
+            "n_ctrl = {n_ctrl}, n_meas = {n_meas} but the plant has {m} inputs and {p} outputs"
+        )));
+    }
+    if n_ctrl == 0 || n_meas == 0 {
+        return Err(HinfError::Dimension(
+            "n_ctrl and n_meas must both be at least 1".into(),
+        ));
+    }
+    if ![&plant.a, &plant.b, &plant.c, &plant.d]
+        .iter()
+        .all(|x| x.iter().all(|v| v.is_finite()))
+    {
+        return Err(HinfError::NonFinite);
+    }
+    let (m1, m2, p1, p2) = (m - n_ctrl, n_ctrl, p - n_meas, n_meas);
+    let b1 = plant.b.columns(0, m1).into_owned();
+    let b2 = plant.b.columns(m1, m2).into_owned();
+    let c1 = plant.c.rows(0, p1).into_owned();
+    let c2 = plant.c.rows(p1, p2).into_owned();
+    let d11 = plant.d.view((0, 0), (p1, m1)).into_owned();
+    let d12 = plant.d.view((0, m1), (p1, m2)).into_owned();
+    let d21 = plant.d.view((p1, 0), (p2, m1)).into_owned();
+    let d22 = plant.d.view((p1, m1), (p2, m2)).into_owned();
+    let scale = plant.d.norm();
+    let (theta12, r12) = column_compression(&d12, scale)
+        .map_err(|rank| HinfError::D12RankDeficient { rank, n_ctrl })?;
+    let (theta21, r21t) = column_compression(&d21.transpose(), scale)
+        .map_err(|rank| HinfError::D21RankDeficient { rank, n_meas })?;
+    let r21 = r21t.transpose();
+    let poles = if plant.nstates() == 0 {
+        Vec::new()
+    } else {
+        crate::linalg::eigenvalues(&plant.a)?
+    };
+    check_stabilizable(&plant.a, &b2, false, &poles)?;
+    check_stabilizable(&plant.a.transpose(), &c2.transpose(), true, &poles)?;
+    let b1n = &b1 * &theta21;
+    let b2n = &b2 * &r12;
+    let c1n = theta12.transpose() * &c1;
+    let c2n = &r21 * &c2;
+    let d11n = theta12.transpose() * &d11 * &theta21;
+    let mut d12n = DMatrix::zeros(p1, m2);
+    d12n.view_mut((p1 - m2, 0), (m2, m2))
+        .copy_from(&DMatrix::identity(m2, m2));
+    let mut d21n = DMatrix::zeros(p2, m1);
+    d21n.view_mut((0, m1 - p2), (p2, p2))
+        .copy_from(&DMatrix::identity(p2, p2));
+    let d1111 = d11n.view((0, 0), (p1 - m2, m1 - p2)).into_owned();
+    let d1112 = d11n.view((0, m1 - p2), (p1 - m2, p2)).into_owned();
+    let d1121 = d11n.view((p1 - m2, 0), (m2, m1 - p2)).into_owned();
+    let parrott =
+        sigma_max_real(&hstack(&d1111, &d1112)).max(sigma_max_real(&vstack(&d1111, &d1121)));
+    Ok(NormalizedPlant {
+        a: plant.a.clone(),
+        b1: b1n,
+        b2: b2n,
+        c1: c1n,
+        c2: c2n,
+        d11: d11n,
+        d12: d12n,
+        d21: d21n,
+        r12,
+        r21,
+        d22,
+        m1,
+        m2,
+        p1,
+        p2,
+        parrott,
+        poles,
+    })
+}
+
+/// PBH test: every eigenvalue `λ` of `A` with `Re λ ≥ −tol` must have
+/// `[A − λI, B]` of full row rank. With `dual` the error names detectability.
+pub(super) fn check_stabilizable(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    dual: bool,
+    eigs: &[Complex64],
+) -> Result<(), HinfError> {
+    let n = a.nrows();
+    if n == 0 {
+        return Ok(());
+    }
+    let an = a.norm().max(1.0);
+    let scale = (a.norm_squared() + b.norm_squared()).sqrt().max(1.0);
+    for &l in eigs {
+        if l.re < -UNSTABLE_TOL * an || l.im < 0.0 {
+            continue;
+        }
+        let mut m = DMatrix::<Complex64>::zeros(n, n + b.ncols());
+        for i in 0..n {
+            for j in 0..n {
+                m[(i, j)] = Complex64::new(a[(i, j)], 0.0);
+            }
+            m[(i, i)] -= l;
+            for j in 0..b.ncols() {
+                m[(i, n + j)] = Complex64::new(b[(i, j)], 0.0);
+            }
+        }
+        let smin = m.singular_values().min();
+        if smin <= RANK_TOL * scale * 10.0 {
+            return Err(if dual {
+                HinfError::NotDetectable { eigenvalue: l }
+            } else {
+                HinfError::NotStabilizable { eigenvalue: l }
+            });
+        }
+    }
+    Ok(())
+}
+
+pub(super) fn fast_care() -> CareOptions {
+    CareOptions {
+        refine: false,
+        check_stability: false,
+        ..CareOptions::default()
+    }
+}
+
+/// The H2 Riccati solutions `(X2, Y2)` of the normalized plant; their failure identifies
+/// jω-axis zeros of `P12` / `P21`.
+pub(crate) fn h2_riccatis(
+    np: &NormalizedPlant,
+    opts: &CareOptions,
+) -> Result<(CareSolution, CareSolution), HinfError> {
+    let map = |e: LinalgError, which12: bool| match e {
+        LinalgError::ImaginaryAxisEigenvalues { .. }
+        | LinalgError::StableSubspaceDimension { .. } => {
+            if which12 {
+                HinfError::P12JwAxisZero
+            } else {
+                HinfError::P21JwAxisZero
+            }
+        }
+        other => HinfError::Linalg(other),
+    };
+    let ax = &np.a - &np.b2 * np.d12.transpose() * &np.c1;
+    let rx = &np.b2 * np.b2.transpose();
+    let proj = DMatrix::identity(np.p1, np.p1) - &np.d12 * np.d12.transpose();
+    let qx = np.c1.transpose() * proj * &np.c1;
+    let x2 = care_with(&ax, &rx, &qx, opts).map_err(|e| map(e, true))?;
+    let ay = np.a.transpose() - np.c2.transpose() * &np.d21 * np.b1.transpose();
+    let ry = np.c2.transpose() * &np.c2;
+    let projy = DMatrix::identity(np.m1, np.m1) - np.d21.transpose() * &np.d21;
+    let qy = &np.b1 * projy * np.b1.transpose();
+    let y2 = care_with(&ay, &ry, &qy, opts).map_err(|e| map(e, false))?;
+    Ok((x2, y2))
+}
+
+/// Undoes the normalization: `K0 = R12 K̃ R21`, then `K = (I + K0 D22)⁻¹ K0`.
+pub(crate) fn denormalize(
+    np: &NormalizedPlant,
+    ak: DMatrix<f64>,
+    bk: DMatrix<f64>,
+    ck: DMatrix<f64>,
+    dk: DMatrix<f64>,
+) -> Result<StateSpace, HinfError> {
+    let bk = bk * &np.r21;
+    let ck = &np.r12 * ck;
+    let dk = &np.r12 * dk * &np.r21;
+    let loop_m = DMatrix::identity(np.m2, np.m2) + &dk * &np.d22;
+    let (minv, rcond) = crate::linalg::inverse_with_rcond(&loop_m)
+        .ok_or(HinfError::Lti(LtiError::IllPosed { rcond: 0.0 }))?;
+    if rcond < 1e3 * f64::EPSILON {
+        return Err(HinfError::Lti(LtiError::IllPosed { rcond }));
+    }
+    let mc = &minv * &ck;
+    let md = &minv * &dk;
+    let a = &ak - &bk * &np.d22 * &mc;
+    let b = &bk - &bk * &np.d22 * &md;
+    Ok(StateSpace::new(a, b, mc, md)?)
+}
+
+/// A realization `(A, B, C, D)` as four matrices.
+pub(super) type Realization = (DMatrix<f64>, DMatrix<f64>, DMatrix<f64>, DMatrix<f64>);
+
+pub(super) struct Feasible {
+    pub(super) x: CareSolution,
+    pub(super) y: CareSolution,
+    pub(super) rho: f64,
+}
+
+/// Smallest eigenvalue of a symmetric matrix, and a square-root factor of its PSD part.
+pub(super) fn psd_factor(m: &DMatrix<f64>) -> (f64, DMatrix<f64>) {
+    let n = m.nrows();
+    if n == 0 {
+        return (0.0, DMatrix::zeros(0, 0));
+    }
+    let eig = nalgebra::linalg::SymmetricEigen::new(m.clone());
+    let lmin = eig.eigenvalues.min();
+    let sq = DVector::from_iterator(n, eig.eigenvalues.iter().map(|&l| l.max(0.0).sqrt()));
+    (lmin, &eig.eigenvectors * DMatrix::from_diagonal(&sq))
+}
+
+impl NormalizedPlant {
+    pub(super) fn bfull(&self) -> DMatrix<f64> {
+        hstack(&self.b1, &self.b2)
+    }
+
+    pub(super) fn cfull(&self) -> DMatrix<f64> {
+        vstack(&self.c1, &self.c2)
+    }
+
+    pub(super) fn r_matrices(&self, gamma: f64) -> (DMatrix<f64>, DMatrix<f64>) {
+        let d1r = hstack(&self.d11, &self.d12);
+        let d1c = vstack(&self.d11, &self.d21);
+        let mut r = d1r.transpose() * &d1r;
+        for i in 0..self.m1 {
+            r[(i, i)] -= gamma * gamma;
+        }
+        let mut rt = &d1c * d1c.transpose();
+        for i in 0..self.p1 {
+            rt[(i, i)] -= gamma * gamma;
+        }
+        (r, rt)
+    }
+
+    /// The Riccati test of γ (Zhou, Doyle & Glover, Thm. 17.1).
+    pub(super) fn test(&self, gamma: f64, opts: &CareOptions) -> Result<Feasible, GammaRejection> {
+        if gamma <= self.parrott * (1.0 + 1e-12) {
+            return Err(GammaRejection::BelowParrott);
+        }
+        let (r, rt) = self.r_matrices(gamma);
+        let rinv = r.try_inverse().ok_or(GammaRejection::BelowParrott)?;
+        let rtinv = rt.try_inverse().ok_or(GammaRejection::BelowParrott)?;
+        let b = self.bfull();
+        let c = self.cfull();
+        let d1r = hstack(&self.d11, &self.d12);
+        let d1c = vstack(&self.d11, &self.d21);
+        let brd = &b * &rinv;
+        let ax = &self.a - &brd * d1r.transpose() * &self.c1;
+        let rx = &brd * b.transpose();
+        let qx = self.c1.transpose()
+            * (DMatrix::identity(self.p1, self.p1) - &d1r * &rinv * d1r.transpose())
+            * &self.c1;
+        let x = care_with(&ax, &rx, &qx, opts).map_err(GammaRejection::XRiccati)?;
+        let crt = c.transpose() * &rtinv;
+        let ay = self.a.transpose() - &crt * &d1c * self.b1.transpose();
+        let ry = &crt * &c;
+        let qy = &self.b1
+            * (DMatrix::identity(self.m1, self.m1) - d1c.transpose() * &rtinv * &d1c)
+            * self.b1.transpose();
+        let y = care_with(&ay, &ry, &qy, opts).map_err(GammaRejection::YRiccati)?;
+        let (xmin, _) = psd_factor(&x.x);
+        if xmin < -PSD_TOL * x.x.norm().max(1.0) {
+            return Err(GammaRejection::XIndefinite(xmin));
+        }
+        let (ymin, ly) = psd_factor(&y.x);
+        if ymin < -PSD_TOL * y.x.norm().max(1.0) {
+            return Err(GammaRejection::YIndefinite(ymin));
+        }
+        let core = ly.transpose() * &x.x * &ly;
+        let rho = if core.nrows() == 0 {
+            0.0
+        } else {
+            core.symmetric_eigenvalues().max().max(0.0)
+        };
+        if rho >= gamma * gamma * (1.0 - 1e-10) {
+            return Err(GammaRejection::Coupling(rho));
+        }
+        Ok(Feasible { x, y, rho })
+    }
+
+    /// Central controller of the normalized plant from feasible Riccati solutions.
+    pub(super) fn central_controller(
+        &self,
+        gamma: f64,
+        feas: &Feasible,
+    ) -> Result<Realization, HinfError> {
+        let (n, m1, m2, p1, p2) = (self.a.nrows(), self.m1, self.m2, self.p1, self.p2);
+        let (r, rt) = self.r_matrices(gamma);
+        let b = self.bfull();
+        let c = self.cfull();
+        let d1r = hstack(&self.d11, &self.d12);
+        let d1c = vstack(&self.d11, &self.d21);
+        let x = &feas.x.x;
+        let y = &feas.y.x;
+        let f = -r
+            .lu()
+            .solve(&(d1r.transpose() * &self.c1 + b.transpose() * x))
+            .ok_or(HinfError::Linalg(LinalgError::SingularSylvester))?;
+        let lt = rt
+            .lu()
+            .solve(&(&d1c * self.b1.transpose() + &c * y))
+            .ok_or(HinfError::Linalg(LinalgError::SingularSylvester))?;
+        let l = -lt.transpose();
+        let f12 = f.rows(m1 - p2, p2).into_owned();
+        let f2 = f.rows(m1, m2).into_owned();
+        let l12 = l.columns(p1 - m2, m2).into_owned();
+        let l2 = l.columns(p1, p2).into_owned();
+        let d1111 = self.d11.view((0, 0), (p1 - m2, m1 - p2)).into_owned();
+        let d1112 = self.d11.view((0, m1 - p2), (p1 - m2, p2)).into_owned();
+        let d1121 = self.d11.view((p1 - m2, 0), (m2, m1 - p2)).into_owned();
+        let d1122 = self.d11.view((p1 - m2, m1 - p2), (m2, p2)).into_owned();
+        let dhat = if p1 - m2 == 0 {
+            -d1122
+        } else {
+            let g =
+                DMatrix::identity(p1 - m2, p1 - m2) * (gamma * gamma) - &d1111 * d1111.transpose();
+            let sol = g
+                .lu()
+                .solve(&d1112)
+                .ok_or(HinfError::Linalg(LinalgError::SingularSylvester))?;
+            -(&d1121 * d1111.transpose() * sol) - d1122
+        };
+        let zinv = DMatrix::identity(n, n) - y * x / (gamma * gamma);
+        let zl2 = zinv
+            .lu()
+            .solve(&l2)
+            .ok_or(HinfError::Linalg(LinalgError::SingularX1 { rcond: 0.0 }))?;
+        let bk = -zl2 + (&self.b2 + l12) * &dhat;
+        let c2f = &self.c2 + f12;
+        let ck = f2 - &dhat * &c2f;
+        let ak = &self.a + &b * &f - &bk * &c2f;
+        Ok((ak, bk, ck, dhat))
+    }
+}
+
+/// Builds and verifies the controller at `gamma`; returns the controller and the closed-loop
+/// diagnostics `(norm, peak, abscissa)`.
+pub(super) fn build_and_verify(
+    plant: &StateSpace,
+    np: &NormalizedPlant,
+    gamma: f64,
+    feas: &Feasible,
+    slack: f64,
+) -> Result<(StateSpace, f64, f64, f64), HinfError> {
+    let (ak, bk, ck, dk) = np.central_controller(gamma, feas)?;
+    let k = denormalize(np, ak, bk, ck, dk)?;
+    let k = k.named(
+        &plant.output_names[plant.noutputs() - np.p2..],
+        &plant.input_names[plant.ninputs() - np.m2..],
+    )?;
+    let cl = plant.lft_lower(&k)?;
+    let hn = match hinf_norm(&cl) {
+        Ok(hn) => hn,
+        Err(NormError::Unstable { abscissa }) => {
+            return Err(HinfError::VerificationFailed {
+                gamma,
+                detail: format!("unstable (spectral abscissa {abscissa:.3e})"),
+            })
+        }
+        Err(e) => return Err(e.into()),
+    };
+    let abscissa = hn.abscissa;
+    let bound = if hn.certified { hn.upper } else { hn.value };
+    if bound > gamma * (1.0 + slack) {
+        return Err(HinfError::VerificationFailed {
+            gamma,
+            detail: format!("norm {:.6e} exceeds gamma", hn.value),
+        });
+    }
+    Ok((k, hn.value, hn.peak_omega, abscissa))
+}
+
+pub(super) fn rejection_text(r: &GammaRejection) -> String {
+    match r {
+        GammaRejection::BelowParrott => "gamma does not exceed the Parrott bound of D11".into(),
+        GammaRejection::XRiccati(e) => format!("X Riccati: {e}"),
+        GammaRejection::YRiccati(e) => format!("Y Riccati: {e}"),
+        GammaRejection::XIndefinite(v) => format!("X not positive semidefinite (min eig {v:.3e})"),
+        GammaRejection::YIndefinite(v) => format!("Y not positive semidefinite (min eig {v:.3e})"),
+        GammaRejection::Coupling(rho) => format!("rho(XY) = {rho:.6e} >= gamma^2"),
+    }
+}

@@ -1,0 +1,187 @@
+//! Unit tests of the H∞ synthesis: assumptions, normalization and small plants.
+
+use super::*;
+use crate::rng::SplitMix64;
+
+/// Seeded random plant with `n` states, `m1` disturbances, `m2` controls, `p1`
+/// performance outputs and `p2` measurements.
+fn random_plant(
+    seed: u64,
+    n: usize,
+    (m1, m2, p1, p2): (usize, usize, usize, usize),
+    d11: bool,
+    d22: bool,
+) -> StateSpace {
+    let mut r = SplitMix64::new(seed);
+    let mut g = |rows: usize, cols: usize| DMatrix::from_fn(rows, cols, |_, _| r.normal());
+    let a = g(n, n);
+    let b = g(n, m1 + m2);
+    let c = g(p1 + p2, n);
+    let mut d = DMatrix::zeros(p1 + p2, m1 + m2);
+    d.view_mut((0, m1), (p1, m2)).copy_from(&g(p1, m2));
+    d.view_mut((p1, 0), (p2, m1)).copy_from(&g(p2, m1));
+    if d11 {
+        d.view_mut((0, 0), (p1, m1)).copy_from(&(g(p1, m1) * 0.5));
+    }
+    if d22 {
+        d.view_mut((p1, m1), (p2, m2)).copy_from(&g(p2, m2));
+    }
+    StateSpace::new(a, b, c, d).unwrap()
+}
+
+const DIMS: (usize, usize, usize, usize) = (3, 2, 3, 2);
+
+fn verify(plant: &StateSpace, sol: &HinfSolution) {
+    let cl = plant.lft_lower(&sol.controller).unwrap();
+    assert!(cl.spectral_abscissa() < 0.0);
+    let norm = hinf_norm(&cl).unwrap().value;
+    assert!(norm <= sol.gamma_controller * (1.0 + 1e-6));
+    assert!(sol.gamma_low <= sol.gamma && sol.gamma <= sol.gamma_controller);
+}
+
+#[test]
+fn random_plants_are_solved_and_verified() {
+    for seed in 0..6u64 {
+        let plant = random_plant(seed, 5 + seed as usize, DIMS, seed % 2 == 0, seed % 3 == 0);
+        let sol = hinfsyn(&plant, 2, 2, &HinfOptions::default()).unwrap();
+        assert_eq!(sol.status, HinfStatus::Converged);
+        assert!(sol.gamma / sol.gamma_low - 1.0 <= 1e-4);
+        verify(&plant, &sol);
+        // The optimum is attained from above: the closed loop cannot beat gamma_low.
+        assert!(sol.closed_loop_norm >= sol.gamma_low * (1.0 - 1e-6));
+    }
+}
+
+#[test]
+fn d22_and_input_scaling_do_not_change_gamma() {
+    let p0 = random_plant(21, 7, DIMS, true, false);
+    let g0 = hinfsyn(&p0, 2, 2, &HinfOptions::default()).unwrap().gamma;
+    // Loop shifting: D22 leaves the achievable performance unchanged.
+    let mut p1 = p0.clone();
+    p1.d[(3, 3)] = 0.7;
+    p1.d[(4, 4)] = -1.3;
+    p1.d[(3, 4)] = 0.4;
+    let s1 = hinfsyn(&p1, 2, 2, &HinfOptions::default()).unwrap();
+    verify(&p1, &s1);
+    // Rescaling a control and a measurement channel changes nothing either.
+    let mut p2 = p0.clone();
+    p2.b.column_mut(3).scale_mut(5.0);
+    p2.d.column_mut(3).scale_mut(5.0);
+    p2.c.row_mut(4).scale_mut(0.1);
+    p2.d.row_mut(4).scale_mut(0.1);
+    let s2 = hinfsyn(&p2, 2, 2, &HinfOptions::default()).unwrap();
+    verify(&p2, &s2);
+    for g in [s1.gamma, s2.gamma] {
+        assert!((g - g0).abs() <= 2e-4 * g0, "{g} vs {g0}");
+    }
+}
+
+#[test]
+fn static_plant_is_a_named_error_not_a_panic() {
+    let p = StateSpace::gain(DMatrix::from_row_slice(2, 2, &[1.0, 1.0, 1.0, 0.0]));
+    assert!(matches!(
+        hinfsyn(&p, 1, 1, &HinfOptions::default()),
+        Err(HinfError::Dimension(_))
+    ));
+}
+
+#[test]
+fn fixed_gamma_controller() {
+    let plant = random_plant(3, 6, DIMS, true, true);
+    let opt = hinfsyn(&plant, 2, 2, &HinfOptions::default()).unwrap();
+    let at = hinf_controller_at(&plant, 2, 2, 1.5 * opt.gamma).unwrap();
+    assert_eq!(at.status, HinfStatus::FixedGamma);
+    verify(&plant, &at);
+    assert!(matches!(
+        hinf_controller_at(&plant, 2, 2, 0.99 * opt.gamma_low),
+        Err(HinfError::GammaInfeasible { .. })
+    ));
+}
+
+/// Isolates the last state: row and column `n − 1` of `A` vanish except the diagonal.
+fn isolate_last(plant: &mut StateSpace, pole: f64) {
+    let n = plant.nstates();
+    for j in 0..n {
+        plant.a[(n - 1, j)] = 0.0;
+        plant.a[(j, n - 1)] = 0.0;
+    }
+    plant.a[(n - 1, n - 1)] = pole;
+}
+
+#[test]
+fn each_violated_assumption_has_its_error() {
+    let opts = HinfOptions::default();
+    for seed in 0..3u64 {
+        let base = random_plant(100 + seed, 6, DIMS, seed == 1, seed == 2);
+        let (m1, p1, n) = (3, 3, 6);
+        // D12 = 0: the control is not penalized.
+        let mut p = base.clone();
+        p.d.view_mut((0, m1), (p1, 2)).fill(0.0);
+        assert!(matches!(
+            hinfsyn(&p, 2, 2, &opts),
+            Err(HinfError::D12RankDeficient { rank: 0, .. })
+        ));
+        // D21 of rank 1.
+        let mut p = base.clone();
+        let row = p.d.view((p1, 0), (1, m1)).into_owned();
+        p.d.view_mut((p1 + 1, 0), (1, m1)).copy_from(&(row * 2.0));
+        assert!(matches!(
+            hinfsyn(&p, 2, 2, &opts),
+            Err(HinfError::D21RankDeficient { rank: 1, .. })
+        ));
+        // Unstable mode that the controls cannot reach.
+        let mut p = base.clone();
+        isolate_last(&mut p, 0.5);
+        p.b.view_mut((n - 1, m1), (1, 2)).fill(0.0);
+        assert!(matches!(
+            hinfsyn(&p, 2, 2, &opts),
+            Err(HinfError::NotStabilizable { .. })
+        ));
+        // Unstable mode that the measurements do not see.
+        let mut p = base.clone();
+        isolate_last(&mut p, 0.5);
+        p.c.view_mut((p1, n - 1), (2, 1)).fill(0.0);
+        assert!(matches!(
+            hinfsyn(&p, 2, 2, &opts),
+            Err(HinfError::NotDetectable { .. })
+        ));
+        // Integrator invisible in z (but controllable and measured): P12 zero at s = 0.
+        let mut p = base.clone();
+        isolate_last(&mut p, 0.0);
+        p.c.view_mut((0, n - 1), (p1, 1)).fill(0.0);
+        assert!(matches!(
+            hinfsyn(&p, 2, 2, &opts),
+            Err(HinfError::P12JwAxisZero)
+        ));
+        // Integrator not driven by w (but controllable and measured): P21 zero at s = 0.
+        let mut p = base.clone();
+        isolate_last(&mut p, 0.0);
+        p.b.view_mut((n - 1, 0), (1, m1)).fill(0.0);
+        assert!(matches!(
+            hinfsyn(&p, 2, 2, &opts),
+            Err(HinfError::P21JwAxisZero)
+        ));
+        // A γ ceiling below the optimum.
+        let tiny = HinfOptions {
+            gamma_max: 1e-3,
+            ..HinfOptions::default()
+        };
+        assert!(matches!(
+            hinfsyn(&base, 2, 2, &tiny),
+            Err(HinfError::Infeasible { .. })
+        ));
+        // Bad partition and bad options.
+        assert!(matches!(
+            hinfsyn(&base, 9, 2, &opts),
+            Err(HinfError::Dimension(_))
+        ));
+        let bad = HinfOptions {
+            tol: 0.0,
+            ..HinfOptions::default()
+        };
+        assert!(matches!(
+            hinfsyn(&base, 2, 2, &bad),
+            Err(HinfError::InvalidOption(_))
+        ));
+    }
+}
