@@ -6,13 +6,15 @@
 //!   Bartels–Stewart, the Gramians of `(A, B, C)`;
 //! - [`hammarling`]: Cholesky factors of stable Lyapunov solutions by Hammarling's method,
 //!   Gramian square-root factors, Hankel singular values of `(A, B, C)`;
-//! - [`care`]: the stabilizing solution of the continuous algebraic Riccati equation.
+//! - [`care`]: the stabilizing solution of the continuous algebraic Riccati equation;
+//! - [`svd`]: the largest singular value `σ̄` with a non-finite guard.
 
 pub mod care;
 pub mod eig;
 pub mod hammarling;
 pub mod lyap;
 pub mod schur;
+pub mod svd;
 #[cfg(test)]
 mod test_matrices;
 
@@ -21,6 +23,7 @@ pub use eig::eigenvalues;
 pub use hammarling::{gramian_factor, hankel_singular_values, lyapunov_cholesky, GramianFactor};
 pub use lyap::{controllability_gramian, lyapunov, observability_gramian, sylvester};
 pub use schur::{ordered_schur_stable, RealSchur};
+pub use svd::{sigma_max, sigma_max_real, sigma_max_to};
 
 /// Errors of the dense kernels.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -39,6 +42,14 @@ pub enum LinalgError {
     /// A matrix entry is NaN or infinite.
     #[error("non-finite entry in input matrix")]
     NonFinite,
+    /// The singular value iteration did not converge.
+    #[error("singular value iteration of a {rows}x{cols} matrix did not converge")]
+    SvdNoConvergence {
+        /// Rows.
+        rows: usize,
+        /// Columns.
+        cols: usize,
+    },
     /// The Francis QR iteration of the Schur form did not converge.
     #[error("real Schur form of a {n}x{n} matrix did not converge")]
     SchurNoConvergence {

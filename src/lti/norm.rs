@@ -96,7 +96,9 @@ pub struct HinfNorm {
     pub abscissa: f64,
 }
 
-/// Largest singular value; an error (not a panic inside the SVD) on non-finite entries.
+/// Largest singular value of a frequency response: the Euclidean norm for a row or column,
+/// otherwise [`crate::linalg::sigma_max`]; an error (not a stalled SVD) on non-finite
+/// entries.
 pub(crate) fn sigma_max(m: &CMatrix) -> Result<f64, NormError> {
     if m.nrows() == 0 || m.ncols() == 0 {
         return Ok(0.0);
@@ -107,7 +109,7 @@ pub(crate) fn sigma_max(m: &CMatrix) -> Result<f64, NormError> {
     if m.nrows() == 1 || m.ncols() == 1 {
         return Ok(m.norm());
     }
-    Ok(m.clone().singular_values().max())
+    Ok(crate::linalg::sigma_max(m)?)
 }
 
 /// Checks finiteness and stability; returns the poles.

@@ -215,7 +215,7 @@ mod tests {
     use super::*;
 
     fn sigma_max(m: &crate::lti::CMatrix) -> f64 {
-        m.clone().singular_values()[0]
+        crate::linalg::sigma_max(m).unwrap()
     }
 
     #[test]

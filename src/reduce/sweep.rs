@@ -1,6 +1,7 @@
 //! H∞ norm of a stable system by a frequency sweep with local refinement.
 
 use super::ReduceError;
+use crate::linalg::{sigma_max, sigma_max_real};
 use crate::lti::{CMatrix, FrequencyEvaluator, LtiError, StateSpace};
 
 /// Default number of log-spaced grid frequencies.
@@ -61,15 +62,15 @@ pub fn sweep_hinf_norm(
 ) -> Result<SweepResult, ReduceError> {
     if sys.nstates() == 0 {
         return Ok(SweepResult {
-            norm: sigma_max_real(&sys.d),
+            norm: sigma_max_real(&sys.d)?,
             omega: f64::INFINITY,
         });
     }
     let ev = FrequencyEvaluator::new(sys);
-    let eval = |w: f64| -> Result<f64, ReduceError> { Ok(sigma_max(&ev.eval(w)?)) };
+    let eval = |w: f64| -> Result<f64, ReduceError> { Ok(sigma_max(&ev.eval(w)?)?) };
     let grid = pole_grid(sys, settings.points);
     let values: Vec<f64> = grid.iter().map(|&w| eval(w)).collect::<Result<_, _>>()?;
-    refine_peaks(&eval, &grid, &values, sigma_max_real(&sys.d), settings)
+    refine_peaks(&eval, &grid, &values, sigma_max_real(&sys.d)?, settings)
 }
 
 /// `‖G − G_r‖∞` for one `G` and many `G_r` (an order search): the grid of `G` and its
@@ -125,11 +126,11 @@ impl ErrorSweep {
         }
         let er = FrequencyEvaluator::new(gr);
         let eval = |w: f64| -> Result<f64, ReduceError> {
-            Ok(sigma_max(&(self.g.eval(w)? - er.eval(w)?)))
+            Ok(sigma_max(&(self.g.eval(w)? - er.eval(w)?))?)
         };
         let mut points: Vec<(f64, f64)> = Vec::with_capacity(self.grid.len() + gr.nstates());
         for (w, g) in self.grid.iter().zip(&self.responses) {
-            points.push((*w, sigma_max(&(g - er.eval(*w)?))));
+            points.push((*w, sigma_max(&(g - er.eval(*w)?))?));
         }
         if gr.nstates() > 0 {
             for w in pole_points(gr) {
@@ -143,7 +144,7 @@ impl ErrorSweep {
             &eval,
             &grid,
             &values,
-            sigma_max_real(&(&self.d - &gr.d)),
+            sigma_max_real(&(&self.d - &gr.d))?,
             &self.settings,
         )
     }
@@ -228,14 +229,6 @@ where
     Ok(best)
 }
 
-fn sigma_max(m: &CMatrix) -> f64 {
-    if m.is_empty() {
-        0.0
-    } else {
-        m.singular_values().iter().copied().fold(0.0, f64::max)
-    }
-}
-
 /// Golden-section search for a maximum of `f(e^x)` on `[a, b]`.
 fn golden_max<F>(f: &F, mut a: f64, mut b: f64, tol: f64) -> Result<(f64, f64), ReduceError>
 where
@@ -266,14 +259,6 @@ where
     } else {
         (x2.exp(), f2)
     })
-}
-
-fn sigma_max_real(d: &nalgebra::DMatrix<f64>) -> f64 {
-    if d.is_empty() {
-        0.0
-    } else {
-        d.singular_values().iter().copied().fold(0.0, f64::max)
-    }
 }
 
 #[cfg(test)]

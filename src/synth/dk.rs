@@ -33,6 +33,7 @@ use super::hinf::{hinfsyn, HinfOptions, HinfSolution};
 use super::scale::scaled_plant;
 use crate::analysis::mu::{mu_sweep, MuSweep, SweepOptions};
 use crate::analysis::{BlockKind, BlockStructure};
+use crate::linalg::sigma_max_to;
 use crate::lti::{CMatrix, FrequencyEvaluator, StateSpace, TransferFunction};
 use num_complex::Complex64;
 use rayon::prelude::*;
@@ -234,16 +235,10 @@ struct Scalings {
     note: String,
 }
 
-/// Largest singular value of a complex matrix (`NaN` if the SVD fails).
+/// Largest singular value of a complex matrix, converged to `eps` ([`sigma_max_to`]);
+/// `NaN` for a non-finite matrix or a failed SVD, so a bad point shows in the maxima.
 fn sigma_max(m: &CMatrix) -> f64 {
-    m.clone()
-        .try_svd(
-            false,
-            false,
-            f64::EPSILON,
-            1000 * m.nrows().max(m.ncols()).max(1),
-        )
-        .map_or(f64::NAN, |s| s.singular_values.max())
+    sigma_max_to(m, f64::EPSILON).unwrap_or(f64::NAN)
 }
 
 /// The scaled closed loop at every grid frequency, for given rational scalings:

@@ -29,6 +29,7 @@
 //! any `δ` tried, not a claim that the vertices are the worst case.
 
 use crate::analysis::{BlockKind, BlockStructure};
+use crate::linalg::sigma_max;
 use crate::lti::{CMatrix, FrequencyEvaluator, LtiError, StateSpace};
 use nalgebra::DMatrix;
 use rayon::prelude::*;
@@ -72,17 +73,6 @@ fn range_basis(a: &CMatrix) -> CMatrix {
         .filter(|&i| svd.singular_values[i] > tol)
         .collect();
     CMatrix::from_fn(a.nrows(), keep.len(), |i, j| u[(i, keep[j])])
-}
-
-fn sigma_max(a: &CMatrix) -> f64 {
-    if a.nrows() == 0 || a.ncols() == 0 {
-        return 0.0;
-    }
-    a.clone()
-        .singular_values()
-        .iter()
-        .cloned()
-        .fold(0.0, f64::max)
 }
 
 /// Where the performance channels sit in a plant.
@@ -140,7 +130,9 @@ fn pointwise(pf: &CMatrix, part: &PerfPartition, n_meas: usize, n_ctrl: usize) -
     let left = &p11 - &u * (u.adjoint() * &p11);
     let v = range_basis(&p21.adjoint());
     let right = &p11 - (&p11 * &v) * v.adjoint();
-    sigma_max(&left).max(sigma_max(&right))
+    // A non-finite response gives NaN, which the callers' maxima propagate.
+    let sigma = |m: &CMatrix| sigma_max(m).unwrap_or(f64::NAN);
+    sigma(&left).max(sigma(&right))
 }
 
 /// Golden-section steps of the peak refinement (interval shrinks by 0.618 each).

@@ -1,6 +1,7 @@
 //! Small dense helpers shared by the μ bounds: Hermitian eigen, extreme singular values.
 
 use super::MuError;
+use crate::linalg::LinalgError;
 use crate::lti::CMatrix;
 use nalgebra::DVector;
 use num_complex::Complex64;
@@ -48,12 +49,17 @@ pub(crate) fn singular_values(a: &CMatrix) -> Result<DVector<f64>, MuError> {
     Ok(svd.singular_values)
 }
 
-/// `σ̄(a)`.
+/// `σ̄(a)` by [`crate::linalg::sigma_max_to`], converged to `eps` (the certificates are
+/// checked at rounding level).
 ///
 /// # Errors
-/// As [`singular_values`].
+/// [`MuError::NonFinite`] for a NaN or infinite entry, [`MuError::NoConvergence`] if the
+/// SVD iteration does not converge.
 pub(crate) fn sigma_max(a: &CMatrix) -> Result<f64, MuError> {
-    Ok(singular_values(a)?.iter().copied().fold(0.0, f64::max))
+    crate::linalg::sigma_max_to(a, f64::EPSILON).map_err(|e| match e {
+        LinalgError::NonFinite => MuError::NonFinite,
+        _ => MuError::NoConvergence("singular value iteration"),
+    })
 }
 
 /// The complex unit `j`.

@@ -44,12 +44,10 @@ pub(super) fn vstack(a: &DMatrix<f64>, b: &DMatrix<f64>) -> DMatrix<f64> {
     out
 }
 
+/// `σ̄(m)` of a real matrix ([`crate::linalg::sigma_max_real`]); `NaN` if `m` has a
+/// non-finite entry (the plant's entries are checked finite before any use).
 pub(super) fn sigma_max_real(m: &DMatrix<f64>) -> f64 {
-    if m.nrows() == 0 || m.ncols() == 0 {
-        0.0
-    } else {
-        m.singular_values().max()
-    }
+    crate::linalg::sigma_max_real(m).unwrap_or(f64::NAN)
 }
 
 /// For `M` (p × m, p ≥ m) of full column rank: an orthogonal `Θ` (p × p) and nonsingular
