@@ -124,8 +124,8 @@ fn double_integrator_has_exact_hold_matrices() {
     let d = zoh(&sys, dt).unwrap();
     let phi = DMatrix::from_row_slice(2, 2, &[1.0, dt, 0.0, 1.0]);
     let gamma = DMatrix::from_row_slice(2, 1, &[dt * dt / 2.0, dt]);
-    assert!((&d.phi - phi).amax() < 1e-16);
-    assert!((&d.gamma - gamma).amax() < 1e-17);
+    assert!((&d.a - phi).amax() < 1e-16);
+    assert!((&d.b - gamma).amax() < 1e-17);
     let r = simulate(&sys, dt, &DMatrix::from_element(400, 1, 1.0), None).unwrap();
     let expect: Vec<f64> = r.time.iter().map(|t| t * t / 2.0).collect();
     let y: Vec<f64> = r.outputs.column(0).iter().copied().collect();
@@ -155,11 +155,11 @@ fn zoh_matches_eigen_decomposition_with_a_stiff_mode() {
     let cond = t.norm() * ti.norm();
     let tol = 1e-15 * cond * n as f64;
     assert!(
-        (&d.phi - &phi).amax() < tol * phi.amax().max(1.0),
+        (&d.a - &phi).amax() < tol * phi.amax().max(1.0),
         "{:e}",
-        (&d.phi - &phi).amax()
+        (&d.a - &phi).amax()
     );
-    assert!((&d.gamma - &gamma).amax() < tol * gamma.amax().max(1.0));
+    assert!((&d.b - &gamma).amax() < tol * gamma.amax().max(1.0));
 }
 
 /// Passive quarter-car: x = [z_s, z_u, v_s, v_u], input road w, outputs body

@@ -1,4 +1,7 @@
-//! Discrete-time systems from continuous ones by the bilinear (Tustin) transform.
+//! Discrete-time systems ([`DiscreteStateSpace`]) and the bilinear (Tustin) transform.
+//!
+//! The exact zero-order-hold sampling `(e^{AT}, ∫_0^T e^{As} ds B, C, D)` that produces the
+//! same type is `crate::sim::zoh`.
 //!
 //! With the substitution
 //!

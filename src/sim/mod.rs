@@ -12,7 +12,7 @@
 //! `[[A, B], [0, 0]]·dt` (Van Loan 1978). No integration error is committed: the only
 //! approximation is the hold of the input itself.
 //!
-//! - [`zoh`] → [`Discrete`], [`simulate`] → [`Response`] (fixed step, divergence detected
+//! - [`zoh`] → [`crate::lti::DiscreteStateSpace`] `(Φ, Γ, C, D)`, [`simulate`] → [`Response`] (fixed step, divergence detected
 //!   as a typed error, never NaN or infinity in an output);
 //! - [`bump`] → [`RoadProfile`]: the 1 − cos bump met by the front and, `wheelbase/V`
 //!   later, the rear wheel;
@@ -31,7 +31,8 @@ mod zoh;
 pub use metrics::{Metrics, SETTLING_FRACTION};
 pub use road::{bump, RoadProfile};
 pub use zoh::{
-    simulate, simulate_with, zoh, Discrete, Response, SimSettings, DEFAULT_DIVERGENCE_LIMIT,
+    simulate, simulate_discrete, simulate_with, zoh, Response, SimSettings,
+    DEFAULT_DIVERGENCE_LIMIT,
 };
 
 /// Errors of discretization, simulation and road-profile generation.

@@ -1,7 +1,7 @@
 //! Exact zero-order-hold discretization and fixed-step simulation.
 
 use super::SimError;
-use crate::lti::StateSpace;
+use crate::lti::{DiscreteStateSpace, StateSpace};
 use nalgebra::{DMatrix, DVector};
 
 /// Default bound on `‖x_k‖∞` beyond which a simulation is declared divergent.
@@ -51,25 +51,6 @@ impl SimSettings {
     }
 }
 
-/// A sampled system `x_{k+1} = Φ x_k + Γ u_k`, `y_k = C x_k + D u_k` with step `dt`.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Discrete {
-    /// State transition `Φ = e^{A dt}`, `n × n`.
-    pub phi: DMatrix<f64>,
-    /// Input matrix `Γ = ∫_0^dt e^{A s} ds · B`, `n × m`.
-    pub gamma: DMatrix<f64>,
-    /// Output matrix (unchanged by sampling), `p × n`.
-    pub c: DMatrix<f64>,
-    /// Feedthrough (unchanged by sampling), `p × m`.
-    pub d: DMatrix<f64>,
-    /// Sampling period in seconds.
-    pub dt: f64,
-    /// Input names of the continuous system.
-    pub input_names: Vec<String>,
-    /// Output names of the continuous system.
-    pub output_names: Vec<String>,
-}
-
 /// Result of a fixed-step simulation with `N` samples.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Response {
@@ -99,7 +80,8 @@ impl Response {
 ///   e^M = [[Φ, Γ], [0, I]],   Φ = e^{A dt},   Γ = ∫_0^dt e^{A s} ds · B,
 /// ```
 ///
-/// which holds for any `A`, singular (integrators) or not.
+/// which holds for any `A`, singular (integrators) or not. The result is the
+/// [`DiscreteStateSpace`] `(Φ, Γ, C, D)` with sample time `dt` and the names of `sys`.
 ///
 /// # Method
 /// nalgebra's `exp` (Al-Mohy & Higham 2009 scaling and squaring with Padé approximants,
@@ -113,7 +95,7 @@ impl Response {
 /// [`SimError::InvalidStep`] if `dt` is not positive and finite;
 /// [`SimError::Discretization`] if the exponential overflows (e.g. a strongly unstable
 /// `A` with a long step).
-pub fn zoh(sys: &StateSpace, dt: f64) -> Result<Discrete, SimError> {
+pub fn zoh(sys: &StateSpace, dt: f64) -> Result<DiscreteStateSpace, SimError> {
     if !(dt > 0.0 && dt.is_finite()) {
         return Err(SimError::InvalidStep(dt));
     }
@@ -131,12 +113,12 @@ pub fn zoh(sys: &StateSpace, dt: f64) -> Result<Discrete, SimError> {
     if !e.iter().all(|v| v.is_finite()) {
         return Err(SimError::Discretization { dt, norm });
     }
-    Ok(Discrete {
-        phi: e.view((0, 0), (n, n)).into_owned(),
-        gamma: e.view((0, n), (n, m)).into_owned(),
+    Ok(DiscreteStateSpace {
+        a: e.view((0, 0), (n, n)).into_owned(),
+        b: e.view((0, n), (n, m)).into_owned(),
         c: sys.c.clone(),
         d: sys.d.clone(),
-        dt,
+        ts: dt,
         input_names: sys.input_names.clone(),
         output_names: sys.output_names.clone(),
     })
@@ -168,106 +150,99 @@ fn expm_scaled(m: &DMatrix<f64>, norm: f64) -> DMatrix<f64> {
     e
 }
 
-impl Discrete {
-    /// Number of states.
-    pub fn nstates(&self) -> usize {
-        self.phi.nrows()
+/// Runs the recursion `x_{k+1} = A x_k + B u_k`, `y_k = C x_k + D u_k` from `x0` (zero if `None`) over the rows of `inputs`
+/// (`N × m`, row `k` is `u_k`, held over `[t_k, t_k + T)`), returning `N` samples
+/// `y_0 … y_{N−1}` at `t_k = k·T` (`T` the sample time).
+///
+/// # Errors
+/// [`SimError::Dimension`] if `inputs` has not `m` columns or `x0` not `n` entries;
+/// [`SimError::NonFiniteInput`] for a NaN/infinite input sample;
+/// [`SimError::Unstable`] as soon as `‖x_k‖∞` exceeds the divergence limit or is
+/// non-finite (the time reported is `t_k`); [`SimError::InvalidParameter`] for bad
+/// settings.
+pub fn simulate_discrete(
+    sys: &DiscreteStateSpace,
+    inputs: &DMatrix<f64>,
+    x0: Option<&DVector<f64>>,
+    settings: &SimSettings,
+) -> Result<Response, SimError> {
+    settings.validate()?;
+    let (n, m, p) = (sys.nstates(), sys.b.ncols(), sys.c.nrows());
+    if inputs.ncols() != m {
+        return Err(SimError::Dimension(format!(
+            "inputs have {} columns, the system has {m} inputs",
+            inputs.ncols()
+        )));
     }
-
-    /// Runs the recursion from `x0` (zero if `None`) over the rows of `inputs`
-    /// (`N × m`, row `k` is `u_k`, held over `[t_k, t_k + dt)`), returning `N` samples
-    /// `y_0 … y_{N−1}` at `t_k = k·dt`.
-    ///
-    /// # Errors
-    /// [`SimError::Dimension`] if `inputs` has not `m` columns or `x0` not `n` entries;
-    /// [`SimError::NonFiniteInput`] for a NaN/infinite input sample;
-    /// [`SimError::Unstable`] as soon as `‖x_k‖∞` exceeds the divergence limit or is
-    /// non-finite (the time reported is `t_k`); [`SimError::InvalidParameter`] for bad
-    /// settings.
-    pub fn simulate(
-        &self,
-        inputs: &DMatrix<f64>,
-        x0: Option<&DVector<f64>>,
-        settings: &SimSettings,
-    ) -> Result<Response, SimError> {
-        settings.validate()?;
-        let (n, m, p) = (self.nstates(), self.gamma.ncols(), self.c.nrows());
-        if inputs.ncols() != m {
+    let steps = inputs.nrows();
+    if let Some((idx, _)) = inputs.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+        return Err(SimError::NonFiniteInput {
+            step: idx % steps,
+            input: idx / steps,
+        });
+    }
+    let mut x = match x0 {
+        Some(v) if v.len() != n => {
             return Err(SimError::Dimension(format!(
-                "inputs have {} columns, the system has {m} inputs",
-                inputs.ncols()
-            )));
+                "x0 has {} entries, the system has {n} states",
+                v.len()
+            )))
         }
-        let steps = inputs.nrows();
-        if let Some((idx, _)) = inputs.iter().enumerate().find(|(_, v)| !v.is_finite()) {
-            return Err(SimError::NonFiniteInput {
-                step: idx % steps,
-                input: idx / steps,
-            });
-        }
-        let mut x = match x0 {
-            Some(v) if v.len() != n => {
-                return Err(SimError::Dimension(format!(
-                    "x0 has {} entries, the system has {n} states",
-                    v.len()
-                )))
+        Some(v) => v.clone(),
+        None => DVector::zeros(n),
+    };
+    let time: Vec<f64> = (0..steps).map(|k| k as f64 * sys.ts).collect();
+    // Inputs as columns (m × N) so that each u_k is contiguous.
+    let u = inputs.transpose();
+    let mut states = DMatrix::zeros(n, steps);
+    let mut next = DVector::zeros(n);
+    for (k, &t) in time.iter().enumerate() {
+        let magnitude = x.iter().fold(0.0f64, |acc, v| {
+            if v.is_finite() {
+                acc.max(v.abs())
+            } else {
+                f64::INFINITY
             }
-            Some(v) => v.clone(),
-            None => DVector::zeros(n),
-        };
-        let time: Vec<f64> = (0..steps).map(|k| k as f64 * self.dt).collect();
-        // Inputs as columns (m × N) so that each u_k is contiguous.
-        let u = inputs.transpose();
-        let mut states = DMatrix::zeros(n, steps);
-        let mut next = DVector::zeros(n);
-        for (k, &t) in time.iter().enumerate() {
-            let magnitude = x.iter().fold(0.0f64, |acc, v| {
-                if v.is_finite() {
-                    acc.max(v.abs())
-                } else {
-                    f64::INFINITY
-                }
-            });
-            if magnitude > settings.divergence_limit {
-                return Err(SimError::Unstable {
-                    time: t,
-                    step: k,
-                    magnitude,
-                });
-            }
-            states.set_column(k, &x);
-            if k + 1 < steps {
-                next.gemv(1.0, &self.phi, &x, 0.0);
-                next.gemv(1.0, &self.gamma, &u.column(k), 1.0);
-                std::mem::swap(&mut x, &mut next);
-            }
-        }
-        let mut y = &self.c * &states;
-        y.gemm(1.0, &self.d, &u, 1.0);
-        if let Some((idx, _)) = y.iter().enumerate().find(|(_, v)| !v.is_finite()) {
-            let k = idx / p.max(1);
+        });
+        if magnitude > settings.divergence_limit {
             return Err(SimError::Unstable {
-                time: time[k],
+                time: t,
                 step: k,
-                magnitude: f64::INFINITY,
+                magnitude,
             });
         }
-        Ok(Response {
-            time,
-            outputs: y.transpose(),
-            states: states.transpose(),
-            output_names: self.output_names.clone(),
-        })
+        states.set_column(k, &x);
+        if k + 1 < steps {
+            next.gemv(1.0, &sys.a, &x, 0.0);
+            next.gemv(1.0, &sys.b, &u.column(k), 1.0);
+            std::mem::swap(&mut x, &mut next);
+        }
     }
+    let mut y = &sys.c * &states;
+    y.gemm(1.0, &sys.d, &u, 1.0);
+    if let Some((idx, _)) = y.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+        let k = idx / p.max(1);
+        return Err(SimError::Unstable {
+            time: time[k],
+            step: k,
+            magnitude: f64::INFINITY,
+        });
+    }
+    Ok(Response {
+        time,
+        outputs: y.transpose(),
+        states: states.transpose(),
+        output_names: sys.output_names.clone(),
+    })
 }
 
 /// Fixed-step simulation of `sys` under a zero-order-held input, exact at the samples:
-/// [`zoh`] followed by [`Discrete::simulate`] with default [`SimSettings`].
+/// [`zoh`] followed by [`simulate_discrete`] with default [`SimSettings`].
 ///
 /// `inputs` is `N × m` (row `k` = `u(t_k)`, held over one step); `x0` defaults to zero.
 ///
 /// # Errors
-/// As [`zoh`] and [`Discrete::simulate`].
+/// As [`zoh`] and [`simulate_discrete`].
 pub fn simulate(
     sys: &StateSpace,
     dt: f64,
@@ -280,7 +255,7 @@ pub fn simulate(
 /// [`simulate`] with explicit settings.
 ///
 /// # Errors
-/// As [`zoh`] and [`Discrete::simulate`].
+/// As [`zoh`] and [`simulate_discrete`].
 pub fn simulate_with(
     sys: &StateSpace,
     dt: f64,
@@ -288,7 +263,7 @@ pub fn simulate_with(
     x0: Option<&DVector<f64>>,
     settings: &SimSettings,
 ) -> Result<Response, SimError> {
-    zoh(sys, dt)?.simulate(inputs, x0, settings)
+    simulate_discrete(&zoh(sys, dt)?, inputs, x0, settings)
 }
 
 #[cfg(test)]
