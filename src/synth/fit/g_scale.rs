@@ -32,6 +32,10 @@ use super::*;
 use crate::lti::poly::{is_hurwitz, poly_eval, poly_from_roots, poly_mul, poly_roots, reversed};
 use num_complex::Complex64;
 
+/// The Sanathanan–Koerner iteration has converged when no denominator coefficient changes
+/// by more than this relative amount (`|a − b|/(1 + |b|)`).
+const SK_COEFFICIENT_RTOL: f64 = 1e-12;
+
 /// How [`fit_g`] represents `j g(ω)`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum GMethod {
@@ -171,7 +175,8 @@ pub(super) fn g_sk(
     for round in 0..LAWSON_ROUNDS {
         let cw: Vec<f64> = c.iter().zip(&lambda).map(|(ci, l)| ci * l.sqrt()).collect();
         let iters = if round == 0 { SK_ITERATIONS } else { 6 };
-        let (num_asc, den_asc) = g_sk_run(k, nu, target, &cw, &den, iters, lo * 1e-3)?;
+        let (num_asc, den_asc) =
+            g_sk_run(k, nu, target, &cw, &den, iters, lo * SMALL_CORNER_FRACTION)?;
         let errs: Vec<f64> = (0..n)
             .map(|i| {
                 let s = Complex64::new(0.0, nu[i]);
@@ -185,7 +190,7 @@ pub(super) fn g_sk(
             break;
         }
         match &best {
-            Some(b) if err >= b.2 * (1.0 - 1e-3) => {
+            Some(b) if err >= b.2 * (1.0 - SIGNIFICANT_IMPROVEMENT) => {
                 if err < b.2 {
                     best = Some((num_asc, den_asc.clone(), err));
                 }
@@ -208,7 +213,7 @@ pub(super) fn g_sk(
         if !(sum > 0.0 && sum.is_finite()) {
             break;
         }
-        let floor = 1e-6;
+        let floor = LAWSON_WEIGHT_FLOOR;
         for l in lambda.iter_mut() {
             *l = (*l * n as f64 / sum).max(floor);
         }
@@ -236,7 +241,10 @@ pub(super) fn g_sk_run(
         let mut b = DVector::<f64>::zeros(2 * n);
         for i in 0..n {
             let s = Complex64::new(0.0, nu[i]);
-            let wgt = c[i] / poly_eval(&reversed(&den_prev), s).norm().max(1e-300);
+            let wgt = c[i]
+                / poly_eval(&reversed(&den_prev), s)
+                    .norm()
+                    .max(DIVISION_FLOOR);
             let mut p = Complex64::new(1.0, 0.0);
             let mut powers = Vec::with_capacity(k + 1);
             for _ in 0..=k {
@@ -269,7 +277,7 @@ pub(super) fn g_sk_run(
             .map(|(a, b)| (a - b).abs() / (1.0 + b.abs()))
             .fold(0.0, f64::max);
         den_prev = den_asc;
-        if change < 1e-12 {
+        if change < SK_COEFFICIENT_RTOL {
             break;
         }
     }
@@ -311,7 +319,7 @@ pub(super) fn g_para_skew(
             let mut a = DMatrix::<f64>::zeros(n, 2 * k);
             let mut b = DVector::<f64>::zeros(n);
             for i in 0..n {
-                let wgt = cw[i] / eval(&q, x[i]).abs().max(1e-300);
+                let wgt = cw[i] / eval(&q, x[i]).abs().max(DIVISION_FLOOR);
                 let mut p = 1.0;
                 for j in 0..k {
                     a[(i, j)] = wgt * nu[i] * p;
@@ -330,7 +338,7 @@ pub(super) fn g_para_skew(
                 .map(|(u, v)| (u - v).abs() / (1.0 + v.abs()))
                 .fold(0.0, f64::max);
             q = q_new;
-            if change < 1e-12 {
+            if change < SK_COEFFICIENT_RTOL {
                 break;
             }
         }
@@ -356,7 +364,7 @@ pub(super) fn g_para_skew(
             break;
         }
         match &best {
-            Some(bst) if err >= bst.2 * (1.0 - 1e-3) => {
+            Some(bst) if err >= bst.2 * (1.0 - SIGNIFICANT_IMPROVEMENT) => {
                 if err < bst.2 {
                     best = Some((p_asc, q.clone(), err));
                 }
@@ -379,7 +387,7 @@ pub(super) fn g_para_skew(
             break;
         }
         for l in lambda.iter_mut() {
-            *l = (*l * n as f64 / sum).max(1e-6);
+            *l = (*l * n as f64 / sum).max(LAWSON_WEIGHT_FLOOR);
         }
     }
     best
@@ -391,9 +399,9 @@ pub(super) fn g_para_skew(
 pub(super) fn positive_q(q_asc: &[f64], k: usize, lo: f64, hi: f64) -> Option<Vec<f64>> {
     let desc: Vec<f64> = q_asc.iter().rev().copied().collect();
     let mut roots = poly_roots(&desc).ok()?;
-    let small = (1e-3 * lo).powi(2);
+    let small = (SMALL_CORNER_FRACTION * lo).powi(2);
     for r in roots.iter_mut() {
-        if r.im.abs() <= 1e-12 * r.norm() && r.re >= -small {
+        if r.im.abs() <= REAL_ROOT_RTOL * r.norm() && r.re >= -small {
             *r = Complex64::new(-r.re.abs().max(small), 0.0);
         } else if r.norm() < small {
             *r = Complex64::new(-small, 0.0);
@@ -571,7 +579,7 @@ pub fn fit_g(
         gh,
         gs,
         max_error: emax,
-        met_tolerance: met && emax <= opts.tol * (1.0 + 1e-9),
+        met_tolerance: met && emax <= opts.tol * (1.0 + TOL_ROUNDING_SLACK),
         errors_by_order: errs,
     })
 }

@@ -46,6 +46,22 @@ use super::*;
 use crate::lti::poly::{is_hurwitz, poly_mul, poly_roots};
 use num_complex::Complex64;
 
+/// Initial Levenberg–Marquardt damping `μ` (relative to the diagonal of `JᵀJ`): small, close
+/// to a Gauss–Newton step from a good start.
+const LM_INITIAL_DAMPING: f64 = 1e-3;
+/// Smallest damping `μ` after successful steps.
+const LM_MIN_DAMPING: f64 = 1e-12;
+/// Damping added relative to the largest diagonal entry of `JᵀJ` (keeps the damped matrix
+/// positive definite where a parameter has no influence).
+const LM_DIAGONAL_FLOOR: f64 = 1e-9;
+/// A step decreasing the objective by less than this relative amount counts as a stall.
+const LM_STALL_RTOL: f64 = 1e-7;
+/// Smallest modulus of a grouped root in normalised frequency (far below the data band).
+const MIN_ROOT_MODULUS: f64 = 1e-9;
+/// The linear start has converged when the denominator values `B(ωᵢ²)` change by less than
+/// this (mean relative change per point).
+const SK_MAGNITUDE_RTOL: f64 = 1e-10;
+
 /// Result of [`fit_magnitude`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct MagnitudeFit {
@@ -196,7 +212,7 @@ pub(super) fn levenberg_marquardt(
             .sum()
     };
     let mut f = objective(theta);
-    let mut mu = 1e-3;
+    let mut mu = LM_INITIAL_DAMPING;
     let mut grad = vec![0.0; np];
     let mut stalls = 0;
     for _ in 0..LM_ITERATIONS {
@@ -221,12 +237,15 @@ pub(super) fn levenberg_marquardt(
                 hf[b * np + a]
             }
         });
-        let hmax = (0..np).map(|a| h[(a, a)]).fold(0.0, f64::max).max(1e-300);
+        let hmax = (0..np)
+            .map(|a| h[(a, a)])
+            .fold(0.0, f64::max)
+            .max(DIVISION_FLOOR);
         let mut improved = false;
         for _ in 0..12 {
             let mut m = h.clone();
             for a in 0..np {
-                m[(a, a)] += mu * h[(a, a)] + mu * 1e-9 * hmax;
+                m[(a, a)] += mu * h[(a, a)] + mu * LM_DIAGONAL_FLOOR * hmax;
             }
             let step = match m.cholesky() {
                 Some(ch) => ch.solve(&(-&g)),
@@ -239,12 +258,12 @@ pub(super) fn levenberg_marquardt(
             clamp_params(&mut cand, k, span);
             let fc = objective(&cand);
             if fc.is_finite() && fc < f {
-                let rel = (f - fc) / f.max(1e-300);
+                let rel = (f - fc) / f.max(DIVISION_FLOOR);
                 *theta = cand;
                 f = fc;
-                mu = (mu / 3.0).max(1e-12);
+                mu = (mu / 3.0).max(LM_MIN_DAMPING);
                 improved = true;
-                stalls = if rel < 1e-7 { stalls + 1 } else { 0 };
+                stalls = if rel < LM_STALL_RTOL { stalls + 1 } else { 0 };
                 break;
             }
             mu *= 4.0;
@@ -275,7 +294,7 @@ pub(super) fn minimax_refine(
         levenberg_marquardt(&mut theta, k, &d.nu, y, &w2l);
         let r = residuals(&theta, k, &d.nu, y);
         let e = weighted_max(&r, &d.w);
-        if e < best.1 * (1.0 - 1e-3) {
+        if e < best.1 * (1.0 - SIGNIFICANT_IMPROVEMENT) {
             best = (theta.clone(), e);
             since_best = 0;
         } else {
@@ -296,7 +315,7 @@ pub(super) fn minimax_refine(
             break;
         }
         // Keep a floor so that no point is dropped for good.
-        let floor = 1e-6 / n as f64;
+        let floor = LAWSON_WEIGHT_FLOOR / n as f64;
         for l in lambda.iter_mut() {
             *l = (*l / sum).max(floor);
         }
@@ -320,18 +339,18 @@ pub(super) fn set_gain(theta: &mut [f64], k: usize, d: &Data, y: &[f64]) {
 /// Groups left-half-plane roots into `⌊k/2⌋` quadratic factors `(ln p, ln q)` of
 /// `s² + p s + q` and, for odd `k`, one linear factor `ln a` of `s + a`.
 pub(super) fn group_roots(roots: &[Complex64]) -> (Vec<(f64, f64)>, Option<f64>) {
-    let tiny = 1e-9;
+    let tiny = MIN_ROOT_MODULUS;
     let mut reals: Vec<f64> = Vec::new();
     let mut quads = Vec::new();
     for z in roots {
         let mag = z.norm().max(tiny);
-        if z.im.abs() > 1e-12 * mag {
+        if z.im.abs() > REAL_ROOT_RTOL * mag {
             if z.im > 0.0 {
-                let re = z.re.min(-1e-6 * mag);
+                let re = z.re.min(-NUDGE_INTO_LHP * mag);
                 quads.push(((-2.0 * re).ln(), (re * re + z.im * z.im).ln()));
             }
         } else {
-            reals.push(z.re.min(-1e-6 * mag).min(-tiny));
+            reals.push(z.re.min(-NUDGE_INTO_LHP * mag).min(-tiny));
         }
     }
     reals.sort_by(f64::total_cmp);
@@ -353,7 +372,7 @@ pub(super) fn group_roots(roots: &[Complex64]) -> (Vec<(f64, f64)>, Option<f64>)
 /// moved to a small positive frequency.
 pub(super) fn x_root_to_s(x: Complex64, small: f64) -> Complex64 {
     let mut x = x;
-    if x.im.abs() <= 1e-12 * x.norm() && x.re > 0.0 {
+    if x.im.abs() <= REAL_ROOT_RTOL * x.norm() && x.re > 0.0 {
         x = Complex64::new(-x.re, 0.0);
     }
     if x.norm() < small * small {
@@ -361,7 +380,7 @@ pub(super) fn x_root_to_s(x: Complex64, small: f64) -> Complex64 {
     }
     let s = -(-x).sqrt();
     if s.re >= 0.0 {
-        Complex64::new(-1e-6 * s.norm().max(small), s.im)
+        Complex64::new(-NUDGE_INTO_LHP * s.norm().max(small), s.im)
     } else {
         s
     }
@@ -381,7 +400,7 @@ pub(super) fn sk_start(k: usize, d: &Data, y: &[f64]) -> Option<Vec<f64>> {
         let mut a = DMatrix::<f64>::zeros(n, nunk);
         let mut rhs = DVector::<f64>::zeros(n);
         for i in 0..n {
-            let s = d.w[i] / (q[i] * bprev[i].abs().max(1e-300));
+            let s = d.w[i] / (q[i] * bprev[i].abs().max(DIVISION_FLOOR));
             let mut p = 1.0;
             for j in 0..=k {
                 a[(i, j)] = s * p;
@@ -405,7 +424,7 @@ pub(super) fn sk_start(k: usize, d: &Data, y: &[f64]) -> Option<Vec<f64>> {
             bprev[i] = b;
         }
         sol = Some(z);
-        if change / (n as f64) < 1e-10 {
+        if change / (n as f64) < SK_MAGNITUDE_RTOL {
             break;
         }
     }
@@ -414,7 +433,7 @@ pub(super) fn sk_start(k: usize, d: &Data, y: &[f64]) -> Option<Vec<f64>> {
     let a_desc: Vec<f64> = (0..=k).rev().map(|j| z[j]).collect();
     let mut b_desc: Vec<f64> = (1..=k).rev().map(|j| z[k + j]).collect();
     b_desc.push(1.0);
-    let small = d.nu.iter().copied().fold(f64::INFINITY, f64::min) * 1e-3;
+    let small = d.nu.iter().copied().fold(f64::INFINITY, f64::min) * SMALL_CORNER_FRACTION;
     let big = d.nu.iter().copied().fold(0.0, f64::max) * 1e3;
     let s_roots = |p: &[f64]| -> Option<Vec<Complex64>> {
         let r = poly_roots(p).ok()?;
@@ -629,7 +648,7 @@ pub fn fit_magnitude(
         order,
         max_log_error: emax,
         rms_log_error: (s2 / sw).sqrt(),
-        met_tolerance: met && emax <= opts.tol * (1.0 + 1e-9),
+        met_tolerance: met && emax <= opts.tol * (1.0 + TOL_ROUNDING_SLACK),
         errors_by_order: errs.iter().map(|e| e / std::f64::consts::LN_10).collect(),
     })
 }

@@ -61,6 +61,30 @@ pub const MIN_DAMPING: f64 = 0.05;
 
 pub const CORNER_SPAN: f64 = 1.0;
 
+/// Floor of a magnitude that divides a residual or a weight (any positive number far below
+/// the magnitudes that occur; it only keeps an exact zero from producing ∞ or NaN).
+const DIVISION_FLOOR: f64 = 1e-300;
+/// A root whose imaginary part is below this fraction of its modulus is taken as real:
+/// companion-matrix eigenvalues of a real root carry an `O(eps·‖p‖)` imaginary part.
+const REAL_ROOT_RTOL: f64 = 1e-12;
+/// A root on or right of the imaginary axis is moved to the real part `−this·|z|`: just
+/// stable, for the following optimisation to place.
+const NUDGE_INTO_LHP: f64 = 1e-6;
+/// Roots are kept at least this fraction of the lowest data frequency from the origin (a
+/// corner three decades below the data has no effect on the fit).
+const SMALL_CORNER_FRACTION: f64 = 1e-3;
+/// A new iterate replaces the best one only if its error is smaller by more than this
+/// relative amount (smaller gains are rounding-level wobble of the minimax iteration).
+const SIGNIFICANT_IMPROVEMENT: f64 = 1e-3;
+/// Floor of the Lawson weights relative to their mean (no point is dropped for good).
+const LAWSON_WEIGHT_FLOOR: f64 = 1e-6;
+/// A fit meets the tolerance if its error is at most `tol·(1 + this)`: the error is
+/// recomputed from the transfer function's coefficients, which shifts it by rounding.
+const TOL_ROUNDING_SLACK: f64 = 1e-9;
+/// Singular values below this fraction of the largest are dropped in the equilibrated least
+/// squares (about `500 eps`: after equilibration, smaller ones are numerical rank loss).
+const LSTSQ_RCOND: f64 = 1e-13;
+
 /// Invalid input or a numerical failure in a fit.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum FitError {
@@ -291,7 +315,7 @@ fn scaled_lstsq(a: &DMatrix<f64>, b: &DVector<f64>) -> Option<DVector<f64>> {
     }
     let svd = a2.try_svd(true, true, f64::EPSILON, 1000 * (nc + 1))?;
     let smax = svd.singular_values.iter().copied().fold(0.0, f64::max);
-    let z = svd.solve(b, 1e-13 * smax).ok()?;
+    let z = svd.solve(b, LSTSQ_RCOND * smax).ok()?;
     let out = DVector::from_fn(nc, |j, _| z[j] * scales[j]);
     if out.iter().all(|v| v.is_finite()) {
         Some(out)

@@ -101,6 +101,19 @@ const PSD_TOL: f64 = 1e-8;
 /// Attempts at enlarging the controller margin when verification fails.
 
 const VERIFY_ATTEMPTS: usize = 6;
+/// Lowest frequency [rad/s] of the coarse grid that estimates the H2 closed loop's H∞ norm
+/// (the first trial γ). With the plant's resonances and `ω = 0` added, the estimate is a
+/// lower bound on the norm wherever the grid falls, so its span only affects how many
+/// bisection steps follow: seven decades around 1 rad/s cover mechanical and actuator
+/// dynamics.
+const H2_ESTIMATE_OMEGA_MIN: f64 = 1e-3;
+/// Highest frequency [rad/s] of that grid.
+const H2_ESTIMATE_OMEGA_MAX: f64 = 1e4;
+/// Points of that grid (log-spaced).
+const H2_ESTIMATE_POINTS: usize = 30;
+/// Relative raise of the controller γ at the first verification retry when the requested
+/// margin is zero (later retries multiply the margin by ten).
+const FIRST_RETRY_MARGIN: f64 = 1e-4;
 
 /// Settings of [`hinfsyn`]; see the constants for defaults.
 #[derive(Debug, Clone, PartialEq)]
@@ -376,7 +389,11 @@ fn h2_closed_loop_estimate(
     let cl = plant.lft_lower(&k).ok()?;
     let ev = FrequencyEvaluator::new(&cl);
     let mut best = 0.0f64;
-    let mut omegas = crate::lti::logspace(1e-3, 1e4, 30);
+    let mut omegas = crate::lti::logspace(
+        H2_ESTIMATE_OMEGA_MIN,
+        H2_ESTIMATE_OMEGA_MAX,
+        H2_ESTIMATE_POINTS,
+    );
     omegas.push(0.0);
     for pole in &np.poles {
         if pole.im > 0.0 {
@@ -622,7 +639,11 @@ pub fn hinfsyn(
                 })
             }
         }
-        margin = if margin == 0.0 { 1e-4 } else { margin * 10.0 };
+        margin = if margin == 0.0 {
+            FIRST_RETRY_MARGIN
+        } else {
+            margin * 10.0
+        };
     }
     Err(last_err.unwrap_or(HinfError::VerificationFailed {
         gamma: hi,

@@ -3,6 +3,13 @@
 
 use super::*;
 
+/// A γ within this relative distance of the Parrott lower bound `max(σ̄[D1111 D1112],
+/// σ̄[D1111; D1121])` is rejected: there `γ² I − D11ᵀ D11` is singular to rounding.
+const PARROTT_RTOL: f64 = 1e-12;
+/// The coupling condition `ρ(X∞ Y∞) < γ²` is required with this relative margin (the
+/// controller's `(I − γ⁻² Y∞ X∞)⁻¹` would otherwise be ill-conditioned).
+const COUPLING_RTOL: f64 = 1e-10;
+
 /// The plant after removing `D22` and normalizing `D12 = [0; I]`, `D21 = [0 I]`.
 #[derive(Debug, Clone)]
 pub(crate) struct NormalizedPlant {
@@ -319,7 +326,7 @@ impl NormalizedPlant {
 
     /// The Riccati test of γ (Zhou, Doyle & Glover, Thm. 17.1).
     pub(super) fn test(&self, gamma: f64, opts: &CareOptions) -> Result<Feasible, GammaRejection> {
-        if gamma <= self.parrott * (1.0 + 1e-12) {
+        if gamma <= self.parrott * (1.0 + PARROTT_RTOL) {
             return Err(GammaRejection::BelowParrott);
         }
         let (r, rt) = self.r_matrices(gamma);
@@ -357,7 +364,7 @@ impl NormalizedPlant {
         } else {
             core.symmetric_eigenvalues().max().max(0.0)
         };
-        if rho >= gamma * gamma * (1.0 - 1e-10) {
+        if rho >= gamma * gamma * (1.0 - COUPLING_RTOL) {
             return Err(GammaRejection::Coupling(rho));
         }
         Ok(Feasible { x, y, rho })

@@ -151,6 +151,10 @@ const G_LIMIT_ROUNDS: usize = 4;
 /// Maximum sweeps of the Osborne balancing (each costs `O(N²)` for `N` blocks).
 const OSBORNE_SWEEPS: usize = 500;
 
+/// A later (fallback) certified candidate replaces an earlier one only if its bound is
+/// smaller by more than this relative amount (differences below it are rounding).
+const FALLBACK_IMPROVEMENT: f64 = 1e-9;
+
 /// Certified D,G upper bound of `μ_Δ(M)` (see the module documentation).
 ///
 /// # Errors
@@ -369,7 +373,7 @@ fn finish(
             // A later (fallback) candidate replaces an earlier one only if clearly smaller.
             if best
                 .as_ref()
-                .is_none_or(|b| result.value < b.value * (1.0 - 1e-9))
+                .is_none_or(|b| result.value < b.value * (1.0 - FALLBACK_IMPROVEMENT))
             {
                 best = Some(result);
             }

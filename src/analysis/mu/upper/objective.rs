@@ -4,6 +4,15 @@
 use super::bfgs::{bfgs, Eval};
 use super::*;
 
+/// Eigenvectors whose softmax weight `w_j / Σ w` is below this (under one ulp of the sum)
+/// do not contribute to the gradient and are skipped.
+const NEGLIGIBLE_WEIGHT: f64 = 1e-16;
+/// The Osborne balancing stops when no log-scaling changes by more than this (a relative
+/// change of the scalings of `10⁻⁶`: the start needs no more).
+const OSBORNE_LOG_CHANGE: f64 = 1e-6;
+/// Floor of `λ_max` in the smoothing parameter `t = t_rel · max(λ_max, this·|λ_max|)`.
+const SMOOTHING_FLOOR: f64 = 1e-12;
+
 /// How the scaling of block `i` enters the variable vector.
 #[derive(Debug, Clone, Copy)]
 pub(super) enum DVar {
@@ -300,7 +309,9 @@ impl<'a> Problem<'a> {
         let f = lmax + t * sum.ln();
         // W = V_s diag(w_s) V_s* over the eigenvectors with non-negligible weight, so
         // Z = W K* = V_s diag(w_s) (K V_s)* and Y = W N* = V_s diag(w_s) (N V_s)*.
-        let keep: Vec<usize> = (0..q).filter(|&j| w[j] / sum >= 1e-16).collect();
+        let keep: Vec<usize> = (0..q)
+            .filter(|&j| w[j] / sum >= NEGLIGIBLE_WEIGHT)
+            .collect();
         let mut vs = CMatrix::zeros(q, keep.len());
         let mut vw = CMatrix::zeros(q, keep.len());
         for (col, &j) in keep.iter().enumerate() {
@@ -407,7 +418,7 @@ impl<'a> Problem<'a> {
                     lx[i] = new;
                 }
             }
-            if change < 1e-6 {
+            if change < OSBORNE_LOG_CHANGE {
                 break;
             }
         }
@@ -503,7 +514,7 @@ pub(super) fn optimise(
         lmax = lmax_of(&x)?;
         evals += 1;
     }
-    let floor = 1e-12 * lmax.abs();
+    let floor = SMOOTHING_FLOOR * lmax.abs();
     for &trel in &opts.smoothing {
         if lmax <= 0.0 || !lmax.is_finite() {
             break;
