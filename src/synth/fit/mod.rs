@@ -18,9 +18,9 @@
 //! "Factorization of the covariance generating function of a pure moving average
 //! process", SIAM J. Numer. Anal. 6(1), 1969 (Newton refinement of spectral factors).
 
-mod g_scale;
-mod magnitude;
-mod spectral;
+pub mod g_scale;
+pub mod magnitude;
+pub mod spectral;
 
 pub use crate::lti::poly::{is_hurwitz, poly_from_roots, poly_roots, PolyError};
 pub use g_scale::{fit_g, g_states, is_para_skew, GFit, GFitOptions, GMethod};

@@ -66,6 +66,11 @@
 //!
 //! holds at `β = value` (exactly for full blocks and `1×1` scalars; see the field docs for
 //! repeated scalars). [`gamma_condition`] evaluates the left side.
+//!
+//! Layout: `certificate` holds the certificate, its rounding-aware check and the Γ-form
+//! test; `objective` the smoothed objective over the scaling parameters and its staged
+//! minimisation; `bfgs` the quasi-Newton minimiser; this module the driver (starts, the
+//! bounded-G rounds, certification by raising β, fallbacks).
 
 mod bfgs;
 mod certificate;
