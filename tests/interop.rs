@@ -132,7 +132,7 @@ fn snippet(tag: &str) -> String {
 fn python(script: &str, name: &str, args: &[String]) -> String {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join(format!("interop_{name}.py"));
-    std::fs::write(&path, script).unwrap();
+    std::fs::write(&path, format!("{NO_SLYCOT}{script}")).unwrap();
     let out = std::process::Command::new("python3")
         .arg(&path)
         .args(args)
@@ -145,6 +145,14 @@ fn python(script: &str, name: &str, args: &[String]) -> String {
     );
     String::from_utf8(out.stdout).unwrap()
 }
+
+/// Prepended to every script: python-control evaluates frequency responses with SLICOT's
+/// TB05AD when slycot is importable and with a dense solve otherwise. Both are backward
+/// stable, but the controllers' resolvents `jωI − A` have condition numbers up to 10⁹ near
+/// ω = 0, so the two paths differ by up to ~10⁻⁸ relative there; pinning the dense path keeps
+/// the agreement test at [`TOL`] meaningful whatever else the machine has installed (the
+/// oracle campaigns install slycot).
+const NO_SLYCOT: &str = "import sys\nsys.modules['slycot'] = None\n";
 
 fn json(path: &Path) -> Value {
     serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
