@@ -37,6 +37,11 @@ use nalgebra::DMatrix;
 
 /// Default relative accuracy of [`hinf_norm`].
 pub const HINF_NORM_TOL: f64 = 1e-9;
+/// Smallest accepted relative accuracy of [`hinf_norm_tol`] (about `45 eps`: the bisection
+/// cannot resolve the Hamiltonian's imaginary-axis eigenvalues more finely).
+pub const HINF_NORM_TOL_MIN: f64 = 1e-14;
+/// Largest accepted relative accuracy of [`hinf_norm_tol`] (a 1 % estimate).
+pub const HINF_NORM_TOL_MAX: f64 = 1e-2;
 /// Number of most lightly damped poles whose frequencies seed the lower bound.
 const MAX_POLE_CANDIDATES: usize = 40;
 /// Maximum Bruinsma–Steinbuch iterations.
@@ -140,7 +145,8 @@ pub fn hinf_norm(sys: &StateSpace) -> Result<HinfNorm, NormError> {
     hinf_norm_tol(sys, HINF_NORM_TOL)
 }
 
-/// H∞ norm to a given relative accuracy `tol` (clamped to `[1e-14, 1e-2]`).
+/// H∞ norm to a given relative accuracy `tol` (clamped to
+/// `[HINF_NORM_TOL_MIN, HINF_NORM_TOL_MAX]`).
 ///
 /// # Errors
 /// As [`hinf_norm`].
@@ -148,7 +154,7 @@ pub fn hinf_norm_tol(sys: &StateSpace, tol: f64) -> Result<HinfNorm, NormError> 
     let mut poles = check_stable(sys)?;
     let abscissa = poles.iter().map(|l| l.re).fold(f64::NEG_INFINITY, f64::max);
     let tol = if tol.is_finite() {
-        tol.clamp(1e-14, 1e-2)
+        tol.clamp(HINF_NORM_TOL_MIN, HINF_NORM_TOL_MAX)
     } else {
         HINF_NORM_TOL
     };

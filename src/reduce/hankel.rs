@@ -6,6 +6,11 @@ use super::{tail_sum, ReduceError, Reduced, Reducer};
 use crate::lti::StateSpace;
 use nalgebra::DMatrix;
 
+/// Singular values of `C2ᵀ` below this fraction of the largest are treated as zero in its
+/// pseudo-inverse (the all-pass extension's `C2ᵀ` is rank deficient when σ_{r+1} is
+/// repeated; the remaining ones are rounding).
+const PINV_RCOND: f64 = 1e-10;
+
 /// Hankel singular values within this fraction of `σ_1` of each other are treated as one
 /// multiple value (the all-pass construction divides by `σ_i² − σ_{r+1}²`).
 const MULTIPLICITY_TOL: f64 = 1e-8;
@@ -59,7 +64,7 @@ fn allpass_extension(
         .ok_or(ReduceError::SvdNoConvergence("C2^T"))?;
     let smax = svd.singular_values.iter().copied().fold(0.0, f64::max);
     let pinv = svd
-        .pseudo_inverse(smax * 1e-10)
+        .pseudo_inverse(smax * PINV_RCOND)
         .map_err(|e| ReduceError::Numerical(format!("pseudo-inverse of C2^T: {e}")))?;
     let u = -(pinv * &b2);
     let s1: Vec<f64> = idx1.iter().map(|&i| hsv[i]).collect();

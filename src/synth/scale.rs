@@ -360,6 +360,12 @@ fn g_pair(
     Ok((column_pair(&x, gs, block)?, u))
 }
 
+/// Two monic denominators are taken as the same polynomial when every coefficient agrees to
+/// this relative amount: they come from the same fit, so they agree to rounding or not at all.
+const SHARED_DENOMINATOR_RTOL: f64 = 1e-9;
+/// Absolute slack of that comparison, so that two zero coefficients compare equal.
+const SHARED_DENOMINATOR_ATOL: f64 = 1e-300;
+
 /// `[G_s; X G_s]` as one single-input, two-output system (`X` stable and proper): one
 /// shared realization of degree `deg G_s` when `G_s = m/e` and `X = n/m` share `m`
 /// (as the fits return them), otherwise `G_s` and `X` in series.
@@ -372,9 +378,9 @@ fn column_pair(
     let shared = gs.num.len() == x.den.len() && {
         let a = monic(&gs.num);
         let b = monic(&x.den);
-        a.iter()
-            .zip(&b)
-            .all(|(p, q)| (p - q).abs() <= 1e-9 * (p.abs() + q.abs()) + 1e-300)
+        a.iter().zip(&b).all(|(p, q)| {
+            (p - q).abs() <= SHARED_DENOMINATOR_RTOL * (p.abs() + q.abs()) + SHARED_DENOMINATOR_ATOL
+        })
     };
     if shared {
         let k = gs.order();

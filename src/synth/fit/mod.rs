@@ -33,32 +33,27 @@ use nalgebra::{DMatrix, DVector};
 /// Default highest order tried by [`fit_magnitude`] and [`fit_g`].
 pub const DEFAULT_MAX_ORDER: usize = 4;
 /// Default tolerance of the weighted log10 error of a D fit (factor ≈ 1.12).
-
 pub const DEFAULT_LOG_TOL: f64 = 0.05;
 /// Default tolerance of the relative G fit error `|G_h − jg| / √(1 + g²)`.
-
 pub const DEFAULT_G_TOL: f64 = 0.05;
 /// Default relative improvement below which a higher order is not worth its states.
-
 pub const DEFAULT_REL_IMPROVEMENT: f64 = 0.2;
 /// Highest order accepted in the options (the fits are meant for low orders).
-
 pub const MAX_SUPPORTED_ORDER: usize = 10;
 
+/// Sanathanan–Koerner iterations of a linear start (the iteration typically settles in a
+/// handful; later Lawson rounds restart from the previous denominator with fewer).
 const SK_ITERATIONS: usize = 25;
-
+/// Levenberg–Marquardt iterations per start.
 const LM_ITERATIONS: usize = 80;
-
+/// Lawson reweighting rounds toward the weighted minimax fit.
 const LAWSON_ROUNDS: usize = 12;
 /// Bound on the log-parameters of a section (normalised frequency e^±25).
-
 const LOG_PARAM_BOUND: f64 = 25.0;
 /// Smallest damping ratio of a fitted pole or zero pair (D- and G-scales).
-
 pub const MIN_DAMPING: f64 = 0.05;
 /// Corner frequencies of a fit stay within this factor of the data's frequency range
 /// (1: inside it — there are no data to justify corners outside).
-
 pub const CORNER_SPAN: f64 = 1.0;
 
 /// Floor of a magnitude that divides a residual or a weight (any positive number far below

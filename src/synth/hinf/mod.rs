@@ -78,28 +78,20 @@ use num_complex::Complex64;
 /// Default relative tolerance of the γ bracket.
 pub const HINF_GAMMA_TOL: f64 = 1e-4;
 /// Default relative margin above the best feasible γ at which the controller is built.
-
 pub const HINF_CONTROLLER_MARGIN: f64 = 1e-3;
 /// Default largest γ tried before declaring the problem infeasible.
-
 pub const HINF_GAMMA_MAX: f64 = 1e10;
 /// Default maximum number of γ tests.
-
 pub const HINF_MAX_ITER: usize = 80;
 /// Default relative slack of the closed-loop norm check `‖F_l(P, K)‖∞ ≤ γ (1 + slack)`.
-
 pub const HINF_VERIFY_SLACK: f64 = 1e-6;
 /// Relative rank tolerance for `D12`, `D21` and the PBH tests.
-
 const RANK_TOL: f64 = 1e-10;
 /// Modes with `Re λ ≥ −UNSTABLE_TOL·max(1, ‖A‖_F)` count as not asymptotically stable.
-
 const UNSTABLE_TOL: f64 = 1e-12;
 /// Relative tolerance of the semidefiniteness tests `X ≥ 0`, `Y ≥ 0`.
-
 const PSD_TOL: f64 = 1e-8;
 /// Attempts at enlarging the controller margin when verification fails.
-
 const VERIFY_ATTEMPTS: usize = 6;
 /// Lowest frequency [rad/s] of the coarse grid that estimates the H2 closed loop's H∞ norm
 /// (the first trial γ). With the plant's resonances and `ω = 0` added, the estimate is a
