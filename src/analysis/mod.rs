@@ -1,6 +1,8 @@
-//! Structured singular value (μ) analysis: block structures, bounds, frequency sweeps.
+//! Structured singular value (μ) analysis: block structures, bounds, frequency sweeps, and
+//! the robust-performance, nominal-performance and robust-stability tests of a closed loop.
 pub mod blocks;
 pub mod mu;
+pub mod robust;
 
 pub use blocks::{Block, BlockError, BlockKind, BlockStructure};
 pub use mu::{

@@ -1,13 +1,12 @@
 //! Orchestration of `suspmu design`: the only module that chains the stages
 //! (DESIGN.md §1). Numerics never print; this module reports through the [`Console`].
 
-use crate::analysis::mu::{mu_sweep, MuSweep, SweepOptions};
-use crate::analysis::BlockStructure;
+use crate::analysis::robust::{robust_analysis, RobustAnalysis};
 use crate::app::{AppError, Console};
 use crate::config::{DesignMethod, RawConfig, Spec};
 use crate::io::summary::{DesignSummary, Summary};
 use crate::io::{self, atomic_write, response_table, SystemJson, Table};
-use crate::lti::{FrequencyEvaluator, StateSpace};
+use crate::lti::StateSpace;
 use crate::plant::{self, GeneralizedPlant, PlantSpec, Structure};
 use crate::reduce::order_search::ReductionOutcome;
 use crate::report;
@@ -16,7 +15,6 @@ use crate::synth::floor::{self, Floor};
 use crate::synth::h2::h2syn;
 use crate::vehicle;
 use nalgebra::DMatrix;
-use serde::Serialize;
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::PathBuf;
@@ -204,111 +202,28 @@ pub fn design_floor(spec: &Spec, p: &GeneralizedPlant) -> Result<Floor, AppError
     r.map_err(|e| AppError::Internal(format!("floor: {e}")))
 }
 
-/// Peaks of one closed loop on one structure.
-#[derive(Debug, Clone, Serialize)]
-pub struct Analysis {
-    /// Peak of the certified μ upper bound (robust performance).
-    pub mu_peak: f64,
-    /// Its frequency [rad/s].
-    pub mu_peak_omega: f64,
-    /// Peak of the checked μ lower bound.
-    pub mu_lower_peak: f64,
-    /// Peak of σ̄ of the performance block (nominal performance).
-    pub nominal_performance_peak: f64,
-    /// Peak μ over the uncertainty blocks only (robust stability).
-    pub robust_stability_peak: f64,
-    /// Every bound on the sweep was certified.
-    pub certified: bool,
-    #[serde(skip)]
-    sweep: MuSweep,
-}
-
-impl Analysis {
-    /// The `omega_rad_s,mu_upper,mu_lower` table of the sweep.
-    pub fn table(&self) -> Table {
-        let mut t = Table::new(&["omega_rad_s", "mu_upper", "mu_lower"]);
-        let s = &self.sweep;
-        for k in 0..s.omega.len() {
-            t.rows.push(vec![s.omega[k], s.upper[k], s.lower[k]]);
-        }
-        t
+/// The `omega_rad_s,mu_upper,mu_lower` table of a robust-performance sweep.
+pub fn mu_table(a: &RobustAnalysis) -> Table {
+    let mut t = Table::new(&["omega_rad_s", "mu_upper", "mu_lower"]);
+    let s = &a.sweep;
+    for k in 0..s.omega.len() {
+        t.rows.push(vec![s.omega[k], s.upper[k], s.lower[k]]);
     }
-}
-
-/// The analysis frequencies of a closed loop: the grid, ω = 0, and the damped natural
-/// frequencies `|Im λ|` of its complex poles inside the grid's span (a peak between grid
-/// points near a lightly damped or slow pole must not be missed; the sweep's refinement
-/// then works around the largest value).
-pub fn analysis_omegas(grid: &[f64], cl: &StateSpace) -> Vec<f64> {
-    let hi = grid.iter().copied().fold(0.0, f64::max);
-    let mut w: Vec<f64> = grid.to_vec();
-    w.push(0.0);
-    for p in cl.poles() {
-        let f = p.im.abs();
-        if p.im > 0.0 && f.is_finite() && f <= hi {
-            w.push(f);
-        }
-    }
-    w.sort_by(f64::total_cmp);
-    w.dedup_by(|a, b| (*a - *b).abs() <= 1e-12 * b.abs().max(1e-300));
-    w
+    t
 }
 
 /// Robust-performance, nominal-performance and robust-stability analysis of `F_l(P, K)`
-/// on the plant's structure, with lower bounds, on [`analysis_omegas`] of the grid.
+/// on the plant's structure ([`robust_analysis`]).
 ///
 /// # Errors
-/// [`AppError::Failed`] if the closed loop is unstable or the analysis fails.
-pub fn analyse(p: &GeneralizedPlant, k: &StateSpace, omegas: &[f64]) -> Result<Analysis, AppError> {
-    let cl = p
-        .sys
-        .lft_lower(k)
-        .map_err(|e| AppError::Failed(format!("closing the loop: {e}")))?;
-    let omegas = analysis_omegas(omegas, &cl);
-    let omegas = omegas.as_slice();
-    let sweep = mu_sweep(&cl, &p.blocks, omegas, &SweepOptions::default())
-        .map_err(|e| AppError::Failed(format!("mu analysis: {e}")))?;
-    let (mu_peak_omega, mu_peak) = sweep.peak_upper();
-    let (_, mu_lower_peak) = sweep.peak_lower();
-    let certified = sweep.certified.iter().all(|&c| c);
-    let nb = p.blocks.blocks.len();
-    let perf = p.blocks.blocks[nb - 1];
-    let (rows, cols) = (p.blocks.rows(), p.blocks.cols());
-    let unc_rows: Vec<usize> = (0..rows - perf.outputs).collect();
-    let unc_cols: Vec<usize> = (0..cols - perf.inputs).collect();
-    let perf_rows: Vec<usize> = (rows - perf.outputs..rows).collect();
-    let perf_cols: Vec<usize> = (cols - perf.inputs..cols).collect();
-    let np_sys = cl
-        .select(&perf_cols, &perf_rows)
-        .map_err(|e| AppError::Internal(e.to_string()))?;
-    let ev = FrequencyEvaluator::new(&np_sys);
-    let mut nominal_performance_peak = 0.0f64;
-    for &w in &sweep.omega {
-        let g = ev
-            .eval(w)
-            .map_err(|e| AppError::Failed(format!("nominal performance: {e}")))?;
-        nominal_performance_peak = nominal_performance_peak.max(g.singular_values()[0]);
-    }
-    let rs_blocks = BlockStructure::new(p.blocks.blocks[..nb - 1].to_vec())
-        .map_err(|e| AppError::Internal(e.to_string()))?;
-    let rs_sys = cl
-        .select(&unc_cols, &unc_rows)
-        .map_err(|e| AppError::Internal(e.to_string()))?;
-    let rs_opts = SweepOptions {
-        lower: false,
-        ..SweepOptions::default()
-    };
-    let rs = mu_sweep(&rs_sys, &rs_blocks, omegas, &rs_opts)
-        .map_err(|e| AppError::Failed(format!("robust stability analysis: {e}")))?;
-    Ok(Analysis {
-        mu_peak,
-        mu_peak_omega,
-        mu_lower_peak,
-        nominal_performance_peak,
-        robust_stability_peak: rs.peak_upper().1,
-        certified,
-        sweep,
-    })
+/// [`AppError::Failed`] if the closed loop is unstable or the analysis fails;
+/// [`AppError::Internal`] if the plant's structure does not fit its loop.
+pub fn analyse(
+    p: &GeneralizedPlant,
+    k: &StateSpace,
+    omegas: &[f64],
+) -> Result<RobustAnalysis, AppError> {
+    robust_analysis(&p.sys, &p.blocks, k, omegas).map_err(AppError::from)
 }
 
 /// The LQG comparison design: H2-optimal output feedback on the nominal plant (the complex
@@ -475,8 +390,8 @@ struct MuDesign {
     method: DesignMethod,
     floor: Floor,
     dk: DkResult,
-    own: Analysis,
-    mixed: Analysis,
+    own: RobustAnalysis,
+    mixed: RobustAnalysis,
     reduction: Option<crate::reduce::order_search::ReductionOutcome>,
 }
 
@@ -798,11 +713,9 @@ pub fn run_design(
             ]);
         }
         it.write(dir, &format!("iterations_{name}.csv"))?;
-        d.own.table().write(dir, &format!("mu_{name}.csv"))?;
+        mu_table(&d.own).write(dir, &format!("mu_{name}.csv"))?;
         if d.method != DesignMethod::Mixed {
-            d.mixed
-                .table()
-                .write(dir, &format!("mu_{name}_mixed.csv"))?;
+            mu_table(&d.mixed).write(dir, &format!("mu_{name}_mixed.csv"))?;
         }
         io::write_json(
             dir,
@@ -847,8 +760,8 @@ pub fn run_design(
             );
             io::write_json(dir, "controller_lqg.json", &controller_json(&k))?;
             write_discrete(dir, spec, "lqg", &k, &mut failures)?;
-            own.table().write(dir, "mu_lqg.csv")?;
-            mixed.table().write(dir, "mu_lqg_mixed.csv")?;
+            mu_table(&own).write(dir, "mu_lqg.csv")?;
+            mu_table(&mixed).write(dir, "mu_lqg_mixed.csv")?;
             console.line(&format!(
                 "lqg: controller order {}, peak mu {:.4} on the complex structure, {:.4} on the mixed structure",
                 k.nstates(),

@@ -64,3 +64,13 @@ impl From<OutputError> for AppError {
         }
     }
 }
+
+impl From<crate::analysis::robust::RobustError> for AppError {
+    fn from(e: crate::analysis::robust::RobustError) -> Self {
+        if e.is_internal() {
+            Self::Internal(e.to_string())
+        } else {
+            Self::Failed(e.to_string())
+        }
+    }
+}

@@ -63,6 +63,7 @@
 //! tests); Gáspár, Szászi & Bokor, §4 (68 → 20 states).
 
 use crate::analysis::mu::{mu_sweep, mu_upper_warm, MuError, MuOptions, MuScaling, SweepOptions};
+use crate::analysis::robust::{sigma_max, RobustError, RobustPartition};
 use crate::analysis::{BlockError, BlockStructure};
 use crate::config::{ReductionMethod, ReductionSpec};
 use crate::lti::{CMatrix, FrequencyEvaluator, LtiError, StateSpace};
@@ -486,7 +487,7 @@ pub fn order_search_with(
     settings.validate()?;
     check_input(plant, k, full_mu_peak, spec, omegas, mu_target)?;
     let criterion = Criterion::new(full_mu_peak, mu_target, settings.relative_tolerance);
-    let parts = Partition::of(plant)?;
+    let parts = partition_of(plant)?;
     let full_cl = plant.sys.lft_lower(k)?;
     let abscissa = full_cl.spectral_abscissa();
     let stable = abscissa < -settings.stability_margin;
@@ -634,78 +635,22 @@ fn check_input(
     Ok(())
 }
 
-/// Index ranges of `M = F_l(P, K)`: the uncertainty channels first, the performance block
-/// (rows `z`, columns `w, n`) last.
-struct Partition {
-    /// Rows of the uncertainty blocks.
-    delta_rows: Vec<usize>,
-    /// Columns of the uncertainty blocks.
-    delta_cols: Vec<usize>,
-    /// Rows of the performance block.
-    perf_rows: Vec<usize>,
-    /// Columns of the performance block.
-    perf_cols: Vec<usize>,
-    /// The structure without the performance block.
-    rs_blocks: BlockStructure,
-}
-
-impl Partition {
-    fn of(plant: &GeneralizedPlant) -> Result<Self, ReductionError> {
-        let blocks = &plant.blocks.blocks;
-        if blocks.len() < 2 {
-            return Err(ReductionError::InvalidSpec(
-                "the plant's block structure needs uncertainty blocks besides the \
-                 performance block"
-                    .into(),
-            ));
-        }
-        let rows = plant.blocks.rows();
-        let cols = plant.blocks.cols();
-        let (pr, pc) = (plant.n_perf_outputs(), plant.n_perf_inputs());
-        plant.blocks.check_matrix(
-            plant.sys.noutputs() - plant.n_meas,
-            plant.sys.ninputs() - plant.n_ctrl,
-        )?;
-        Ok(Self {
-            delta_rows: (0..rows - pr).collect(),
-            delta_cols: (0..cols - pc).collect(),
-            perf_rows: (rows - pr..rows).collect(),
-            perf_cols: (cols - pc..cols).collect(),
-            rs_blocks: BlockStructure::new(blocks[..blocks.len() - 1].to_vec())?,
-        })
+/// The closed-loop partition of the plant's structure, checked against the plant's
+/// `z`/`w` channels.
+fn partition_of(plant: &GeneralizedPlant) -> Result<RobustPartition, ReductionError> {
+    if plant.blocks.blocks.len() < 2 {
+        return Err(ReductionError::InvalidSpec(
+            RobustError::NoUncertainty.to_string(),
+        ));
     }
-
-    /// Upper bound of μ_RS at one frequency: the D,G bound of the uncertainty block
-    /// `M_uu`, capped by `σ̄(M_uu)` (itself an upper bound of μ for any structure); exactly
-    /// `σ̄(M_uu)` when the uncertainty is a single full block.
-    fn rs_upper(
-        &self,
-        m: &CMatrix,
-        opts: &MuOptions,
-        rp_scaling: Option<&MuScaling>,
-    ) -> Result<f64, MuError> {
-        let muu = Self::sub(m, &self.delta_rows, &self.delta_cols);
-        let sigma = sigma_max(&muu);
-        let single_full = self.rs_blocks.blocks.len() == 1
-            && self.rs_blocks.blocks[0].kind == crate::analysis::BlockKind::Full;
-        if single_full {
-            return Ok(sigma);
-        }
-        let n = self.rs_blocks.blocks.len();
-        let warm = rp_scaling
-            .filter(|sc| sc.dhat.len() > n && sc.h.len() > n)
-            .map(|sc| MuScaling {
-                dhat: sc.dhat[..n].to_vec(),
-                h: sc.h[..n].to_vec(),
-            });
-        Ok(mu_upper_warm(&muu, &self.rs_blocks, opts, warm.as_ref())?
-            .value
-            .min(sigma))
-    }
-
-    fn sub(m: &CMatrix, rows: &[usize], cols: &[usize]) -> CMatrix {
-        CMatrix::from_fn(rows.len(), cols.len(), |i, j| m[(rows[i], cols[j])])
-    }
+    plant.blocks.check_matrix(
+        plant.sys.noutputs() - plant.n_meas,
+        plant.sys.ninputs() - plant.n_ctrl,
+    )?;
+    RobustPartition::new(&plant.blocks).map_err(|e| match e {
+        RobustError::Blocks(b) => ReductionError::Blocks(b),
+        other => ReductionError::InvalidSpec(other.to_string()),
+    })
 }
 
 /// Frequencies of the candidate tests with the full-order controller's μ and scalings.
@@ -765,7 +710,7 @@ struct Candidate {
 #[allow(clippy::too_many_arguments)]
 fn screen(
     plant: &GeneralizedPlant,
-    parts: &Partition,
+    parts: &RobustPartition,
     reducer: &Reducer,
     r: usize,
     method: Method,
@@ -820,7 +765,7 @@ fn screen(
 /// Stability, μ_NP and μ_RP/μ_RS on the search grid; `Ok(true)` if the candidate passes.
 fn test_candidate(
     plant: &GeneralizedPlant,
-    parts: &Partition,
+    parts: &RobustPartition,
     reduced: &Reduced,
     grid: &SearchGrid,
     criterion: Criterion,
@@ -842,8 +787,7 @@ fn test_candidate(
         .collect::<Result<_, _>>()?;
     let mut np = 0.0f64;
     for m in &ms {
-        let mpp = Partition::sub(m, &parts.perf_rows, &parts.perf_cols);
-        np = np.max(sigma_max(&mpp));
+        np = np.max(sigma_max(&parts.performance_block(m)));
     }
     row.mu_np = Some(np);
     if !criterion.accepts(np) {
@@ -889,7 +833,7 @@ fn test_candidate(
 /// frequencies by a dense sweep.
 fn verify(
     plant: &GeneralizedPlant,
-    parts: &Partition,
+    parts: &RobustPartition,
     kr: &StateSpace,
     omegas: &[f64],
     settings: &OrderSearchSettings,
@@ -907,7 +851,7 @@ fn verify(
         .zip(rp.points.par_iter())
         .map(|(&w, point)| {
             let m = ev.eval(w)?;
-            let np = sigma_max(&Partition::sub(&m, &parts.perf_rows, &parts.perf_cols));
+            let np = sigma_max(&parts.performance_block(&m));
             let rs = parts.rs_upper(&m, &settings.rs_mu, Some(&point.upper.scaling))?;
             Ok((np, rs))
         })
@@ -918,7 +862,7 @@ fn verify(
         np = np.max(a);
         rs = rs.max(b);
     }
-    let np_sys = cl.select(&parts.perf_cols, &parts.perf_rows)?;
+    let np_sys = parts.performance_system(&cl)?;
     let all = sweep_hinf_norm(&np_sys, &ErrorSweepSettings::default())?;
     let (w, mu) = rp.peak_upper();
     Ok(Verification {
@@ -930,12 +874,4 @@ fn verify(
         np_all_frequencies: all.norm,
         np_all_omega: all.omega,
     })
-}
-
-fn sigma_max(m: &CMatrix) -> f64 {
-    if m.is_empty() {
-        0.0
-    } else {
-        m.singular_values().iter().copied().fold(0.0, f64::max)
-    }
 }

@@ -19,6 +19,6 @@ pub fn closed_loop() -> (StateSpace, BlockStructure, Vec<f64>) {
         .to_system(&path)
         .expect("controller");
     let cl = models.plant_mixed.sys.lft_lower(&k).expect("closed loop");
-    let grid = suspmu::app::design::analysis_omegas(&spec.synthesis.grid.omegas(), &cl);
+    let grid = suspmu::analysis::robust::analysis_omegas(&spec.synthesis.grid.omegas(), &cl);
     (cl, models.plant_mixed.blocks.clone(), grid)
 }
