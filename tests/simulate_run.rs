@@ -2,13 +2,14 @@
 
 use nalgebra::DMatrix;
 use suspmu::app::simulate::{
-    bump_run, load_controllers, sample_deltas, sampled_vehicles, ControllerChoice, RunStatus,
-    SimulateError, VERTICES,
+    bump_run, load_controllers, sampled_vehicles, ControllerChoice, LoadError,
 };
 use suspmu::config::{load, Spec};
 use suspmu::io::contract::{BUMP_SIGNALS, PASSIVE};
 use suspmu::io::SystemJson;
 use suspmu::lti::StateSpace;
+use suspmu::sim::bump::{RunStatus, SimulateError};
+use suspmu::sim::sampled::{sample_deltas, VERTICES};
 
 fn spec(overrides: &[&str]) -> Spec {
     let o: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
@@ -211,7 +212,7 @@ fn sampled_vehicles_do_not_depend_on_the_thread_count() {
 fn controllers_are_loaded_reduced_first_and_an_empty_folder_says_what_to_do() {
     let dir = tempfile::tempdir().unwrap();
     let err = load_controllers(dir.path(), ControllerChoice::Reduced).unwrap_err();
-    assert!(matches!(err, SimulateError::NoDesign { .. }));
+    assert!(matches!(err, LoadError::NoDesign { .. }));
     assert!(err.to_string().contains("suspmu design"), "{err}");
     let full = small_gain();
     let reduced = StateSpace::gain(DMatrix::from_row_slice(2, 2, &[-2.0, 0.0, 0.0, -2.0]));
@@ -233,7 +234,7 @@ fn controllers_are_loaded_reduced_first_and_an_empty_folder_says_what_to_do() {
     std::fs::write(dir.path().join("controller_bad.json"), "{\"a\": 1}").unwrap();
     assert!(matches!(
         load_controllers(dir.path(), ControllerChoice::Full),
-        Err(SimulateError::Json(_))
+        Err(LoadError::Json(_))
     ));
 }
 

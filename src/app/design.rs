@@ -12,7 +12,7 @@ use crate::reduce::order_search::ReductionOutcome;
 use crate::report;
 use crate::synth::dk::{dk_iteration, DkObserver, DkResult, DkRow, DkSettings, DkStatus};
 use crate::synth::floor::{self, Floor};
-use crate::synth::h2::h2syn;
+use crate::synth::lqg::{lqg_design, LqgDesign};
 use crate::vehicle;
 use nalgebra::DMatrix;
 use std::collections::BTreeMap;
@@ -224,49 +224,6 @@ pub fn analyse(
     omegas: &[f64],
 ) -> Result<RobustAnalysis, AppError> {
     robust_analysis(&p.sys, &p.blocks, k, omegas).map_err(AppError::from)
-}
-
-/// The LQG comparison design: H2-optimal output feedback on the nominal plant (the complex
-/// plant without its Δ channels), performance outputs scaled by `lqg.state_weight` and the
-/// control outputs by `lqg.control_weight`. The road → tyre-deflection feedthrough (the only
-/// `D11` term) cannot be changed by any controller and makes the H2 norm infinite, so it is
-/// left out of the H2 objective.
-///
-/// # Errors
-/// [`AppError::Failed`] if the H2 synthesis fails.
-pub fn lqg_design(spec: &Spec, p: &GeneralizedPlant) -> Result<(StateSpace, f64), AppError> {
-    let nd_in = p.n_delta_inputs();
-    let nd_out = p.n_delta_outputs();
-    let ins: Vec<usize> = (nd_in..p.sys.ninputs()).collect();
-    let outs: Vec<usize> = (nd_out..p.sys.noutputs()).collect();
-    let mut nominal = p
-        .sys
-        .select(&ins, &outs)
-        .map_err(|e| AppError::Internal(e.to_string()))?;
-    let nz = nominal.noutputs() - p.n_meas;
-    for i in 0..nz {
-        let is_control = nominal.output_names[i].starts_with("z_u");
-        let w = if is_control {
-            spec.lqg.control_weight
-        } else {
-            spec.lqg.state_weight
-        };
-        for j in 0..nominal.nstates() {
-            nominal.c[(i, j)] *= w;
-        }
-        for j in 0..nominal.ninputs() {
-            nominal.d[(i, j)] *= w;
-        }
-    }
-    let nw = nominal.ninputs() - p.n_ctrl;
-    for i in 0..nz {
-        for j in 0..nw {
-            nominal.d[(i, j)] = 0.0;
-        }
-    }
-    let sol = h2syn(&nominal, p.n_meas, p.n_ctrl)
-        .map_err(|e| AppError::Failed(format!("LQG (H2) synthesis: {e}")))?;
-    Ok((sol.controller, sol.h2_norm))
 }
 
 /// `closedloop.csv`: the nominal rigid vehicle with actuators, closed by each controller
@@ -635,12 +592,27 @@ pub fn run_design(
         }
     }
     let t = Instant::now();
-    let lqg = lqg_design(spec, &models.plant_complex).and_then(|(k, h2)| {
-        let grid = spec.synthesis.grid.omegas();
-        let own = analyse(&models.plant_complex, &k, &grid)?;
-        let mixed = analyse(&models.plant_mixed, &k, &grid)?;
-        Ok((k, h2, own, mixed))
-    });
+    let pc = &models.plant_complex;
+    let lqg = lqg_design(
+        &pc.sys,
+        pc.n_delta_inputs(),
+        pc.n_delta_outputs(),
+        pc.n_meas,
+        pc.n_ctrl,
+        &spec.lqg,
+    )
+    .map_err(AppError::from)
+    .and_then(
+        |LqgDesign {
+             controller: k,
+             h2_norm: h2,
+         }| {
+            let grid = spec.synthesis.grid.omegas();
+            let own = analyse(&models.plant_complex, &k, &grid)?;
+            let mixed = analyse(&models.plant_mixed, &k, &grid)?;
+            Ok((k, h2, own, mixed))
+        },
+    );
     timings.insert("lqg".to_string(), t.elapsed().as_secs_f64());
 
     let target = spec.synthesis.mu_target;

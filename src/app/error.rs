@@ -74,3 +74,13 @@ impl From<crate::analysis::robust::RobustError> for AppError {
         }
     }
 }
+
+impl From<crate::synth::lqg::LqgError> for AppError {
+    fn from(e: crate::synth::lqg::LqgError) -> Self {
+        if e.is_internal() {
+            Self::Internal(e.to_string())
+        } else {
+            Self::Failed(e.to_string())
+        }
+    }
+}

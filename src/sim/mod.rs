@@ -16,7 +16,9 @@
 //!   as a typed error, never NaN or infinity in an output);
 //! - [`bump`] → [`RoadProfile`]: the 1 − cos bump met by the front and, `wheelbase/V`
 //!   later, the rear wheel;
-//! - [`Metrics`]: peak, RMS and 2 % settling time per signal.
+//! - [`Metrics`]: peak, RMS and 2 % settling time per signal;
+//! - [`bump::bump_run`]: bump responses of closed loops on the flexible half-car;
+//! - [`sampled::sampled_vehicles`]: closed-loop stability over sampled vehicles.
 //!
 //! References: C. F. Van Loan, "Computing integrals involving the matrix exponential",
 //! IEEE Trans. Automat. Control 23(3), 1978; A. H. Al-Mohy & N. J. Higham, "A new scaling
@@ -24,8 +26,10 @@
 //! 2009 (the algorithm behind nalgebra's `exp`); G. F. Franklin, J. D. Powell &
 //! M. Workman, *Digital Control of Dynamic Systems*, 3rd ed., 1998, §4.3.
 
+pub mod bump;
 mod metrics;
 mod road;
+pub mod sampled;
 mod zoh;
 
 pub use metrics::{Metrics, SETTLING_FRACTION};

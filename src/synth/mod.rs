@@ -4,4 +4,5 @@ pub mod fit;
 pub mod floor;
 pub mod h2;
 pub mod hinf;
+pub mod lqg;
 pub mod scale;
