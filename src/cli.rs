@@ -368,10 +368,7 @@ pub fn run(cli: Cli) -> Result<(), AppError> {
             let dir = dir
                 .or_else(|| cli.out.clone())
                 .unwrap_or_else(|| default_out_dir(None));
-            let r = crate::report::render(&dir).map_err(|e| match e {
-                crate::report::ReportError::Output(o) => AppError::from(o),
-                other => AppError::BadInput(other.to_string()),
-            })?;
+            let r = crate::report::render(&dir)?;
             console.line(&format!(
                 "wrote {} in {}",
                 r.files.join(", "),
@@ -433,7 +430,7 @@ pub fn run(cli: Cli) -> Result<(), AppError> {
             let started = std::time::SystemTime::now();
             let summary_path = opts.out_dir.join("summary.json");
             let result = crate::app::design::run_design(&raw, &spec, &opts, &console);
-            if args.json && matches!(result, Ok(()) | Err(AppError::Failed(_))) {
+            if args.json && result.as_ref().err().is_none_or(AppError::is_failure) {
                 print_fresh_summary(&summary_path, started)?;
             }
             result
@@ -507,7 +504,7 @@ pub fn run(cli: Cli) -> Result<(), AppError> {
             }
             let result =
                 crate::app::simulate::run_simulation(&spec, &from, &out, args.full, &console);
-            if !cli.no_plots && matches!(result, Ok(()) | Err(AppError::Failed(_))) {
+            if !cli.no_plots && result.as_ref().err().is_none_or(AppError::is_failure) {
                 crate::app::design::write_plots(&out, &console)?;
             }
             result

@@ -412,13 +412,12 @@ fn run_mu_design(
     ));
     let t = Instant::now();
     let grid = spec.synthesis.grid.omegas();
-    let own =
-        analyse(p, &dk.controller, &grid).map_err(|e| AppError::Failed(format!("{name}: {e}")))?;
+    let own = analyse(p, &dk.controller, &grid).map_err(|e| e.context(name))?;
     let mixed = if method == DesignMethod::Mixed {
         own.clone()
     } else {
         analyse(&models.plant_mixed, &dk.controller, &grid)
-            .map_err(|e| AppError::Failed(format!("{name} on the mixed structure: {e}")))?
+            .map_err(|e| e.context(format!("{name} on the mixed structure")))?
     };
     timings.insert(format!("{name}_analysis"), t.elapsed().as_secs_f64());
     let t = Instant::now();

@@ -10,77 +10,147 @@
 //!   (sweep) at least one point failed;
 //!   the best result so far is still written.
 
+use crate::analysis::robust::RobustError;
+use crate::app::kernels::KernelError;
+use crate::app::simulate::LoadError;
+use crate::app::sweep::SweepError;
 use crate::config::ConfigError;
 use crate::io::OutputError;
+use crate::report::ReportError;
+use crate::sim::bump::SimulateError;
+use crate::synth::lqg::LqgError;
 
-/// An error that ends the program, with its exit code.
+/// An error that ends the program, with its exit code ([`AppError::exit_code`]). Variants
+/// that wrap a typed error keep it as their source; each message already contains the
+/// text of its sources, so printing the message alone loses nothing.
 #[derive(Debug, thiserror::Error)]
 pub enum AppError {
-    /// Bad input: exit code 2.
+    /// Bad input found by a command itself: exit code 2.
     #[error("{0}")]
     BadInput(String),
-    /// A failed design or kernel: exit code 3.
+    /// A failed design or kernel described by a command itself: exit code 3.
     #[error("{0}")]
     Failed(String),
-    /// A bug: exit code 1.
+    /// A bug found by a command itself: exit code 1.
     #[error("internal error: {0}")]
     Internal(String),
+    /// An invalid configuration or `--set` override: exit code 2.
+    #[error("{0}")]
+    Config(#[from] ConfigError),
+    /// A file or folder that cannot be written (exit code 2), or output data that cannot
+    /// be encoded (exit code 1).
+    #[error("{}{}", internal_prefix(!matches!(.0, OutputError::Io { .. })), .0)]
+    Output(#[from] OutputError),
+    /// A kernel command's failure, classified by [`KernelError::is_bad_input`] and
+    /// [`KernelError::is_internal`].
+    #[error("{}{}", internal_prefix(.0.is_internal()), .0)]
+    Kernel(#[from] KernelError),
+    /// The robustness analysis of a closed loop failed: exit code 3 (1 for a structure
+    /// that does not fit its loop).
+    #[error("{}{}", internal_prefix(.0.is_internal()), .0)]
+    Robust(#[from] RobustError),
+    /// The LQG design failed: exit code 3 (1 for a partition that does not fit its plant).
+    #[error("{}{}", internal_prefix(.0.is_internal()), .0)]
+    Lqg(#[from] LqgError),
+    /// The controllers of a design folder cannot be read: exit code 2.
+    #[error("{0}")]
+    Load(#[from] LoadError),
+    /// The bump or sampled-vehicle simulation failed: exit code 3.
+    #[error("{0}")]
+    Simulate(#[from] SimulateError),
+    /// A bad sweep specification or an unwritable sweep output: exit code 2.
+    #[error("{0}")]
+    Sweep(#[from] SweepError),
+    /// The report cannot be drawn from a folder: exit code 2 (as [`AppError::Output`] for
+    /// an output failure).
+    #[error("{}{}", internal_prefix(matches!(.0, ReportError::Output(o) if !matches!(o, OutputError::Io { .. }))), .0)]
+    Report(#[from] ReportError),
+    /// An error of one named stage or design (`"<context>: <source>"`), with the exit
+    /// code of its source.
+    #[error("{context}: {source}")]
+    Context {
+        /// The stage or design, e.g. `complex` or `floor`.
+        context: String,
+        /// What failed.
+        #[source]
+        source: Box<AppError>,
+    },
+}
+
+fn internal_prefix(internal: bool) -> &'static str {
+    if internal {
+        "internal error: "
+    } else {
+        ""
+    }
 }
 
 impl AppError {
     /// The documented exit code.
     pub fn exit_code(&self) -> i32 {
         match self {
-            Self::BadInput(_) => 2,
-            Self::Failed(_) => 3,
+            Self::BadInput(_) | Self::Config(_) | Self::Load(_) | Self::Sweep(_) => 2,
+            Self::Failed(_) | Self::Simulate(_) => 3,
             Self::Internal(_) => 1,
+            Self::Output(e) => output_code(e),
+            Self::Report(ReportError::Output(e)) => output_code(e),
+            Self::Report(_) => 2,
+            Self::Kernel(e) => {
+                if e.is_bad_input() {
+                    2
+                } else if e.is_internal() {
+                    1
+                } else {
+                    3
+                }
+            }
+            Self::Robust(e) => failure_code(e.is_internal()),
+            Self::Lqg(e) => failure_code(e.is_internal()),
+            Self::Context { source, .. } => source.exit_code(),
         }
+    }
+
+    /// True for a numerical failure (exit code 3): the best results so far are written.
+    pub fn is_failure(&self) -> bool {
+        self.exit_code() == 3
+    }
+
+    /// This error in the context of a stage or design: `"<context>: <self>"`.
+    pub fn context(self, context: impl Into<String>) -> Self {
+        Self::Context {
+            context: context.into(),
+            source: Box::new(self),
+        }
+    }
+
+    /// The message and its chain of causes: the message, then every source whose text
+    /// the lines before do not already contain (the messages of this crate embed their
+    /// sources, so for them this is the message alone).
+    pub fn chain(&self) -> Vec<String> {
+        let mut lines = vec![self.to_string()];
+        let mut cause = std::error::Error::source(self);
+        while let Some(c) = cause {
+            let text = c.to_string();
+            if !lines.iter().any(|l| l.contains(&text)) {
+                lines.push(text);
+            }
+            cause = c.source();
+        }
+        lines
     }
 }
 
-impl From<ConfigError> for AppError {
-    fn from(e: ConfigError) -> Self {
-        Self::BadInput(e.to_string())
+fn output_code(e: &OutputError) -> i32 {
+    match e {
+        OutputError::Io { .. } => 2,
+        _ => 1,
     }
 }
 
-impl From<crate::app::kernels::KernelError> for AppError {
-    fn from(e: crate::app::kernels::KernelError) -> Self {
-        if e.is_bad_input() {
-            Self::BadInput(e.to_string())
-        } else if e.is_internal() {
-            Self::Internal(e.to_string())
-        } else {
-            Self::Failed(e.to_string())
-        }
-    }
-}
-
-impl From<OutputError> for AppError {
-    fn from(e: OutputError) -> Self {
-        match e {
-            OutputError::Io { .. } => Self::BadInput(e.to_string()),
-            other => Self::Internal(other.to_string()),
-        }
-    }
-}
-
-impl From<crate::analysis::robust::RobustError> for AppError {
-    fn from(e: crate::analysis::robust::RobustError) -> Self {
-        if e.is_internal() {
-            Self::Internal(e.to_string())
-        } else {
-            Self::Failed(e.to_string())
-        }
-    }
-}
-
-impl From<crate::synth::lqg::LqgError> for AppError {
-    fn from(e: crate::synth::lqg::LqgError) -> Self {
-        if e.is_internal() {
-            Self::Internal(e.to_string())
-        } else {
-            Self::Failed(e.to_string())
-        }
+fn failure_code(internal: bool) -> i32 {
+    if internal {
+        1
+    } else {
+        3
     }
 }

@@ -210,9 +210,9 @@ pub fn run_simulation(
     } else {
         ControllerChoice::Reduced
     };
-    let ctrls = load_controllers(from, choice).map_err(|e| AppError::BadInput(e.to_string()))?;
-    let run = bump_run(spec, &ctrls).map_err(|e| AppError::Failed(e.to_string()))?;
-    let robustness = sampled_vehicles(spec, &ctrls).map_err(|e| AppError::Failed(e.to_string()))?;
+    let ctrls = load_controllers(from, choice)?;
+    let run = bump_run(spec, &ctrls)?;
+    let robustness = sampled_vehicles(spec, &ctrls)?;
     crate::io::ensure_dir(out)?;
     bump_table(&run).write(out, "bump.csv")?;
     crate::io::write_json(out, "bump_summary.json", &run.summary())?;

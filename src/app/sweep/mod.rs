@@ -74,12 +74,6 @@ pub enum SweepError {
     },
 }
 
-impl From<SweepError> for AppError {
-    fn from(e: SweepError) -> Self {
-        Self::BadInput(e.to_string())
-    }
-}
-
 /// `suspmu sweep`: plans the sweep, then writes the job lines (`emit_jobs`), collects the
 /// results of points run elsewhere (`collect_only`, see [`collect`]) or runs it; then,
 /// unless `plan.plots` is off, draws `plot_sweep.svg` ([`sweep_figure`]).
