@@ -2,7 +2,7 @@
 
 use nalgebra::DMatrix;
 use suspmu::app::simulate::{
-    bump_run, load_controllers, sampled_vehicles, ControllerChoice, LoadError,
+    bump_run, bump_table, load_controllers, sampled_vehicles, ControllerChoice, LoadError,
 };
 use suspmu::config::{load, Spec};
 use suspmu::io::contract::{BUMP_SIGNALS, PASSIVE};
@@ -111,7 +111,7 @@ fn unstable_design_is_a_status_and_the_others_are_still_simulated() {
     assert!(bad.outputs.is_none() && bad.metrics.is_empty());
     let gain = run.designs.iter().find(|d| d.name == "gain").unwrap();
     assert_eq!(gain.status, RunStatus::Simulated);
-    let table = run.table();
+    let table = bump_table(&run);
     assert_eq!(table.header[..3], ["time_s", "w_f", "w_r"]);
     assert_eq!(table.header.len(), 3 + 2 * BUMP_SIGNALS.len());
     assert!(table.header.iter().all(|h| !h.starts_with("bad_")));
