@@ -332,13 +332,11 @@ fn progress_bar(opts: &DesignOptions, len: u64) -> indicatif::ProgressBar {
     bar
 }
 
-fn status_name(s: DkStatus) -> &'static str {
-    match s {
-        DkStatus::TargetReached => "target_reached",
-        DkStatus::Stalled => "stalled",
-        DkStatus::IterationLimit => "iteration_limit",
-        DkStatus::TimeLimit => "time_limit",
-        DkStatus::Failed => "failed",
+/// The `status` word of a D–K run in `summary.json`: its serde (snake_case) name.
+fn status_name(s: DkStatus) -> String {
+    match serde_json::to_value(s) {
+        Ok(serde_json::Value::String(name)) => name,
+        _ => format!("{s:?}"),
     }
 }
 
@@ -623,7 +621,7 @@ pub fn run_design(
         summary.insert(
             name.to_string(),
             DesignSummary {
-                status: status_name(d.dk.status).to_string(),
+                status: status_name(d.dk.status),
                 reason: d.dk.reason.clone(),
                 robust_performance: rp,
                 mu_target: target,
