@@ -1,22 +1,20 @@
 //! Orchestration of `suspmu design`: the only module that chains the stages
 //! (DESIGN.md §1). Numerics never print; this module reports through the [`Console`].
 
-use crate::analysis::mu::{mu_sweep, MuSweep, SweepOptions};
-use crate::analysis::BlockStructure;
+use crate::analysis::robust::{robust_analysis, RobustAnalysis};
 use crate::app::{AppError, Console};
 use crate::config::{DesignMethod, RawConfig, Spec};
 use crate::io::summary::{DesignSummary, Summary};
 use crate::io::{self, atomic_write, response_table, SystemJson, Table};
-use crate::lti::{FrequencyEvaluator, StateSpace};
+use crate::lti::StateSpace;
 use crate::plant::{self, GeneralizedPlant, PlantSpec, Structure};
 use crate::reduce::order_search::ReductionOutcome;
 use crate::report;
 use crate::synth::dk::{dk_iteration, DkObserver, DkResult, DkRow, DkSettings, DkStatus};
 use crate::synth::floor::{self, Floor};
-use crate::synth::h2::h2syn;
+use crate::synth::lqg::{lqg_design, LqgDesign};
 use crate::vehicle;
 use nalgebra::DMatrix;
-use serde::Serialize;
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::PathBuf;
@@ -204,154 +202,28 @@ pub fn design_floor(spec: &Spec, p: &GeneralizedPlant) -> Result<Floor, AppError
     r.map_err(|e| AppError::Internal(format!("floor: {e}")))
 }
 
-/// Peaks of one closed loop on one structure.
-#[derive(Debug, Clone, Serialize)]
-pub struct Analysis {
-    /// Peak of the certified μ upper bound (robust performance).
-    pub mu_peak: f64,
-    /// Its frequency [rad/s].
-    pub mu_peak_omega: f64,
-    /// Peak of the checked μ lower bound.
-    pub mu_lower_peak: f64,
-    /// Peak of σ̄ of the performance block (nominal performance).
-    pub nominal_performance_peak: f64,
-    /// Peak μ over the uncertainty blocks only (robust stability).
-    pub robust_stability_peak: f64,
-    /// Every bound on the sweep was certified.
-    pub certified: bool,
-    #[serde(skip)]
-    sweep: MuSweep,
-}
-
-impl Analysis {
-    /// The `omega_rad_s,mu_upper,mu_lower` table of the sweep.
-    pub fn table(&self) -> Table {
-        let mut t = Table::new(&["omega_rad_s", "mu_upper", "mu_lower"]);
-        let s = &self.sweep;
-        for k in 0..s.omega.len() {
-            t.rows.push(vec![s.omega[k], s.upper[k], s.lower[k]]);
-        }
-        t
+/// The `omega_rad_s,mu_upper,mu_lower` table of a robust-performance sweep.
+pub fn mu_table(a: &RobustAnalysis) -> Table {
+    let mut t = Table::new(&["omega_rad_s", "mu_upper", "mu_lower"]);
+    let s = &a.sweep;
+    for k in 0..s.omega.len() {
+        t.rows.push(vec![s.omega[k], s.upper[k], s.lower[k]]);
     }
-}
-
-/// The analysis frequencies of a closed loop: the grid, ω = 0, and the damped natural
-/// frequencies `|Im λ|` of its complex poles inside the grid's span (a peak between grid
-/// points near a lightly damped or slow pole must not be missed; the sweep's refinement
-/// then works around the largest value).
-pub fn analysis_omegas(grid: &[f64], cl: &StateSpace) -> Vec<f64> {
-    let hi = grid.iter().copied().fold(0.0, f64::max);
-    let mut w: Vec<f64> = grid.to_vec();
-    w.push(0.0);
-    for p in cl.poles() {
-        let f = p.im.abs();
-        if p.im > 0.0 && f.is_finite() && f <= hi {
-            w.push(f);
-        }
-    }
-    w.sort_by(f64::total_cmp);
-    w.dedup_by(|a, b| (*a - *b).abs() <= 1e-12 * b.abs().max(1e-300));
-    w
+    t
 }
 
 /// Robust-performance, nominal-performance and robust-stability analysis of `F_l(P, K)`
-/// on the plant's structure, with lower bounds, on [`analysis_omegas`] of the grid.
+/// on the plant's structure ([`robust_analysis`]).
 ///
 /// # Errors
-/// [`AppError::Failed`] if the closed loop is unstable or the analysis fails.
-pub fn analyse(p: &GeneralizedPlant, k: &StateSpace, omegas: &[f64]) -> Result<Analysis, AppError> {
-    let cl = p
-        .sys
-        .lft_lower(k)
-        .map_err(|e| AppError::Failed(format!("closing the loop: {e}")))?;
-    let omegas = analysis_omegas(omegas, &cl);
-    let omegas = omegas.as_slice();
-    let sweep = mu_sweep(&cl, &p.blocks, omegas, &SweepOptions::default())
-        .map_err(|e| AppError::Failed(format!("mu analysis: {e}")))?;
-    let (mu_peak_omega, mu_peak) = sweep.peak_upper();
-    let (_, mu_lower_peak) = sweep.peak_lower();
-    let certified = sweep.certified.iter().all(|&c| c);
-    let nb = p.blocks.blocks.len();
-    let perf = p.blocks.blocks[nb - 1];
-    let (rows, cols) = (p.blocks.rows(), p.blocks.cols());
-    let unc_rows: Vec<usize> = (0..rows - perf.outputs).collect();
-    let unc_cols: Vec<usize> = (0..cols - perf.inputs).collect();
-    let perf_rows: Vec<usize> = (rows - perf.outputs..rows).collect();
-    let perf_cols: Vec<usize> = (cols - perf.inputs..cols).collect();
-    let np_sys = cl
-        .select(&perf_cols, &perf_rows)
-        .map_err(|e| AppError::Internal(e.to_string()))?;
-    let ev = FrequencyEvaluator::new(&np_sys);
-    let mut nominal_performance_peak = 0.0f64;
-    for &w in &sweep.omega {
-        let g = ev
-            .eval(w)
-            .map_err(|e| AppError::Failed(format!("nominal performance: {e}")))?;
-        nominal_performance_peak = nominal_performance_peak.max(g.singular_values()[0]);
-    }
-    let rs_blocks = BlockStructure::new(p.blocks.blocks[..nb - 1].to_vec())
-        .map_err(|e| AppError::Internal(e.to_string()))?;
-    let rs_sys = cl
-        .select(&unc_cols, &unc_rows)
-        .map_err(|e| AppError::Internal(e.to_string()))?;
-    let rs_opts = SweepOptions {
-        lower: false,
-        ..SweepOptions::default()
-    };
-    let rs = mu_sweep(&rs_sys, &rs_blocks, omegas, &rs_opts)
-        .map_err(|e| AppError::Failed(format!("robust stability analysis: {e}")))?;
-    Ok(Analysis {
-        mu_peak,
-        mu_peak_omega,
-        mu_lower_peak,
-        nominal_performance_peak,
-        robust_stability_peak: rs.peak_upper().1,
-        certified,
-        sweep,
-    })
-}
-
-/// The LQG comparison design: H2-optimal output feedback on the nominal plant (the complex
-/// plant without its Δ channels), performance outputs scaled by `lqg.state_weight` and the
-/// control outputs by `lqg.control_weight`. The road → tyre-deflection feedthrough (the only
-/// `D11` term) cannot be changed by any controller and makes the H2 norm infinite, so it is
-/// left out of the H2 objective.
-///
-/// # Errors
-/// [`AppError::Failed`] if the H2 synthesis fails.
-pub fn lqg_design(spec: &Spec, p: &GeneralizedPlant) -> Result<(StateSpace, f64), AppError> {
-    let nd_in = p.n_delta_inputs();
-    let nd_out = p.n_delta_outputs();
-    let ins: Vec<usize> = (nd_in..p.sys.ninputs()).collect();
-    let outs: Vec<usize> = (nd_out..p.sys.noutputs()).collect();
-    let mut nominal = p
-        .sys
-        .select(&ins, &outs)
-        .map_err(|e| AppError::Internal(e.to_string()))?;
-    let nz = nominal.noutputs() - p.n_meas;
-    for i in 0..nz {
-        let is_control = nominal.output_names[i].starts_with("z_u");
-        let w = if is_control {
-            spec.lqg.control_weight
-        } else {
-            spec.lqg.state_weight
-        };
-        for j in 0..nominal.nstates() {
-            nominal.c[(i, j)] *= w;
-        }
-        for j in 0..nominal.ninputs() {
-            nominal.d[(i, j)] *= w;
-        }
-    }
-    let nw = nominal.ninputs() - p.n_ctrl;
-    for i in 0..nz {
-        for j in 0..nw {
-            nominal.d[(i, j)] = 0.0;
-        }
-    }
-    let sol = h2syn(&nominal, p.n_meas, p.n_ctrl)
-        .map_err(|e| AppError::Failed(format!("LQG (H2) synthesis: {e}")))?;
-    Ok((sol.controller, sol.h2_norm))
+/// [`AppError::Failed`] if the closed loop is unstable or the analysis fails;
+/// [`AppError::Internal`] if the plant's structure does not fit its loop.
+pub fn analyse(
+    p: &GeneralizedPlant,
+    k: &StateSpace,
+    omegas: &[f64],
+) -> Result<RobustAnalysis, AppError> {
+    robust_analysis(&p.sys, &p.blocks, k, omegas).map_err(AppError::from)
 }
 
 /// `closedloop.csv`: the nominal rigid vehicle with actuators, closed by each controller
@@ -460,13 +332,11 @@ fn progress_bar(opts: &DesignOptions, len: u64) -> indicatif::ProgressBar {
     bar
 }
 
-fn status_name(s: DkStatus) -> &'static str {
-    match s {
-        DkStatus::TargetReached => "target_reached",
-        DkStatus::Stalled => "stalled",
-        DkStatus::IterationLimit => "iteration_limit",
-        DkStatus::TimeLimit => "time_limit",
-        DkStatus::Failed => "failed",
+/// The `status` word of a D–K run in `summary.json`: its serde (snake_case) name.
+fn status_name(s: DkStatus) -> String {
+    match serde_json::to_value(s) {
+        Ok(serde_json::Value::String(name)) => name,
+        _ => format!("{s:?}"),
     }
 }
 
@@ -475,8 +345,8 @@ struct MuDesign {
     method: DesignMethod,
     floor: Floor,
     dk: DkResult,
-    own: Analysis,
-    mixed: Analysis,
+    own: RobustAnalysis,
+    mixed: RobustAnalysis,
     reduction: Option<crate::reduce::order_search::ReductionOutcome>,
 }
 
@@ -540,13 +410,12 @@ fn run_mu_design(
     ));
     let t = Instant::now();
     let grid = spec.synthesis.grid.omegas();
-    let own =
-        analyse(p, &dk.controller, &grid).map_err(|e| AppError::Failed(format!("{name}: {e}")))?;
+    let own = analyse(p, &dk.controller, &grid).map_err(|e| e.context(name))?;
     let mixed = if method == DesignMethod::Mixed {
         own.clone()
     } else {
         analyse(&models.plant_mixed, &dk.controller, &grid)
-            .map_err(|e| AppError::Failed(format!("{name} on the mixed structure: {e}")))?
+            .map_err(|e| e.context(format!("{name} on the mixed structure")))?
     };
     timings.insert(format!("{name}_analysis"), t.elapsed().as_secs_f64());
     let t = Instant::now();
@@ -720,12 +589,27 @@ pub fn run_design(
         }
     }
     let t = Instant::now();
-    let lqg = lqg_design(spec, &models.plant_complex).and_then(|(k, h2)| {
-        let grid = spec.synthesis.grid.omegas();
-        let own = analyse(&models.plant_complex, &k, &grid)?;
-        let mixed = analyse(&models.plant_mixed, &k, &grid)?;
-        Ok((k, h2, own, mixed))
-    });
+    let pc = &models.plant_complex;
+    let lqg = lqg_design(
+        &pc.sys,
+        pc.n_delta_inputs(),
+        pc.n_delta_outputs(),
+        pc.n_meas,
+        pc.n_ctrl,
+        &spec.lqg,
+    )
+    .map_err(AppError::from)
+    .and_then(
+        |LqgDesign {
+             controller: k,
+             h2_norm: h2,
+         }| {
+            let grid = spec.synthesis.grid.omegas();
+            let own = analyse(&models.plant_complex, &k, &grid)?;
+            let mixed = analyse(&models.plant_mixed, &k, &grid)?;
+            Ok((k, h2, own, mixed))
+        },
+    );
     timings.insert("lqg".to_string(), t.elapsed().as_secs_f64());
 
     let target = spec.synthesis.mu_target;
@@ -737,7 +621,7 @@ pub fn run_design(
         summary.insert(
             name.to_string(),
             DesignSummary {
-                status: status_name(d.dk.status).to_string(),
+                status: status_name(d.dk.status),
                 reason: d.dk.reason.clone(),
                 robust_performance: rp,
                 mu_target: target,
@@ -798,11 +682,9 @@ pub fn run_design(
             ]);
         }
         it.write(dir, &format!("iterations_{name}.csv"))?;
-        d.own.table().write(dir, &format!("mu_{name}.csv"))?;
+        mu_table(&d.own).write(dir, &format!("mu_{name}.csv"))?;
         if d.method != DesignMethod::Mixed {
-            d.mixed
-                .table()
-                .write(dir, &format!("mu_{name}_mixed.csv"))?;
+            mu_table(&d.mixed).write(dir, &format!("mu_{name}_mixed.csv"))?;
         }
         io::write_json(
             dir,
@@ -847,8 +729,8 @@ pub fn run_design(
             );
             io::write_json(dir, "controller_lqg.json", &controller_json(&k))?;
             write_discrete(dir, spec, "lqg", &k, &mut failures)?;
-            own.table().write(dir, "mu_lqg.csv")?;
-            mixed.table().write(dir, "mu_lqg_mixed.csv")?;
+            mu_table(&own).write(dir, "mu_lqg.csv")?;
+            mu_table(&mixed).write(dir, "mu_lqg_mixed.csv")?;
             console.line(&format!(
                 "lqg: controller order {}, peak mu {:.4} on the complex structure, {:.4} on the mixed structure",
                 k.nstates(),
