@@ -6,8 +6,8 @@
 use assert_cmd::Command;
 use std::path::Path;
 use suspmu::analysis::mu::{mu_bounds, MuOptions};
-use suspmu::analysis::BlockStructure;
 use suspmu::io::SystemJson;
+use suspmu::lti::BlockStructure;
 use suspmu::lti::{logspace, FrequencyEvaluator};
 
 fn read_json(path: &Path) -> serde_json::Value {

@@ -14,8 +14,8 @@
 
 use nalgebra::DMatrix;
 use std::time::{Duration, Instant};
-use suspmu::analysis::blocks::{Block, BlockStructure};
 use suspmu::lti::{logspace, StateSpace};
+use suspmu::lti::{Block, BlockStructure};
 use suspmu::synth::dk::{dk_iteration, DkSettings, DkStatus, Silent};
 
 const EPS: f64 = 1e-2;

@@ -7,8 +7,8 @@
 
 use nalgebra::DMatrix;
 use num_complex::Complex64;
-use suspmu::analysis::blocks::{Block, BlockStructure};
 use suspmu::lti::{logspace, CMatrix, StateSpace, TransferFunction};
+use suspmu::lti::{Block, BlockStructure};
 use suspmu::rng::SplitMix64;
 use suspmu::synth::fit::{
     even_spectral_factor, fit_g, fit_magnitude, g_spectral_factor, is_para_skew, poly_roots,

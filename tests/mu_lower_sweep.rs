@@ -13,7 +13,8 @@
 //! frequency evaluator — block structure, `σ̄(Δ) = 1/lower` and `σ_min(I − M Δ) ≈ 0` by
 //! SVDs — and every lower bound must stay below the certified upper bound.
 
-use suspmu::analysis::{mu_sweep, BlockKind, BlockStructure, MuSweep, SweepOptions};
+use suspmu::analysis::{mu_sweep, MuSweep, SweepOptions};
+use suspmu::lti::{BlockKind, BlockStructure};
 use suspmu::lti::{CMatrix, FrequencyEvaluator};
 
 mod common;

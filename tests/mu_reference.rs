@@ -4,8 +4,9 @@
 //! lower bound must not exceed the reference upper bound.
 
 use num_complex::Complex64;
-use suspmu::analysis::{mu_bounds, BlockStructure, MuOptions, UpperStatus};
+use suspmu::analysis::{mu_bounds, MuOptions, UpperStatus};
 use suspmu::io::mu_matrix::mu_report_from_json;
+use suspmu::lti::BlockStructure;
 use suspmu::lti::CMatrix;
 
 struct Case {

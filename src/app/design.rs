@@ -2,11 +2,11 @@
 //! (DESIGN.md §1). Numerics never print; this module reports through the [`Console`].
 
 use crate::analysis::mu::{mu_sweep, MuSweep, SweepOptions};
-use crate::analysis::BlockStructure;
 use crate::app::{AppError, Console};
 use crate::config::{DesignMethod, RawConfig, Spec};
 use crate::io::summary::{DesignSummary, Summary};
 use crate::io::{self, atomic_write, response_table, SystemJson, Table};
+use crate::lti::BlockStructure;
 use crate::lti::{FrequencyEvaluator, StateSpace};
 use crate::plant::{self, GeneralizedPlant, PlantSpec, Structure};
 use crate::reduce::order_search::ReductionOutcome;

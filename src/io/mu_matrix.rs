@@ -8,8 +8,8 @@
 use super::system_json::{
     blocks_of, field_err, parse_object, read_text, required, rows_of, InputError, MAX_MU_DIM,
 };
-use crate::analysis::blocks::BlockStructure;
 use crate::analysis::mu::{mu_bounds, MuBounds, MuError, MuOptions, MuSweep, UpperStatus};
+use crate::lti::BlockStructure;
 use crate::lti::CMatrix;
 use num_complex::Complex64;
 use serde::{Deserialize, Serialize};
@@ -302,7 +302,7 @@ mod tests {
 
     #[test]
     fn sweep_csv_has_header_and_one_row_per_frequency() {
-        use crate::analysis::blocks::Block;
+        use crate::lti::Block;
         use nalgebra::DMatrix;
         // G(s) = 1/(s + 1) on one full 1×1 block: μ = |G(jω)| = 1/√(1 + ω²).
         let sys = crate::lti::StateSpace::new(

@@ -19,7 +19,7 @@
 //! [`MAX_STATES`] states, [`MAX_SIGNALS`] inputs or outputs, [`MAX_MU_DIM`] rows or columns
 //! of a μ matrix. These caps guard against mistaken or hostile input; they are not a
 //! promise of speed (the dense kernels are cubic in the state count).
-use crate::analysis::blocks::{Block, BlockStructure};
+use crate::lti::{Block, BlockStructure};
 use crate::lti::{DiscreteStateSpace, StateSpace};
 use nalgebra::DMatrix;
 use serde::{Deserialize, Serialize};

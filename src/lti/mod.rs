@@ -16,6 +16,7 @@
 //! are the controls `u`, the last `n_meas` outputs are the measurements `y`, and the
 //! controller acts as `u = K y`, so the closed loop is `F_l(P, K)`.
 
+pub mod blocks;
 mod connect;
 pub mod discrete;
 mod freq;
@@ -23,6 +24,7 @@ pub mod norm;
 pub mod poly;
 mod tf;
 
+pub use blocks::{Block, BlockError, BlockKind, BlockStructure};
 pub use connect::connect;
 pub use discrete::{tustin, DiscreteError, DiscreteFrequencyEvaluator, DiscreteStateSpace};
 pub use freq::{logspace, FrequencyEvaluator};

@@ -27,8 +27,8 @@
 //! vehicle). The plant is assembled with [`lti::connect`](crate::lti::connect) by signal
 //! names.
 
-use crate::analysis::blocks::{Block, BlockError, BlockStructure};
 use crate::lti::{connect, diag_tf, LtiError, StateSpace, TransferFunction};
+use crate::lti::{Block, BlockError, BlockStructure};
 use crate::vehicle::{self, HalfCar, Uncertainty, VehicleError, DELTA_INPUTS, DELTA_OUTPUTS};
 use nalgebra::DMatrix;
 

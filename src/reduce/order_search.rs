@@ -63,8 +63,8 @@
 //! tests); Gáspár, Szászi & Bokor, §4 (68 → 20 states).
 
 use crate::analysis::mu::{mu_sweep, mu_upper_warm, MuError, MuOptions, MuScaling, SweepOptions};
-use crate::analysis::{BlockError, BlockStructure};
 use crate::config::{ReductionMethod, ReductionSpec};
+use crate::lti::{BlockError, BlockStructure};
 use crate::lti::{CMatrix, FrequencyEvaluator, LtiError, StateSpace};
 use crate::plant::GeneralizedPlant;
 use crate::reduce::{
@@ -687,7 +687,7 @@ impl Partition {
         let muu = Self::sub(m, &self.delta_rows, &self.delta_cols);
         let sigma = sigma_max(&muu);
         let single_full = self.rs_blocks.blocks.len() == 1
-            && self.rs_blocks.blocks[0].kind == crate::analysis::BlockKind::Full;
+            && self.rs_blocks.blocks[0].kind == crate::lti::BlockKind::Full;
         if single_full {
             return Ok(sigma);
         }

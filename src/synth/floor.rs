@@ -28,8 +28,8 @@
 //! over rays `δ = t v` through the vertices `v` of the unit box: a valid lower bound for
 //! any `δ` tried, not a claim that the vertices are the worst case.
 
-use crate::analysis::{BlockKind, BlockStructure};
 use crate::linalg::sigma_max;
+use crate::lti::{BlockKind, BlockStructure};
 use crate::lti::{CMatrix, FrequencyEvaluator, LtiError, StateSpace};
 use nalgebra::DMatrix;
 use rayon::prelude::*;
@@ -304,7 +304,7 @@ fn close_real(p: &StateSpace, delta: &[f64]) -> Result<StateSpace, LtiError> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::analysis::Block;
+    use crate::lti::Block;
 
     /// A plant whose control cannot reach one performance output: that output's transfer
     /// from w is the floor.

@@ -68,8 +68,8 @@ use super::fit::{
     even_spectral_factor, fit_g, fit_magnitude, is_para_skew, poly_roots, FitError, FitOptions,
     GFit, GFitOptions, MagnitudeFit,
 };
-use crate::analysis::blocks::{BlockKind, BlockStructure};
 use crate::lti::{poly_mul, LtiError, StateSpace, TransferFunction};
+use crate::lti::{BlockKind, BlockStructure};
 use nalgebra::DMatrix;
 use num_complex::Complex64;
 use rayon::prelude::*;

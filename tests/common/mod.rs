@@ -1,6 +1,6 @@
 //! Shared set-up of the μ regression tests.
 
-use suspmu::analysis::BlockStructure;
+use suspmu::lti::BlockStructure;
 use suspmu::lti::StateSpace;
 
 /// The paper's mixed plant closed with the D,G–K controller of

@@ -52,8 +52,8 @@
 use super::linalg::{c, sigma_max, singular_values};
 use super::upper::MuUpper;
 use super::{check_input, MuError, MuOptions};
-use crate::analysis::blocks::{BlockKind, BlockStructure};
 use crate::lti::CMatrix;
+use crate::lti::{BlockKind, BlockStructure};
 use crate::rng::SplitMix64;
 use nalgebra::DVector;
 use num_complex::Complex64;
@@ -886,7 +886,7 @@ impl<'a> Ctx<'a> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::analysis::blocks::Block;
+    use crate::lti::Block;
 
     fn paper_structure() -> BlockStructure {
         let mut v = vec![Block::real(1); 5];

@@ -45,7 +45,7 @@ pub use upper::{
     UpperStatus,
 };
 
-use crate::analysis::blocks::{BlockError, BlockStructure};
+use crate::lti::{BlockError, BlockStructure};
 use crate::lti::{CMatrix, LtiError};
 
 /// Default BFGS iterations per smoothing stage of the upper bound.

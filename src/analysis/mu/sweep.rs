@@ -32,7 +32,7 @@
 
 use super::upper::{mu_upper_warm, upper_from};
 use super::{lower, MuBounds, MuError, MuOptions};
-use crate::analysis::blocks::BlockStructure;
+use crate::lti::BlockStructure;
 use crate::lti::{FrequencyEvaluator, StateSpace};
 use rayon::prelude::*;
 

@@ -2,8 +2,8 @@
 
 use super::linalg::{c, sigma_max};
 use super::*;
-use crate::analysis::blocks::{Block, BlockKind};
 use crate::lti::StateSpace;
+use crate::lti::{Block, BlockKind};
 use crate::rng::SplitMix64;
 use nalgebra::DMatrix;
 use num_complex::Complex64;

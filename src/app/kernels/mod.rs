@@ -37,12 +37,12 @@
 //! fail on valid input (exit code 3: violated H∞ assumptions, infeasibility, an unstable
 //! closed loop in a sweep, an uncertifiable bound).
 
-use crate::analysis::blocks::BlockStructure;
 use crate::analysis::mu::{mu_bounds, mu_sweep, MuError, MuOptions, SweepOptions, UpperStatus};
 use crate::io::mu_matrix::{parse_blocks_arg, parse_mu_matrix};
 use crate::io::system_json::{field_err, read_system, read_text, InputError, SystemFile};
 use crate::io::{discrete_system_json, OutputError, SystemJson, SystemJsonError, Table};
 use crate::lti::norm::{hinf_norm, NormError};
+use crate::lti::BlockStructure;
 use crate::lti::{CMatrix, DiscreteError, LtiError, StateSpace};
 use crate::reduce::{self, Method, ReduceError};
 use crate::synth::hinf::{hinfsyn, HinfError, HinfOptions, HinfStatus};
@@ -272,8 +272,8 @@ pub fn to_json<T: Serialize>(value: &T, file: &str) -> Result<String, KernelErro
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::analysis::blocks::{Block, BlockKind};
     use crate::io::system_json::parse_system;
+    use crate::lti::{Block, BlockKind};
     use crate::rng::SplitMix64;
     use nalgebra::DMatrix;
 

@@ -75,7 +75,7 @@ impl MuCertificate {
             || self.d_cols.shape() != (q, q)
             || self.g.shape() != (q, p)
         {
-            return Err(MuError::Block(crate::analysis::blocks::BlockError::Size {
+            return Err(MuError::Block(crate::lti::BlockError::Size {
                 rows: self.d_rows.nrows(),
                 cols: self.d_cols.nrows(),
                 m_rows: p,

@@ -81,8 +81,8 @@ pub use certificate::{gamma_condition, CertificateCheck, MuCertificate, MuScalin
 
 use super::linalg::{c, herm_eig, herm_max_eig, sigma_max, J};
 use super::{check_input, MuError, MuOptions};
-use crate::analysis::blocks::{BlockKind, BlockStructure};
 use crate::lti::CMatrix;
+use crate::lti::{BlockKind, BlockStructure};
 use bfgs::bfgs;
 use nalgebra::DMatrix;
 use num_complex::Complex64;
