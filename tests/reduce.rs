@@ -7,11 +7,11 @@
 
 use nalgebra::DMatrix;
 use serde_json::Value;
-use suspmu::lti::StateSpace;
+use suspmu::lti::{StateSpace, DEFAULT_STABILITY_MARGIN};
 use suspmu::reduce::{
     balanced_truncation, difference, hankel_norm_approx, hankel_singular_values, hinf_error,
     stable_antistable_split, sweep_hinf_norm, ErrorSweep, ReduceError, Reduced, Reducer,
-    SweepSettings, DEFAULT_STABILITY_MARGIN,
+    SweepSettings,
 };
 use suspmu::rng::SplitMix64;
 

@@ -26,7 +26,7 @@ use crate::app::design::plant_spec;
 use crate::config::Spec;
 use crate::io::contract::{BUMP_SIGNALS, MEASUREMENTS, PASSIVE};
 use crate::io::{SystemJson, SystemJsonError, Table};
-use crate::lti::{LtiError, StateSpace};
+use crate::lti::{LtiError, StateSpace, DEFAULT_STABILITY_MARGIN};
 use crate::plant::{self, PlantError, Structure};
 use crate::rng::SplitMix64;
 use crate::sim::{self, Metrics, SimError};
@@ -36,9 +36,6 @@ use rayon::prelude::*;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-/// Default stability margin: a closed loop is stable when its largest pole real part is
-/// below `−margin` (rad/s).
-pub const DEFAULT_STABILITY_MARGIN: f64 = 1e-9;
 /// Number of vertices of the uncertainty box `[−1, 1]⁵`.
 pub const VERTICES: usize = 32;
 

@@ -34,6 +34,13 @@ pub use tf::{diag_tf, TransferFunction};
 use nalgebra::DMatrix;
 use num_complex::Complex64;
 
+/// Default stability margin, rad/s: a system (an open or closed loop) counts as stable
+/// when its spectral abscissa is below `−margin`, `max Re λ(A) < −DEFAULT_STABILITY_MARGIN`
+/// ([`StateSpace::is_stable`]). Poles within this distance of the imaginary axis are not
+/// proven stable in double precision. Scale-invariant tests (the stable/antistable split of
+/// `reduce`) multiply it by `max(1, ‖A‖_F)`.
+pub const DEFAULT_STABILITY_MARGIN: f64 = 1e-9;
+
 /// Sweeps of the state balancing iteration at most.
 const BALANCE_SWEEPS: usize = 100;
 

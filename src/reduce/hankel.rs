@@ -1,9 +1,9 @@
 //! Optimal Hankel-norm approximation (Glover 1984).
 
 use super::balanced::{balanced_realization, truncate, truncate_balanced, Balanced};
-use super::split::{stable_antistable_split, DEFAULT_STABILITY_MARGIN};
+use super::split::stable_antistable_split;
 use super::{tail_sum, ReduceError, Reduced, Reducer};
-use crate::lti::StateSpace;
+use crate::lti::{StateSpace, DEFAULT_STABILITY_MARGIN};
 use nalgebra::DMatrix;
 
 /// Singular values of `C2ᵀ` below this fraction of the largest are treated as zero in its

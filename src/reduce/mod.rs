@@ -39,7 +39,7 @@ mod sweep;
 pub use balanced::{balanced_realization, balanced_truncation, Balanced};
 pub use hankel::hankel_norm_approx;
 pub use reducer::Reducer;
-pub use split::{stable_antistable_split, StableSplit, DEFAULT_STABILITY_MARGIN};
+pub use split::{stable_antistable_split, StableSplit};
 pub use sweep::{
     sweep_hinf_norm, ErrorSweep, SweepResult, SweepSettings, DEFAULT_SWEEP_POINTS,
     DEFAULT_SWEEP_REFINE, DEFAULT_SWEEP_TOL,
@@ -47,7 +47,7 @@ pub use sweep::{
 
 use crate::linalg::LinalgError;
 use crate::lti::norm::{hinf_norm, NormError};
-use crate::lti::{LtiError, StateSpace};
+use crate::lti::{LtiError, StateSpace, DEFAULT_STABILITY_MARGIN};
 
 /// Errors of the reduction kernels.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

@@ -65,7 +65,7 @@
 use crate::analysis::mu::{mu_sweep, mu_upper_warm, MuError, MuOptions, MuScaling, SweepOptions};
 use crate::config::{ReductionMethod, ReductionSpec};
 use crate::lti::{BlockError, BlockStructure};
-use crate::lti::{CMatrix, FrequencyEvaluator, LtiError, StateSpace};
+use crate::lti::{CMatrix, FrequencyEvaluator, LtiError, StateSpace, DEFAULT_STABILITY_MARGIN};
 use crate::plant::GeneralizedPlant;
 use crate::reduce::{
     sweep_hinf_norm, Method, ReduceError, Reduced, Reducer, SweepSettings as ErrorSweepSettings,
@@ -77,9 +77,6 @@ pub const DEFAULT_COARSE_POINTS: usize = 40;
 /// Default relative loss of robust performance allowed when the full-order controller
 /// misses the μ target (`μ_RP(K_r) ≤ (1 + tol) μ_RP(K)`, the 2 %).
 pub const DEFAULT_RELATIVE_TOLERANCE: f64 = 0.02;
-/// Default stability margin: the closed loop counts as stable when its spectral abscissa
-/// is below `−margin` (rad/s).
-pub const DEFAULT_STABILITY_MARGIN: f64 = 1e-9;
 /// Default BFGS iterations per smoothing stage of the μ_RS bounds (informative figures,
 /// cheaper than the μ_RP bounds that decide; still certified upper bounds).
 pub const DEFAULT_RS_ITERATIONS: usize = 60;

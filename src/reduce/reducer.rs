@@ -2,9 +2,9 @@
 
 use super::balanced::{balanced_realization, truncate_balanced, Balanced};
 use super::hankel::hankel_of_balanced;
-use super::split::{stable_antistable_split, StableSplit, DEFAULT_STABILITY_MARGIN};
+use super::split::{stable_antistable_split, StableSplit};
 use super::{Method, ReduceError, Reduced};
-use crate::lti::StateSpace;
+use crate::lti::{StateSpace, DEFAULT_STABILITY_MARGIN};
 
 /// Precomputed stable/antistable split and balanced realization of the stable part of a
 /// system, from which reduced models of any order are cut cheaply (an order search calls

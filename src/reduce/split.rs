@@ -5,12 +5,6 @@ use crate::linalg::{ordered_schur_stable, sylvester};
 use crate::lti::StateSpace;
 use nalgebra::DMatrix;
 
-/// Default relative stability margin: an eigenvalue counts as stable when
-/// `Re λ < −DEFAULT_STABILITY_MARGIN · max(1, ‖A‖_F)`. Eigenvalues on or within this
-/// distance of the imaginary axis go to the antistable part and are never reduced
-/// (their Gramians would be unbounded).
-pub const DEFAULT_STABILITY_MARGIN: f64 = 1e-9;
-
 /// `G = G_s + G_u` from [`stable_antistable_split`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct StableSplit {
@@ -22,6 +16,12 @@ pub struct StableSplit {
 
 /// Splits `G(s) = C (sI − A)⁻¹ B + D` into `G_s + G_u` with `G_s` stable and `G_u`
 /// antistable, `G_u(∞) = 0`.
+///
+/// An eigenvalue counts as stable when `Re λ < −margin · max(1, ‖A‖_F)` (a margin relative
+/// to the size of `A`; callers pass
+/// [`DEFAULT_STABILITY_MARGIN`](crate::lti::DEFAULT_STABILITY_MARGIN) unless they need another).
+/// Eigenvalues on or within this distance of the imaginary axis go to the antistable part
+/// and are never reduced (their Gramians would be unbounded).
 ///
 /// # Method
 /// Ordered real Schur form `A = Q [[T11, T12], [0, T22]] Qᵀ` with the stable eigenvalues
@@ -81,6 +81,7 @@ pub fn stable_antistable_split(sys: &StateSpace, margin: f64) -> Result<StableSp
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::lti::DEFAULT_STABILITY_MARGIN;
     use crate::rng::SplitMix64;
 
     #[test]

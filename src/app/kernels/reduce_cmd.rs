@@ -43,7 +43,7 @@ fn reduction_error(
     let e = if n_unstable == 0 {
         reduce::difference(g, gr)?
     } else {
-        let margin = reduce::DEFAULT_STABILITY_MARGIN;
+        let margin = crate::lti::DEFAULT_STABILITY_MARGIN;
         let gs = reduce::stable_antistable_split(g, margin)?.stable;
         let grs = reduce::stable_antistable_split(gr, margin)?.stable;
         reduce::difference(&gs, &grs)?
