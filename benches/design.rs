@@ -32,7 +32,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let s = DkSettings::new(spec.synthesis.grid.omegas());
         println!("{name}: iter  order  D-ord  G-ord        gamma    peak mu    omega");
         let t = Instant::now();
-        let r = dk_iteration(&p.sys, p.n_meas, p.n_ctrl, &p.blocks, &s, &mut Table(t))?;
+        let r = dk_iteration(&p.plant, &s, &mut Table(t))?;
         println!(
             "{name}: {:?}: {} (best iteration {}, mu {:.4}) in {:.2} s",
             r.status,

@@ -4,7 +4,7 @@
 
 use nalgebra::DMatrix;
 use std::time::Instant;
-use suspmu::lti::StateSpace;
+use suspmu::lti::{Partitioned, StateSpace};
 use suspmu::rng::SplitMix64;
 use suspmu::synth::hinf::{hinfsyn, HinfOptions};
 
@@ -50,11 +50,12 @@ fn time_synthesis(
     reps: usize,
 ) -> (f64, f64, usize) {
     let opts = HinfOptions::default();
+    let plant = Partitioned::new(plant.clone(), n_meas, n_ctrl).expect("partition");
     let mut times = Vec::with_capacity(reps);
     let mut out = (0.0, 0);
     for _ in 0..reps {
         let t0 = Instant::now();
-        let sol = hinfsyn(plant, n_meas, n_ctrl, &opts).expect("synthesis");
+        let sol = hinfsyn(&plant, &opts).expect("synthesis");
         times.push(t0.elapsed().as_secs_f64());
         out = (sol.gamma, sol.iterations);
     }

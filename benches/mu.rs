@@ -15,10 +15,8 @@ mod common;
 
 use num_complex::Complex64;
 use std::time::Instant;
-use suspmu::analysis::{
-    mu_lower, mu_sweep, mu_upper, Block, BlockStructure, MuOptions, SweepOptions,
-};
-use suspmu::lti::{logspace, CMatrix, StateSpace};
+use suspmu::analysis::{mu_lower, mu_sweep, mu_upper, MuOptions, SweepOptions};
+use suspmu::lti::{logspace, Block, BlockStructure, CMatrix, StateSpace};
 use suspmu::rng::SplitMix64;
 
 fn paper_structure() -> BlockStructure {

@@ -37,7 +37,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         }
     }
     let t = std::time::Instant::now();
-    let r = dk_iteration(&p.sys, p.n_meas, p.n_ctrl, &p.blocks, &s, &mut Print(t))?;
+    let r = dk_iteration(&p.plant, &s, &mut Print(t))?;
     println!(
         "{:?}: {} (best iteration {}, mu {:.4}) in {:.2?}",
         r.status,

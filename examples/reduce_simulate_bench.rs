@@ -17,11 +17,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut inputs = Vec::new();
     for (name, p) in [("complex", &m.plant_complex), ("mixed", &m.plant_mixed)] {
         let dk = DkSettings::new(omegas.clone());
-        let k = dk_iteration(&p.sys, p.n_meas, p.n_ctrl, &p.blocks, &dk, &mut Silent)?.controller;
-        let cl = p.sys.lft_lower(&k)?;
+        let k = dk_iteration(&p.plant, &dk, &mut Silent)?.controller;
+        let cl = p.plant.sys().lft_lower(&k)?;
         let s = mu_sweep(
             &cl,
-            &p.blocks,
+            p.plant.blocks(),
             &omegas,
             &SweepOptions {
                 lower: false,

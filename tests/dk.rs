@@ -14,13 +14,14 @@
 
 use nalgebra::DMatrix;
 use std::time::{Duration, Instant};
-use suspmu::lti::{logspace, StateSpace};
+use suspmu::lti::{logspace, Partitioned, StateSpace, StructuredPlant};
 use suspmu::lti::{Block, BlockStructure};
 use suspmu::synth::dk::{dk_iteration, DkSettings, DkStatus, Silent};
 
 const EPS: f64 = 1e-2;
 
-fn plant() -> (StateSpace, BlockStructure) {
+/// The test plant with one measurement, one control and the structure `diag(δ, Δ_p)`.
+fn plant() -> StructuredPlant {
     let a = DMatrix::from_row_slice(2, 2, &[-1.0, 0.0, 0.0, -2.0]);
     // x1' = -x1 + w2 (α = 10 x1), x2' = -2 x2 + w1 (β = 0.1 w1 - 0.1 x2).
     let b = DMatrix::from_row_slice(2, 4, &[0.0, 1.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0]);
@@ -37,7 +38,7 @@ fn plant() -> (StateSpace, BlockStructure) {
     );
     let p = StateSpace::new(a, b, c, d).unwrap();
     let blocks = BlockStructure::new(vec![Block::complex(1), Block::full(2, 2)]).unwrap();
-    (p, blocks)
+    StructuredPlant::new(Partitioned::new(p, 1, 1).unwrap(), blocks).unwrap()
 }
 
 fn settings() -> DkSettings {
@@ -51,8 +52,8 @@ const MU_STAR: f64 = std::f64::consts::FRAC_1_SQRT_2;
 
 #[test]
 fn d_scaling_brings_the_k_step_down_to_mu() {
-    let (p, blocks) = plant();
-    let r = dk_iteration(&p, 1, 1, &blocks, &settings(), &mut Silent).unwrap();
+    let p = plant();
+    let r = dk_iteration(&p, &settings(), &mut Silent).unwrap();
     let first = &r.rows[0];
     // Unscaled K-step: γ is the H∞ norm |α(0)| = 10, far above μ.
     assert!(first.gamma > 9.9, "first gamma {}", first.gamma);
@@ -77,13 +78,13 @@ fn d_scaling_brings_the_k_step_down_to_mu() {
 
 #[test]
 fn controller_order_is_plant_plus_scalings() {
-    let (p, blocks) = plant();
-    let r = dk_iteration(&p, 1, 1, &blocks, &settings(), &mut Silent).unwrap();
-    assert_eq!(r.rows[0].controller_order, p.nstates());
+    let p = plant();
+    let r = dk_iteration(&p, &settings(), &mut Silent).unwrap();
+    assert_eq!(r.rows[0].controller_order, p.sys().nstates());
     for row in &r.rows {
         assert_eq!(
             row.controller_order,
-            p.nstates() + row.d_scale_order + row.g_scale_order,
+            p.sys().nstates() + row.d_scale_order + row.g_scale_order,
             "{row:?}"
         );
         assert_eq!(row.g_scale_order, 0, "no real blocks: {row:?}");
@@ -93,22 +94,22 @@ fn controller_order_is_plant_plus_scalings() {
 
 #[test]
 fn statuses() {
-    let (p, blocks) = plant();
+    let p = plant();
     let mut s = settings();
     s.max_iterations = 2;
-    let r = dk_iteration(&p, 1, 1, &blocks, &s, &mut Silent).unwrap();
+    let r = dk_iteration(&p, &s, &mut Silent).unwrap();
     assert_eq!(r.status, DkStatus::IterationLimit, "{}", r.reason);
     assert_eq!(r.rows.len(), 2);
 
     let mut s = settings();
     s.mu_target = 1.0;
-    let r = dk_iteration(&p, 1, 1, &blocks, &s, &mut Silent).unwrap();
+    let r = dk_iteration(&p, &s, &mut Silent).unwrap();
     assert_eq!(r.status, DkStatus::TargetReached, "{}", r.reason);
     assert_eq!(r.rows.len(), 1);
 
     let mut s = settings();
     s.deadline = Some(Instant::now() - Duration::from_secs(1));
-    let r = dk_iteration(&p, 1, 1, &blocks, &s, &mut Silent).unwrap();
+    let r = dk_iteration(&p, &s, &mut Silent).unwrap();
     assert_eq!(r.status, DkStatus::TimeLimit, "{}", r.reason);
     assert_eq!(r.rows.len(), 1);
 
@@ -116,7 +117,7 @@ fn statuses() {
     let mut s = settings();
     s.max_iterations = 6;
     s.stall_tolerance = 10.0;
-    let r = dk_iteration(&p, 1, 1, &blocks, &s, &mut Silent).unwrap();
+    let r = dk_iteration(&p, &s, &mut Silent).unwrap();
     assert_eq!(r.status, DkStatus::Stalled, "{}", r.reason);
     assert_eq!(r.rows.len(), 3);
     // The best iterate is the smallest peak.
@@ -130,8 +131,8 @@ fn statuses() {
 
 #[test]
 fn bad_settings_are_errors() {
-    let (p, blocks) = plant();
+    let p = plant();
     let mut s = settings();
     s.max_iterations = 0;
-    assert!(dk_iteration(&p, 1, 1, &blocks, &s, &mut Silent).is_err());
+    assert!(dk_iteration(&p, &s, &mut Silent).is_err());
 }

@@ -8,13 +8,28 @@
 use nalgebra::DMatrix;
 use num_complex::Complex64;
 use suspmu::lti::{logspace, CMatrix, StateSpace, TransferFunction};
-use suspmu::lti::{Block, BlockStructure};
+use suspmu::lti::{Block, BlockError, BlockStructure, Partitioned, StructuredPlant};
 use suspmu::rng::SplitMix64;
 use suspmu::synth::fit::{
     even_spectral_factor, fit_g, fit_magnitude, g_spectral_factor, is_para_skew, poly_roots,
     FitError, FitOptions, GFitOptions, GMethod, PolyError,
 };
 use suspmu::synth::scale::{fit_block_scalings, scaled_plant, ScaleError};
+
+/// `p` with its last `n_meas` outputs measured, last `n_ctrl` inputs controlled, and
+/// `blocks` on the rest.
+fn structured(
+    p: &StateSpace,
+    n_meas: usize,
+    n_ctrl: usize,
+    blocks: &BlockStructure,
+) -> StructuredPlant {
+    StructuredPlant::new(
+        Partitioned::new(p.clone(), n_meas, n_ctrl).unwrap(),
+        blocks.clone(),
+    )
+    .unwrap()
+}
 
 fn jw(w: f64) -> Complex64 {
     Complex64::new(0.0, w)
@@ -465,7 +480,7 @@ fn d_scaled_plant_matches_frequency_domain_identity() {
         ds[1].clone(),
         TransferFunction::constant(1.0),
     ];
-    let sp = scaled_plant(&p, n_meas, n_ctrl, &blocks, &d, None, 1.0).unwrap();
+    let sp = scaled_plant(&structured(&p, n_meas, n_ctrl, &blocks), &d, None, 1.0).unwrap();
     let orders: Vec<usize> = d.iter().map(|x| x.order()).collect();
     let expect_d: usize = blocks
         .blocks
@@ -522,7 +537,7 @@ fn dg_scaled_plant_matches_frequency_domain_identity() {
         None,
     ];
     let beta = 1.7;
-    let sp = scaled_plant(&p, n_meas, n_ctrl, &blocks, &d, Some(&g), beta).unwrap();
+    let sp = scaled_plant(&structured(&p, n_meas, n_ctrl, &blocks), &d, Some(&g), beta).unwrap();
     // Shared realization: 2 states for block 0 (1 channel); series: 1 + 2 per channel ×2.
     assert_eq!(sp.g_order, 2 + 2 * 3);
     assert_eq!(sp.sys.nstates(), p.nstates() + sp.d_order + sp.g_order);
@@ -564,22 +579,22 @@ fn scaled_plant_rejects_bad_scalings() {
     let one = TransferFunction::constant(1.0);
     let ok = vec![one.clone(); 4];
     assert!(matches!(
-        scaled_plant(&p, 1, 1, &blocks, &ok[..3], None, 1.0),
+        scaled_plant(&structured(&p, 1, 1, &blocks), &ok[..3], None, 1.0),
         Err(ScaleError::Count { .. })
     ));
     assert!(matches!(
-        scaled_plant(&p, 2, 1, &blocks, &ok, None, 1.0),
-        Err(ScaleError::PlantSize { .. })
+        StructuredPlant::new(Partitioned::new(p.clone(), 2, 1).unwrap(), blocks.clone()),
+        Err(BlockError::Size { .. })
     ));
     let mut bad = ok.clone();
     bad[1] = TransferFunction::new(&[1.0], &[1.0, 2.0]).unwrap();
     assert!(matches!(
-        scaled_plant(&p, 1, 1, &blocks, &bad, None, 1.0),
+        scaled_plant(&structured(&p, 1, 1, &blocks), &bad, None, 1.0),
         Err(ScaleError::NotBiproper { block: 1, .. })
     ));
     bad[1] = TransferFunction::new(&[1.0, -2.0], &[1.0, 2.0]).unwrap();
     assert!(matches!(
-        scaled_plant(&p, 1, 1, &blocks, &bad, None, 1.0),
+        scaled_plant(&structured(&p, 1, 1, &blocks), &bad, None, 1.0),
         Err(ScaleError::NotStable {
             block: 1,
             which: "D^-1"
@@ -587,7 +602,7 @@ fn scaled_plant_rejects_bad_scalings() {
     ));
     bad[1] = TransferFunction::new(&[1.0, 2.0], &[1.0, -2.0]).unwrap();
     assert!(matches!(
-        scaled_plant(&p, 1, 1, &blocks, &bad, None, 1.0),
+        scaled_plant(&structured(&p, 1, 1, &blocks), &bad, None, 1.0),
         Err(ScaleError::NotStable {
             block: 1,
             which: "D"
@@ -596,12 +611,12 @@ fn scaled_plant_rejects_bad_scalings() {
     let pair = Some((one.clone(), one.clone()));
     let g = vec![None, None, pair.clone(), None];
     assert!(matches!(
-        scaled_plant(&p, 1, 1, &blocks, &ok, Some(&g), 1.0),
+        scaled_plant(&structured(&p, 1, 1, &blocks), &ok, Some(&g), 1.0),
         Err(ScaleError::GOnNonReal { block: 2, .. })
     ));
     let g = vec![pair, None, None, None];
     assert!(matches!(
-        scaled_plant(&p, 1, 1, &blocks, &ok, Some(&g), 0.0),
+        scaled_plant(&structured(&p, 1, 1, &blocks), &ok, Some(&g), 0.0),
         Err(ScaleError::BadBeta(_))
     ));
 }
@@ -661,7 +676,7 @@ fn block_scalings_are_normalised_by_the_last_block_and_fitted() {
 
     let mut rng = SplitMix64::new(17);
     let p = random_system(&mut rng, 4, blocks.cols() + 1, blocks.rows() + 1);
-    let sp = scaled_plant(&p, 1, 1, &blocks, &fits.d, Some(g), 1.3).unwrap();
+    let sp = scaled_plant(&structured(&p, 1, 1, &blocks), &fits.d, Some(g), 1.3).unwrap();
     assert_eq!(sp.d_order, fits.d_order(&blocks));
     assert_eq!(sp.g_order, gfit.order);
     assert_eq!(sp.sys.nstates(), 4 + sp.d_order + sp.g_order);
@@ -836,7 +851,7 @@ fn para_skew_dg_scaled_plant_matches_frequency_domain_identity() {
         None,
     ];
     let beta = 0.8;
-    let sp = scaled_plant(&p, n_meas, n_ctrl, &blocks, &d, Some(&g), beta).unwrap();
+    let sp = scaled_plant(&structured(&p, n_meas, n_ctrl, &blocks), &d, Some(&g), beta).unwrap();
     // Block 0: one channel, block 1: two channels, 3 deg d states each.
     assert_eq!(sp.g_order, f0.order + 2 * f1.order);
     assert_eq!(sp.sys.nstates(), p.nstates() + sp.d_order + sp.g_order);

@@ -4,7 +4,7 @@
 
 use nalgebra::DMatrix;
 use suspmu::lti::norm::hinf_norm;
-use suspmu::lti::StateSpace;
+use suspmu::lti::{Partitioned, StateSpace};
 use suspmu::synth::hinf::{hinfsyn, HinfOptions, HinfStatus};
 
 fn matrix(v: &serde_json::Value, rows_hint: usize) -> DMatrix<f64> {
@@ -35,7 +35,8 @@ pub fn load(name: &str) -> (StateSpace, usize, usize, serde_json::Value) {
 fn check(name: &str) {
     let (plant, n_meas, n_ctrl, reference) = load(name);
     let gamma_opt = reference["gamma_opt"].as_f64().expect("gamma_opt");
-    let sol = hinfsyn(&plant, n_meas, n_ctrl, &HinfOptions::default()).expect("synthesis");
+    let plant = Partitioned::new(plant, n_meas, n_ctrl).expect("partition");
+    let sol = hinfsyn(&plant, &HinfOptions::default()).expect("synthesis");
     assert_eq!(sol.status, HinfStatus::Converged);
     let rel = (sol.gamma - gamma_opt).abs() / gamma_opt;
     assert!(
@@ -59,7 +60,7 @@ fn check(name: &str) {
         norm >= gamma_opt * (1.0 - 1e-6),
         "{name}: norm {norm} below the optimum {gamma_opt}"
     );
-    assert_eq!(sol.controller.nstates(), plant.nstates());
+    assert_eq!(sol.controller.nstates(), plant.sys().nstates());
     assert!(sol.x_residual <= 1e-9 && sol.y_residual <= 1e-9);
 }
 

@@ -27,7 +27,7 @@ fn setup() -> (Spec, Models) {
 /// input and output: its Hankel singular values are below 1e-8, a tail that any
 /// reduction must remove without changing the closed loop.
 fn padded_controller(p: &GeneralizedPlant) -> (StateSpace, StateSpace) {
-    let k0 = hinfsyn(&p.sys, p.n_meas, p.n_ctrl, &HinfOptions::default())
+    let k0 = hinfsyn(p.plant.plant(), &HinfOptions::default())
         .unwrap()
         .controller;
     let mut r = SplitMix64::new(11);
@@ -45,12 +45,12 @@ fn padded_controller(p: &GeneralizedPlant) -> (StateSpace, StateSpace) {
 }
 
 fn full_mu(p: &GeneralizedPlant, k: &StateSpace, omegas: &[f64]) -> f64 {
-    let cl = p.sys.lft_lower(k).unwrap();
+    let cl = p.plant.sys().lft_lower(k).unwrap();
     let opts = SweepOptions {
         lower: false,
         ..SweepOptions::default()
     };
-    mu_sweep(&cl, &p.blocks, omegas, &opts)
+    mu_sweep(&cl, p.plant.blocks(), omegas, &opts)
         .unwrap()
         .peak_upper()
         .1
@@ -110,7 +110,7 @@ fn complex_design_keeps_robust_performance_below_the_target() {
     assert!(c.verification.mu_rp < 1.0);
     // Independent re-check of the exported controller: stable loop, μ below the target,
     // and the reported figure reproduced.
-    let cl = p.sys.lft_lower(&c.controller).unwrap();
+    let cl = p.plant.sys().lft_lower(&c.controller).unwrap();
     assert!(cl.spectral_abscissa() < 0.0);
     let again = full_mu(p, &c.controller, &omegas);
     assert!(again < 1.0);

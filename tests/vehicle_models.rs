@@ -79,10 +79,23 @@ fn lft_closed_with_random_deltas_equals_perturbed_model() {
 fn plant_has_sixteen_states_and_full_rank_feedthroughs() {
     for s in [Structure::Complex, Structure::Mixed] {
         let p = plant::build(&PlantSpec::paper(s), s).unwrap();
-        assert_eq!(p.sys.nstates(), 16, "{s:?}");
-        let (nw, nz) = (p.sys.ninputs() - p.n_ctrl, p.sys.noutputs() - p.n_meas);
-        let d12 = p.sys.d.view((0, nw), (nz, p.n_ctrl)).into_owned();
-        let d21 = p.sys.d.view((nz, 0), (p.n_meas, nw)).into_owned();
+        assert_eq!(p.plant.sys().nstates(), 16, "{s:?}");
+        let (nw, nz) = (
+            p.plant.sys().ninputs() - p.plant.n_ctrl(),
+            p.plant.sys().noutputs() - p.plant.n_meas(),
+        );
+        let d12 = p
+            .plant
+            .sys()
+            .d
+            .view((0, nw), (nz, p.plant.n_ctrl()))
+            .into_owned();
+        let d21 = p
+            .plant
+            .sys()
+            .d
+            .view((nz, 0), (p.plant.n_meas(), nw))
+            .into_owned();
         assert_eq!(d12.rank(1e-12 * d12.norm()), 2, "{s:?}: D12 = {d12}");
         assert_eq!(d21.rank(1e-12 * d21.norm()), 2, "{s:?}: D21 = {d21}");
         let _ = rel_err;

@@ -109,10 +109,10 @@ pub fn build_models(spec: &Spec) -> Result<Models, AppError> {
 
 /// The exported JSON of a generalized plant (DESIGN.md §5).
 pub fn plant_json(p: &GeneralizedPlant) -> SystemJson {
-    let mut j = SystemJson::from_system(&p.sys);
-    j.n_meas = Some(p.n_meas);
-    j.n_ctrl = Some(p.n_ctrl);
-    j.blocks = Some(p.blocks.clone());
+    let mut j = SystemJson::from_system(p.plant.sys());
+    j.n_meas = Some(p.plant.n_meas());
+    j.n_ctrl = Some(p.plant.n_ctrl());
+    j.blocks = Some(p.plant.blocks().clone());
     j
 }
 
@@ -191,15 +191,8 @@ fn floor_ray_cap(spec: &Spec) -> f64 {
 pub fn design_floor(spec: &Spec, p: &GeneralizedPlant) -> Result<Floor, AppError> {
     let omegas = spec.synthesis.grid.omegas();
     let r = match p.structure {
-        Structure::Complex => floor::nominal_floor(&p.sys, p.n_meas, p.n_ctrl, &p.blocks, &omegas),
-        Structure::Mixed => floor::mixed_floor(
-            &p.sys,
-            p.n_meas,
-            p.n_ctrl,
-            &p.blocks,
-            &omegas,
-            floor_ray_cap(spec),
-        ),
+        Structure::Complex => floor::nominal_floor(&p.plant, &omegas),
+        Structure::Mixed => floor::mixed_floor(&p.plant, &omegas, floor_ray_cap(spec)),
     };
     r.map_err(|e| AppError::Internal(format!("floor: {e}")))
 }
@@ -261,19 +254,20 @@ pub fn analysis_omegas(grid: &[f64], cl: &StateSpace) -> Vec<f64> {
 /// [`AppError::Failed`] if the closed loop is unstable or the analysis fails.
 pub fn analyse(p: &GeneralizedPlant, k: &StateSpace, omegas: &[f64]) -> Result<Analysis, AppError> {
     let cl = p
-        .sys
+        .plant
+        .sys()
         .lft_lower(k)
         .map_err(|e| AppError::Failed(format!("closing the loop: {e}")))?;
     let omegas = analysis_omegas(omegas, &cl);
     let omegas = omegas.as_slice();
-    let sweep = mu_sweep(&cl, &p.blocks, omegas, &SweepOptions::default())
+    let sweep = mu_sweep(&cl, p.plant.blocks(), omegas, &SweepOptions::default())
         .map_err(|e| AppError::Failed(format!("mu analysis: {e}")))?;
     let (mu_peak_omega, mu_peak) = sweep.peak_upper();
     let (_, mu_lower_peak) = sweep.peak_lower();
     let certified = sweep.certified.iter().all(|&c| c);
-    let nb = p.blocks.blocks.len();
-    let perf = p.blocks.blocks[nb - 1];
-    let (rows, cols) = (p.blocks.rows(), p.blocks.cols());
+    let nb = p.plant.blocks().blocks.len();
+    let perf = p.plant.blocks().blocks[nb - 1];
+    let (rows, cols) = (p.plant.blocks().rows(), p.plant.blocks().cols());
     let unc_rows: Vec<usize> = (0..rows - perf.outputs).collect();
     let unc_cols: Vec<usize> = (0..cols - perf.inputs).collect();
     let perf_rows: Vec<usize> = (rows - perf.outputs..rows).collect();
@@ -289,7 +283,7 @@ pub fn analyse(p: &GeneralizedPlant, k: &StateSpace, omegas: &[f64]) -> Result<A
             .map_err(|e| AppError::Failed(format!("nominal performance: {e}")))?;
         nominal_performance_peak = nominal_performance_peak.max(g.singular_values()[0]);
     }
-    let rs_blocks = BlockStructure::new(p.blocks.blocks[..nb - 1].to_vec())
+    let rs_blocks = BlockStructure::new(p.plant.blocks().blocks[..nb - 1].to_vec())
         .map_err(|e| AppError::Internal(e.to_string()))?;
     let rs_sys = cl
         .select(&unc_cols, &unc_rows)
@@ -320,15 +314,16 @@ pub fn analyse(p: &GeneralizedPlant, k: &StateSpace, omegas: &[f64]) -> Result<A
 /// # Errors
 /// [`AppError::Failed`] if the H2 synthesis fails.
 pub fn lqg_design(spec: &Spec, p: &GeneralizedPlant) -> Result<(StateSpace, f64), AppError> {
-    let nd_in = p.n_delta_inputs();
-    let nd_out = p.n_delta_outputs();
-    let ins: Vec<usize> = (nd_in..p.sys.ninputs()).collect();
-    let outs: Vec<usize> = (nd_out..p.sys.noutputs()).collect();
+    let nd_in = p.plant.n_delta_inputs();
+    let nd_out = p.plant.n_delta_outputs();
+    let ins: Vec<usize> = (nd_in..p.plant.sys().ninputs()).collect();
+    let outs: Vec<usize> = (nd_out..p.plant.sys().noutputs()).collect();
     let mut nominal = p
-        .sys
+        .plant
+        .sys()
         .select(&ins, &outs)
         .map_err(|e| AppError::Internal(e.to_string()))?;
-    let nz = nominal.noutputs() - p.n_meas;
+    let nz = nominal.noutputs() - p.plant.n_meas();
     for i in 0..nz {
         let is_control = nominal.output_names[i].starts_with("z_u");
         let w = if is_control {
@@ -343,13 +338,13 @@ pub fn lqg_design(spec: &Spec, p: &GeneralizedPlant) -> Result<(StateSpace, f64)
             nominal.d[(i, j)] *= w;
         }
     }
-    let nw = nominal.ninputs() - p.n_ctrl;
+    let nw = nominal.ninputs() - p.plant.n_ctrl();
     for i in 0..nz {
         for j in 0..nw {
             nominal.d[(i, j)] = 0.0;
         }
     }
-    let sol = h2syn(&nominal, p.n_meas, p.n_ctrl)
+    let sol = h2syn(&nominal, p.plant.n_meas(), p.plant.n_ctrl())
         .map_err(|e| AppError::Failed(format!("LQG (H2) synthesis: {e}")))?;
     Ok((sol.controller, sol.h2_norm))
 }
@@ -520,7 +515,7 @@ fn run_mu_design(
     settings.deadline = opts.deadline;
     console.line(&format!(
         "{} iteration ({name}):\n  iteration controller order D-scale order G-scale order gamma achieved  peak mu value",
-        if p.blocks.has_real() { "D,G-K" } else { "D-K" }
+        if p.plant.blocks().has_real() { "D,G-K" } else { "D-K" }
     ));
     let mut obs = TableObserver {
         console,
@@ -528,7 +523,7 @@ fn run_mu_design(
         name: name.to_string(),
     };
     let t = Instant::now();
-    let dk = dk_iteration(&p.sys, p.n_meas, p.n_ctrl, &p.blocks, &settings, &mut obs)
+    let dk = dk_iteration(&p.plant, &settings, &mut obs)
         .map_err(|e| AppError::Failed(format!("{name}: {e}")))?;
     obs.bar.finish_and_clear();
     timings.insert(format!("{name}_synthesis"), t.elapsed().as_secs_f64());
@@ -670,8 +665,8 @@ pub fn run_design(
         models.rigid.nstates(),
         models.flexible.nstates(),
         models.bending_hz,
-        models.plant_complex.sys.nstates(),
-        models.plant_mixed.sys.nstates()
+        models.plant_complex.plant.sys().nstates(),
+        models.plant_mixed.plant.sys().nstates()
     ));
     let omegas = spec.output_grid.omegas();
     for f in io::contract::OUTPUT_FILES {

@@ -12,15 +12,17 @@
 //! concatenation of the parts' states; no minimal-realization step is ever applied
 //! silently.
 //!
-//! Convention for the generalized plant (DESIGN.md §5): the last `n_ctrl` inputs of `P`
-//! are the controls `u`, the last `n_meas` outputs are the measurements `y`, and the
-//! controller acts as `u = K y`, so the closed loop is `F_l(P, K)`.
+//! Convention for the generalized plant (DESIGN.md §5), held by [`Partitioned`]: the last
+//! `n_ctrl` inputs of `P` are the controls `u`, the last `n_meas` outputs are the
+//! measurements `y`, and the controller acts as `u = K y`, so the closed loop is
+//! `F_l(P, K)`; a [`StructuredPlant`] adds the [`BlockStructure`] of that closed loop.
 
 pub mod blocks;
 mod connect;
 pub mod discrete;
 mod freq;
 pub mod norm;
+mod partitioned;
 pub mod poly;
 mod tf;
 
@@ -28,6 +30,7 @@ pub use blocks::{Block, BlockError, BlockKind, BlockStructure};
 pub use connect::connect;
 pub use discrete::{tustin, DiscreteError, DiscreteFrequencyEvaluator, DiscreteStateSpace};
 pub use freq::{logspace, FrequencyEvaluator};
+pub use partitioned::{Partitioned, StructuredPlant};
 pub use poly::{poly_eval, poly_mul};
 pub use tf::{diag_tf, TransferFunction};
 
@@ -85,6 +88,18 @@ pub enum LtiError {
     /// `jωI − A` is singular at a requested frequency (a pole on the imaginary axis).
     #[error("frequency response is singular at omega = {0} rad/s (pole on the imaginary axis)")]
     SingularFrequency(f64),
+    /// A plant partition asks for more measurements or controls than the plant has.
+    #[error("plant partition: n_meas = {n_meas}, n_ctrl = {n_ctrl} but the plant has {outputs} outputs and {inputs} inputs")]
+    Partition {
+        /// Measurements asked for.
+        n_meas: usize,
+        /// Controls asked for.
+        n_ctrl: usize,
+        /// Outputs of the plant.
+        outputs: usize,
+        /// Inputs of the plant.
+        inputs: usize,
+    },
 }
 
 /// A continuous-time state-space realization with named inputs and outputs.

@@ -27,7 +27,9 @@
 //! vehicle). The plant is assembled with [`lti::connect`](crate::lti::connect) by signal
 //! names.
 
-use crate::lti::{connect, diag_tf, LtiError, StateSpace, TransferFunction};
+use crate::lti::{
+    connect, diag_tf, LtiError, Partitioned, StateSpace, StructuredPlant, TransferFunction,
+};
 use crate::lti::{Block, BlockError, BlockStructure};
 use crate::vehicle::{self, HalfCar, Uncertainty, VehicleError, DELTA_INPUTS, DELTA_OUTPUTS};
 use nalgebra::DMatrix;
@@ -144,46 +146,21 @@ pub enum PlantError {
     AccelScale(f64),
 }
 
-/// A generalized plant `P` with its partition and block structure.
+/// The generalized plant of Fig. 3: a [`StructuredPlant`] and the [`Structure`] it was
+/// built for.
 ///
-/// The last `n_ctrl` inputs are the controls `u`, the last `n_meas` outputs the
-/// measurements `y`; the controller acts as `u = K y` and `M = F_l(P, K)` has the rows
-/// (Δ-channel outputs, z) and columns (Δ-channel inputs, w, n) that `blocks` partitions,
-/// the performance block `Δ_p` (full, `inputs = #w + #n`, `outputs = #z`) last.
+/// `plant` is `P` partitioned as [`Partitioned`] documents (the last `n_ctrl = 2` inputs
+/// are the controls `u`, the last `n_meas = 2` outputs the measurements `y`, `u = K y`),
+/// with the block structure of `M = F_l(P, K)`: rows (Δ-channel outputs, z), columns
+/// (Δ-channel inputs, w, n), the performance block `Δ_p` (full, `inputs = #w + #n`,
+/// `outputs = #z`) last. The synthesis and analysis kernels take `&plant`; `structure`
+/// tells the application which design (and which floor) the plant is for.
 #[derive(Debug, Clone)]
 pub struct GeneralizedPlant {
-    /// The realization with named signals.
-    pub sys: StateSpace,
-    /// Number of measurements (last outputs).
-    pub n_meas: usize,
-    /// Number of controls (last inputs).
-    pub n_ctrl: usize,
-    /// Uncertainty block structure of `F_l(P, K)`.
-    pub blocks: BlockStructure,
+    /// `P` with its partition and uncertainty block structure.
+    pub plant: StructuredPlant,
     /// The structure the plant was built for.
     pub structure: Structure,
-}
-
-impl GeneralizedPlant {
-    /// Number of Δ-channel inputs (all uncertainty blocks but the performance block).
-    pub fn n_delta_inputs(&self) -> usize {
-        self.blocks.cols() - self.n_perf_inputs()
-    }
-
-    /// Number of Δ-channel outputs.
-    pub fn n_delta_outputs(&self) -> usize {
-        self.blocks.rows() - self.n_perf_outputs()
-    }
-
-    /// Number of exogenous performance inputs (`w`, `n`): the performance block's inputs.
-    pub fn n_perf_inputs(&self) -> usize {
-        self.blocks.blocks.last().map_or(0, |b| b.inputs)
-    }
-
-    /// Number of performance outputs `z`: the performance block's outputs.
-    pub fn n_perf_outputs(&self) -> usize {
-        self.blocks.blocks.last().map_or(0, |b| b.outputs)
-    }
 }
 
 fn check_stable(name: &str, g: &TransferFunction) -> Result<(), PlantError> {
@@ -358,13 +335,9 @@ pub fn build(spec: &PlantSpec, structure: Structure) -> Result<GeneralizedPlant,
     list.push(Block::full(2, 2));
     list.push(Block::full(W_INPUTS.len(), Z_OUTPUTS.len()));
     let blocks = BlockStructure::new(list)?;
-    let (n_meas, n_ctrl) = (Y_OUTPUTS.len(), U_INPUTS.len());
-    blocks.check_matrix(sys.noutputs() - n_meas, sys.ninputs() - n_ctrl)?;
+    let partitioned = Partitioned::new(sys, Y_OUTPUTS.len(), U_INPUTS.len())?;
     Ok(GeneralizedPlant {
-        sys,
-        n_meas,
-        n_ctrl,
-        blocks,
+        plant: StructuredPlant::new(partitioned, blocks)?,
         structure,
     })
 }

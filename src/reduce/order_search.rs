@@ -484,13 +484,13 @@ pub fn order_search_with(
     check_input(plant, k, full_mu_peak, spec, omegas, mu_target)?;
     let criterion = Criterion::new(full_mu_peak, mu_target, settings.relative_tolerance);
     let parts = Partition::of(plant)?;
-    let full_cl = plant.sys.lft_lower(k)?;
+    let full_cl = plant.plant.sys().lft_lower(k)?;
     let abscissa = full_cl.spectral_abscissa();
     let stable = abscissa < -settings.stability_margin;
     if !stable {
         return Err(ReductionError::FullOrderUnstable { abscissa });
     }
-    let grid = SearchGrid::new(&full_cl, &plant.blocks, omegas, settings)?;
+    let grid = SearchGrid::new(&full_cl, plant.plant.blocks(), omegas, settings)?;
     let reducer = Reducer::new(k)?;
     let n_k = k.nstates();
     let n_unstable = reducer.n_unstable();
@@ -596,12 +596,12 @@ fn check_input(
     omegas: &[f64],
     mu_target: f64,
 ) -> Result<(), ReductionError> {
-    if k.ninputs() != plant.n_meas || k.noutputs() != plant.n_ctrl {
+    if k.ninputs() != plant.plant.n_meas() || k.noutputs() != plant.plant.n_ctrl() {
         return Err(ReductionError::ControllerShape {
             inputs: k.ninputs(),
             outputs: k.noutputs(),
-            n_meas: plant.n_meas,
-            n_ctrl: plant.n_ctrl,
+            n_meas: plant.plant.n_meas(),
+            n_ctrl: plant.plant.n_ctrl(),
         });
     }
     for (name, value) in [("full_mu_peak", full_mu_peak), ("mu_target", mu_target)] {
@@ -648,7 +648,7 @@ struct Partition {
 
 impl Partition {
     fn of(plant: &GeneralizedPlant) -> Result<Self, ReductionError> {
-        let blocks = &plant.blocks.blocks;
+        let blocks = &plant.plant.blocks().blocks;
         if blocks.len() < 2 {
             return Err(ReductionError::InvalidSpec(
                 "the plant's block structure needs uncertainty blocks besides the \
@@ -656,12 +656,12 @@ impl Partition {
                     .into(),
             ));
         }
-        let rows = plant.blocks.rows();
-        let cols = plant.blocks.cols();
-        let (pr, pc) = (plant.n_perf_outputs(), plant.n_perf_inputs());
-        plant.blocks.check_matrix(
-            plant.sys.noutputs() - plant.n_meas,
-            plant.sys.ninputs() - plant.n_ctrl,
+        let rows = plant.plant.blocks().rows();
+        let cols = plant.plant.blocks().cols();
+        let (pr, pc) = (plant.plant.n_perf_outputs(), plant.plant.n_perf_inputs());
+        plant.plant.blocks().check_matrix(
+            plant.plant.sys().noutputs() - plant.plant.n_meas(),
+            plant.plant.sys().ninputs() - plant.plant.n_ctrl(),
         )?;
         Ok(Self {
             delta_rows: (0..rows - pr).collect(),
@@ -824,7 +824,7 @@ fn test_candidate(
     settings: &OrderSearchSettings,
     row: &mut ReductionRow,
 ) -> Result<bool, ReductionError> {
-    let cl = plant.sys.lft_lower(&reduced.sys)?;
+    let cl = plant.plant.sys().lft_lower(&reduced.sys)?;
     row.max_real_part = cl.spectral_abscissa();
     row.stable = row.max_real_part < -settings.stability_margin;
     if !row.stable {
@@ -855,7 +855,12 @@ fn test_candidate(
         let values: Vec<Result<(f64, f64), MuError>> = batch
             .par_iter()
             .map(|&i| {
-                let up = mu_upper_warm(&ms[i], &plant.blocks, &settings.mu, Some(&grid.warm[i]))?;
+                let up = mu_upper_warm(
+                    &ms[i],
+                    plant.plant.blocks(),
+                    &settings.mu,
+                    Some(&grid.warm[i]),
+                )?;
                 let rs = parts.rs_upper(&ms[i], &settings.rs_mu, Some(&up.scaling))?;
                 Ok((up.value, rs))
             })
@@ -891,12 +896,12 @@ fn verify(
     omegas: &[f64],
     settings: &OrderSearchSettings,
 ) -> Result<Verification, ReductionError> {
-    let cl = plant.sys.lft_lower(kr)?;
+    let cl = plant.plant.sys().lft_lower(kr)?;
     let opts = SweepOptions {
         mu: settings.mu.clone(),
         ..settings.verify_sweep.clone()
     };
-    let rp = mu_sweep(&cl, &plant.blocks, omegas, &opts)?;
+    let rp = mu_sweep(&cl, plant.plant.blocks(), omegas, &opts)?;
     let ev = FrequencyEvaluator::new(&cl);
     let figures: Vec<Result<(f64, f64), ReductionError>> = rp
         .omega

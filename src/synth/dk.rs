@@ -34,7 +34,9 @@ use super::scale::scaled_plant;
 use crate::analysis::mu::{mu_sweep, MuSweep, SweepOptions};
 use crate::linalg::sigma_max_to;
 use crate::lti::{BlockKind, BlockStructure};
-use crate::lti::{CMatrix, FrequencyEvaluator, StateSpace, TransferFunction};
+use crate::lti::{
+    CMatrix, FrequencyEvaluator, Partitioned, StateSpace, StructuredPlant, TransferFunction,
+};
 use num_complex::Complex64;
 use rayon::prelude::*;
 use std::time::Instant;
@@ -592,18 +594,17 @@ fn fit_scalings(
 /// that fails with G-scales, once more with the D-scales alone (the returned note says
 /// so). Returns the solution, the D and G orders and the row's note.
 fn scaled_k_step(
-    p: &StateSpace,
-    n_meas: usize,
-    n_ctrl: usize,
-    blocks: &BlockStructure,
+    p: &StructuredPlant,
     s: &Scalings,
     hopts: &HinfOptions,
 ) -> Result<(HinfSolution, usize, usize, String), String> {
     let attempt = |g: Option<&[Option<(TransferFunction, TransferFunction)>]>| {
-        let sp = scaled_plant(p, n_meas, n_ctrl, blocks, &s.d, g, s.beta)
+        let sp = scaled_plant(p, &s.d, g, s.beta)
             .map_err(|e| format!("building the scaled plant failed: {e}"))?;
-        let sol = hinfsyn(&sp.sys.balance_states(), n_meas, n_ctrl, hopts)
-            .map_err(|e| format!("H-infinity synthesis failed: {e}"))?;
+        let scaled = Partitioned::new(sp.sys.balance_states(), p.n_meas(), p.n_ctrl())
+            .map_err(|e| format!("building the scaled plant failed: {e}"))?;
+        let sol =
+            hinfsyn(&scaled, hopts).map_err(|e| format!("H-infinity synthesis failed: {e}"))?;
         Ok::<_, String>((sol, sp.d_order, sp.g_order))
     };
     match s.g.as_deref() {
@@ -624,20 +625,18 @@ fn scaled_k_step(
 
 /// Runs D–K (or D,G–K when the structure has real blocks and `settings.use_g`).
 ///
-/// `p` is the generalized plant (last `n_ctrl` inputs `u`, last `n_meas` outputs `y`),
-/// `blocks` its uncertainty structure with the performance block last.
+/// `p` is the generalized plant (last `n_ctrl` inputs `u`, last `n_meas` outputs `y`) with
+/// the uncertainty structure of `F_l(P, K)`, the performance block last.
 ///
 /// # Errors
 /// [`DkError`] only when not even the first iteration succeeds; every later failure is a
 /// status of the returned [`DkResult`].
 pub fn dk_iteration(
-    p: &StateSpace,
-    n_meas: usize,
-    n_ctrl: usize,
-    blocks: &BlockStructure,
+    p: &StructuredPlant,
     settings: &DkSettings,
     observer: &mut dyn DkObserver,
 ) -> Result<DkResult, DkError> {
+    let blocks = p.blocks();
     if settings.max_iterations == 0 || settings.omegas.len() < 2 {
         return Err(DkError::Settings(
             "need at least one iteration and two frequencies".into(),
@@ -662,11 +661,11 @@ pub fn dk_iteration(
         }
         observer.iteration_started(it);
         let (sol, d_order, g_order, note) = match &scalings {
-            None => match hinfsyn(p, n_meas, n_ctrl, &hopts) {
+            None => match hinfsyn(p.plant(), &hopts) {
                 Ok(sol) => (sol, 0, 0, String::new()),
                 Err(e) => return Err(DkError::FirstSynthesis(e.to_string())),
             },
-            Some(s) => match scaled_k_step(p, n_meas, n_ctrl, blocks, s, &hopts) {
+            Some(s) => match scaled_k_step(p, s, &hopts) {
                 Ok(r) => r,
                 Err(e) => {
                     status = DkStatus::Failed;

@@ -29,8 +29,8 @@
 //! any `δ` tried, not a claim that the vertices are the worst case.
 
 use crate::linalg::sigma_max;
-use crate::lti::{BlockKind, BlockStructure};
-use crate::lti::{CMatrix, FrequencyEvaluator, LtiError, StateSpace};
+use crate::lti::{BlockError, BlockKind, BlockStructure};
+use crate::lti::{CMatrix, FrequencyEvaluator, LtiError, Partitioned, StateSpace, StructuredPlant};
 use nalgebra::DMatrix;
 use rayon::prelude::*;
 
@@ -51,9 +51,12 @@ pub struct Floor {
 /// Errors of the floor computation.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum FloorError {
-    /// The plant partition does not match the block structure.
-    #[error("plant partition does not match the block structure: {0}")]
-    Partition(String),
+    /// The last block of the structure is not the full performance block `Δ_p`.
+    #[error("the last block must be the full performance block")]
+    NoPerformanceBlock,
+    /// The structure without its real blocks is not a valid structure.
+    #[error(transparent)]
+    Blocks(#[from] BlockError),
     /// A system operation failed.
     #[error(transparent)]
     Lti(#[from] LtiError),
@@ -86,31 +89,14 @@ struct PerfPartition {
     u0: usize,
 }
 
-fn perf_partition(
-    p: &StateSpace,
-    n_meas: usize,
-    n_ctrl: usize,
-    blocks: &BlockStructure,
-) -> Result<PerfPartition, FloorError> {
-    let rows = p.noutputs().checked_sub(n_meas);
-    let cols = p.ninputs().checked_sub(n_ctrl);
-    let (Some(rows), Some(cols)) = (rows, cols) else {
-        return Err(FloorError::Partition(
-            "n_meas/n_ctrl exceed the plant".into(),
-        ));
-    };
-    blocks
-        .check_matrix(rows, cols)
-        .map_err(|e| FloorError::Partition(e.to_string()))?;
-    let last = blocks
+fn perf_partition(p: &StructuredPlant) -> Result<PerfPartition, FloorError> {
+    let (rows, cols) = (p.plant().n_z(), p.plant().n_w());
+    let last = p
+        .blocks()
         .blocks
         .last()
-        .ok_or_else(|| FloorError::Partition("no blocks".into()))?;
-    if last.kind != BlockKind::Full {
-        return Err(FloorError::Partition(
-            "the last block must be the full performance block".into(),
-        ));
-    }
+        .filter(|b| b.kind == BlockKind::Full)
+        .ok_or(FloorError::NoPerformanceBlock)?;
     Ok(PerfPartition {
         z0: rows - last.outputs,
         nz: last.outputs,
@@ -184,17 +170,12 @@ fn refine_peak(f: &dyn Fn(f64) -> f64, omegas: &[f64], values: &[f64]) -> (f64, 
 /// Nominal floor: `max_ω f(ω)` over `omegas`, refined around the peak.
 ///
 /// # Errors
-/// [`FloorError::Partition`] if the plant does not match the structure;
+/// [`FloorError::NoPerformanceBlock`] if the last block is not the full performance block;
 /// [`FloorError::Lti`] for a pole on the imaginary axis.
-pub fn nominal_floor(
-    p: &StateSpace,
-    n_meas: usize,
-    n_ctrl: usize,
-    blocks: &BlockStructure,
-    omegas: &[f64],
-) -> Result<Floor, FloorError> {
-    let part = perf_partition(p, n_meas, n_ctrl, blocks)?;
-    let ev = FrequencyEvaluator::new(p);
+pub fn nominal_floor(p: &StructuredPlant, omegas: &[f64]) -> Result<Floor, FloorError> {
+    let part = perf_partition(p)?;
+    let (n_meas, n_ctrl) = (p.n_meas(), p.n_ctrl());
+    let ev = FrequencyEvaluator::new(p.sys());
     let mut values = Vec::with_capacity(omegas.len());
     for &w in omegas {
         values.push(pointwise(&ev.eval(w)?, &part, n_meas, n_ctrl));
@@ -220,32 +201,25 @@ pub fn nominal_floor(
 ///
 /// # Errors
 /// As [`nominal_floor`].
-pub fn mixed_floor(
-    p: &StateSpace,
-    n_meas: usize,
-    n_ctrl: usize,
-    blocks: &BlockStructure,
-    omegas: &[f64],
-    max_t: f64,
-) -> Result<Floor, FloorError> {
+pub fn mixed_floor(p: &StructuredPlant, omegas: &[f64], max_t: f64) -> Result<Floor, FloorError> {
+    let blocks = p.blocks();
     let n_real = blocks
         .blocks
         .iter()
         .take_while(|b| b.kind == BlockKind::Real && b.inputs == 1)
         .count();
-    let rest = BlockStructure::new(blocks.blocks[n_real..].to_vec())
-        .map_err(|e| FloorError::Partition(e.to_string()))?;
-    let nominal = {
-        let closed = close_real(p, &vec![0.0; n_real])?;
-        nominal_floor(&closed, n_meas, n_ctrl, &rest, omegas)?
+    let rest = BlockStructure::new(blocks.blocks[n_real..].to_vec())?;
+    // `F_u(P, δ)` with the real channels closed: the same `y`/`u`, the other blocks.
+    let perturbed = |delta: &[f64]| -> Result<StructuredPlant, FloorError> {
+        let closed = Partitioned::new(close_real(p.sys(), delta)?, p.n_meas(), p.n_ctrl())?;
+        Ok(StructuredPlant::new(closed, rest.clone())?)
     };
+    let nominal = nominal_floor(&perturbed(&vec![0.0; n_real])?, omegas)?;
     if n_real == 0 {
         return Ok(nominal);
     }
-    let bound_at = |delta: &[f64]| -> Result<Floor, FloorError> {
-        let closed = close_real(p, delta)?;
-        nominal_floor(&closed, n_meas, n_ctrl, &rest, omegas)
-    };
+    let bound_at =
+        |delta: &[f64]| -> Result<Floor, FloorError> { nominal_floor(&perturbed(delta)?, omegas) };
     // One ray per vertex, in parallel; min(1/t, h(t)) with h increasing along the ray is
     // maximal where 1/t = h(t): bisect on that crossing, keeping the best value seen.
     let rays: Vec<Result<Option<Floor>, FloorError>> = (0..(1u32 << n_real))
@@ -317,8 +291,10 @@ mod tests {
         let d = DMatrix::from_row_slice(3, 2, &[0.0, 0.0, 1.0, 1.0, 1.0, 0.0]);
         let p = StateSpace::new(a, b, c, d).unwrap();
         let blocks = BlockStructure::new(vec![Block::full(1, 2)]).unwrap();
+        let plant =
+            StructuredPlant::new(Partitioned::new(p.clone(), 1, 1).unwrap(), blocks).unwrap();
         let w = crate::lti::logspace(1e-3, 1e3, 61);
-        let f = nominal_floor(&p, 1, 1, &blocks, &w).unwrap();
+        let f = nominal_floor(&plant, &w).unwrap();
         assert!((f.value - 2.0).abs() < 1e-5, "{f:?}");
         // And no controller does better: K = −1 cancels z2 and leaves z1.
         let k = StateSpace::gain(DMatrix::from_element(1, 1, -1.0));

@@ -69,7 +69,7 @@ use super::fit::{
     GFit, GFitOptions, MagnitudeFit,
 };
 use crate::lti::{poly_mul, LtiError, StateSpace, TransferFunction};
-use crate::lti::{BlockKind, BlockStructure};
+use crate::lti::{BlockKind, BlockStructure, StructuredPlant};
 use nalgebra::DMatrix;
 use num_complex::Complex64;
 use rayon::prelude::*;
@@ -88,20 +88,6 @@ pub struct ScaledPlant {
 /// Invalid input to [`scaled_plant`].
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ScaleError {
-    /// The plant does not match the block structure and partition.
-    #[error(
-        "plant is {outputs}x{inputs}, block structure and partition need {expected_outputs}x{expected_inputs}"
-    )]
-    PlantSize {
-        /// Plant outputs.
-        outputs: usize,
-        /// Plant inputs.
-        inputs: usize,
-        /// Σ block outputs + n_meas.
-        expected_outputs: usize,
-        /// Σ block inputs + n_ctrl.
-        expected_inputs: usize,
-    },
     /// Wrong number of scalings.
     #[error("{what}: {found} given, one per block ({expected}) expected")]
     Count {
@@ -439,8 +425,9 @@ fn identity(n: usize) -> StateSpace {
 
 /// Builds the D–K plant `P_D` or the D,G–K plant `P_DG` (see the module documentation).
 ///
-/// * `p`: the generalized plant; its last `n_ctrl` inputs are `u`, its last `n_meas`
-///   outputs `y`, and `blocks` covers the rest (`Σ outputs` rows, `Σ inputs` columns).
+/// * `plant`: the generalized plant; its last `n_ctrl` inputs are `u`, its last `n_meas`
+///   outputs `y`, and its block structure covers the rest (`Σ outputs` rows, `Σ inputs`
+///   columns). The returned `P_D`/`P_DG` has the same partition.
 /// * `d`: one biproper, stable, minimum-phase scalar scaling per block (normally the last
 ///   block's is the constant 1).
 /// * `g`: `None` for D–K (then `beta` is not used). `Some(list)` for D,G–K, with one entry
@@ -450,28 +437,19 @@ fn identity(n: usize) -> StateSpace {
 /// * `beta`: the fixed level `β` of the D,G–K step.
 ///
 /// # Errors
-/// [`ScaleError`] for a plant that does not fit the structure, wrong list lengths, a
+/// [`ScaleError`] for wrong list lengths, a
 /// D-scale that is not biproper ([`ScaleError::NotBiproper`]), stable and minimum phase
 /// ([`ScaleError::NotStable`] with `"D"` or `"D^-1"`), a G pair on a non-real block, an
 /// improper or unstable G-scale, or a non-positive `beta` (when `g` is given).
 pub fn scaled_plant(
-    p: &StateSpace,
-    n_meas: usize,
-    n_ctrl: usize,
-    blocks: &BlockStructure,
+    plant: &StructuredPlant,
     d: &[TransferFunction],
     g: Option<&[Option<(TransferFunction, TransferFunction)>]>,
     beta: f64,
 ) -> Result<ScaledPlant, ScaleError> {
+    let (p, blocks) = (plant.sys(), plant.blocks());
+    let (n_meas, n_ctrl) = (plant.n_meas(), plant.n_ctrl());
     let (rows, cols) = (blocks.rows(), blocks.cols());
-    if p.noutputs() != rows + n_meas || p.ninputs() != cols + n_ctrl {
-        return Err(ScaleError::PlantSize {
-            outputs: p.noutputs(),
-            inputs: p.ninputs(),
-            expected_outputs: rows + n_meas,
-            expected_inputs: cols + n_ctrl,
-        });
-    }
     let nb = blocks.blocks.len();
     if d.len() != nb {
         return Err(ScaleError::Count {

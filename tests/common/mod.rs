@@ -18,7 +18,12 @@ pub fn closed_loop() -> (StateSpace, BlockStructure, Vec<f64>) {
         .expect("controller JSON")
         .to_system(&path)
         .expect("controller");
-    let cl = models.plant_mixed.sys.lft_lower(&k).expect("closed loop");
+    let cl = models
+        .plant_mixed
+        .plant
+        .sys()
+        .lft_lower(&k)
+        .expect("closed loop");
     let grid = suspmu::app::design::analysis_omegas(&spec.synthesis.grid.omegas(), &cl);
-    (cl, models.plant_mixed.blocks.clone(), grid)
+    (cl, models.plant_mixed.plant.blocks().clone(), grid)
 }

@@ -2,6 +2,7 @@
 //! certificates.
 
 use super::*;
+use crate::lti::Partitioned;
 
 /// One γ test of the iteration, as reported.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -60,7 +61,8 @@ pub fn hinfsyn_report(
     if let Some(t) = tol {
         opts.tol = t;
     }
-    let sol = hinfsyn(plant, n_meas, n_ctrl, &opts)?;
+    let plant = Partitioned::new(plant.clone(), n_meas, n_ctrl)?;
+    let sol = hinfsyn(&plant, &opts)?;
     let gamma_tests = sol
         .history
         .iter()

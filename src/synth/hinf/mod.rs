@@ -1,6 +1,7 @@
 //! H∞ output-feedback synthesis by γ-iteration for the general plant.
 //!
-//! The generalized plant (last `n_ctrl` inputs are `u`, last `n_meas` outputs are `y`)
+//! The generalized plant, a [`Partitioned`] (last `n_ctrl` inputs are `u`, last `n_meas`
+//! outputs are `y`)
 //!
 //! ```text
 //!        ┌─────────┐
@@ -68,7 +69,7 @@ pub(crate) use normalize::{denormalize, h2_riccatis, normalize};
 
 use crate::linalg::{care_with, CareOptions, CareSolution, LinalgError};
 use crate::lti::norm::{hinf_norm, NormError};
-use crate::lti::{FrequencyEvaluator, LtiError, StateSpace};
+use crate::lti::{FrequencyEvaluator, LtiError, Partitioned, StateSpace};
 use nalgebra::{DMatrix, DVector};
 use normalize::{
     build_and_verify, fast_care, rejection_text, sigma_max_real, Feasible, NormalizedPlant,
@@ -319,9 +320,7 @@ pub enum HinfError {
 /// test rejects `gamma`; [`HinfError::VerificationFailed`] if the closed loop is unstable
 /// or its norm exceeds `gamma`.
 pub fn hinf_controller_at(
-    plant: &StateSpace,
-    n_meas: usize,
-    n_ctrl: usize,
+    partitioned: &Partitioned,
     gamma: f64,
 ) -> Result<HinfSolution, HinfError> {
     if !(gamma.is_finite() && gamma > 0.0) {
@@ -329,6 +328,11 @@ pub fn hinf_controller_at(
             "gamma must be positive and finite".into(),
         ));
     }
+    let (plant, n_meas, n_ctrl) = (
+        partitioned.sys(),
+        partitioned.n_meas(),
+        partitioned.n_ctrl(),
+    );
     if plant.nstates() == 0 {
         return Err(HinfError::Dimension(
             "the plant has no states: the static problem is a Parrott matrix dilation, which hinfsyn does not solve".into(),
@@ -546,7 +550,9 @@ impl GammaSearch {
     }
 }
 
-/// γ-optimal H∞ synthesis: the smallest γ (to `opts.tol`) and a verified controller.
+/// γ-optimal H∞ synthesis: the smallest γ (to `opts.tol`) and a verified controller `K`
+/// (inputs `y`, outputs `u`) with `‖F_l(P, K)‖∞ < γ_controller` for the partitioned plant
+/// `P`.
 ///
 /// # Errors
 /// [`HinfError::Dimension`], [`HinfError::NonFinite`], [`HinfError::InvalidOption`] for bad
@@ -555,13 +561,13 @@ impl GammaSearch {
 /// [`HinfError::P12JwAxisZero`], [`HinfError::P21JwAxisZero`] for violated assumptions;
 /// [`HinfError::Infeasible`] if no γ up to `opts.gamma_max` passes;
 /// [`HinfError::VerificationFailed`] if no controller passes the independent check.
-pub fn hinfsyn(
-    plant: &StateSpace,
-    n_meas: usize,
-    n_ctrl: usize,
-    opts: &HinfOptions,
-) -> Result<HinfSolution, HinfError> {
+pub fn hinfsyn(partitioned: &Partitioned, opts: &HinfOptions) -> Result<HinfSolution, HinfError> {
     opts.validate()?;
+    let (plant, n_meas, n_ctrl) = (
+        partitioned.sys(),
+        partitioned.n_meas(),
+        partitioned.n_ctrl(),
+    );
     if plant.nstates() == 0 {
         return Err(HinfError::Dimension(
             "the plant has no states: the static problem is a Parrott matrix dilation, which hinfsyn does not solve".into(),

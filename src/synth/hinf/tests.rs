@@ -3,6 +3,11 @@
 use super::*;
 use crate::rng::SplitMix64;
 
+/// `sys` with its last `n_meas` outputs measured and last `n_ctrl` inputs controlled.
+fn part(sys: &StateSpace, n_meas: usize, n_ctrl: usize) -> Partitioned {
+    Partitioned::new(sys.clone(), n_meas, n_ctrl).unwrap()
+}
+
 /// Seeded random plant with `n` states, `m1` disturbances, `m2` controls, `p1`
 /// performance outputs and `p2` measurements.
 fn random_plant(
@@ -43,7 +48,7 @@ fn verify(plant: &StateSpace, sol: &HinfSolution) {
 fn random_plants_are_solved_and_verified() {
     for seed in 0..6u64 {
         let plant = random_plant(seed, 5 + seed as usize, DIMS, seed % 2 == 0, seed % 3 == 0);
-        let sol = hinfsyn(&plant, 2, 2, &HinfOptions::default()).unwrap();
+        let sol = hinfsyn(&part(&plant, 2, 2), &HinfOptions::default()).unwrap();
         assert_eq!(sol.status, HinfStatus::Converged);
         assert!(sol.gamma / sol.gamma_low - 1.0 <= 1e-4);
         verify(&plant, &sol);
@@ -55,13 +60,15 @@ fn random_plants_are_solved_and_verified() {
 #[test]
 fn d22_and_input_scaling_do_not_change_gamma() {
     let p0 = random_plant(21, 7, DIMS, true, false);
-    let g0 = hinfsyn(&p0, 2, 2, &HinfOptions::default()).unwrap().gamma;
+    let g0 = hinfsyn(&part(&p0, 2, 2), &HinfOptions::default())
+        .unwrap()
+        .gamma;
     // Loop shifting: D22 leaves the achievable performance unchanged.
     let mut p1 = p0.clone();
     p1.d[(3, 3)] = 0.7;
     p1.d[(4, 4)] = -1.3;
     p1.d[(3, 4)] = 0.4;
-    let s1 = hinfsyn(&p1, 2, 2, &HinfOptions::default()).unwrap();
+    let s1 = hinfsyn(&part(&p1, 2, 2), &HinfOptions::default()).unwrap();
     verify(&p1, &s1);
     // Rescaling a control and a measurement channel changes nothing either.
     let mut p2 = p0.clone();
@@ -69,7 +76,7 @@ fn d22_and_input_scaling_do_not_change_gamma() {
     p2.d.column_mut(3).scale_mut(5.0);
     p2.c.row_mut(4).scale_mut(0.1);
     p2.d.row_mut(4).scale_mut(0.1);
-    let s2 = hinfsyn(&p2, 2, 2, &HinfOptions::default()).unwrap();
+    let s2 = hinfsyn(&part(&p2, 2, 2), &HinfOptions::default()).unwrap();
     verify(&p2, &s2);
     for g in [s1.gamma, s2.gamma] {
         assert!((g - g0).abs() <= 2e-4 * g0, "{g} vs {g0}");
@@ -80,7 +87,7 @@ fn d22_and_input_scaling_do_not_change_gamma() {
 fn static_plant_is_a_named_error_not_a_panic() {
     let p = StateSpace::gain(DMatrix::from_row_slice(2, 2, &[1.0, 1.0, 1.0, 0.0]));
     assert!(matches!(
-        hinfsyn(&p, 1, 1, &HinfOptions::default()),
+        hinfsyn(&part(&p, 1, 1), &HinfOptions::default()),
         Err(HinfError::Dimension(_))
     ));
 }
@@ -88,12 +95,12 @@ fn static_plant_is_a_named_error_not_a_panic() {
 #[test]
 fn fixed_gamma_controller() {
     let plant = random_plant(3, 6, DIMS, true, true);
-    let opt = hinfsyn(&plant, 2, 2, &HinfOptions::default()).unwrap();
-    let at = hinf_controller_at(&plant, 2, 2, 1.5 * opt.gamma).unwrap();
+    let opt = hinfsyn(&part(&plant, 2, 2), &HinfOptions::default()).unwrap();
+    let at = hinf_controller_at(&part(&plant, 2, 2), 1.5 * opt.gamma).unwrap();
     assert_eq!(at.status, HinfStatus::FixedGamma);
     verify(&plant, &at);
     assert!(matches!(
-        hinf_controller_at(&plant, 2, 2, 0.99 * opt.gamma_low),
+        hinf_controller_at(&part(&plant, 2, 2), 0.99 * opt.gamma_low),
         Err(HinfError::GammaInfeasible { .. })
     ));
 }
@@ -118,7 +125,7 @@ fn each_violated_assumption_has_its_error() {
         let mut p = base.clone();
         p.d.view_mut((0, m1), (p1, 2)).fill(0.0);
         assert!(matches!(
-            hinfsyn(&p, 2, 2, &opts),
+            hinfsyn(&part(&p, 2, 2), &opts),
             Err(HinfError::D12RankDeficient { rank: 0, .. })
         ));
         // D21 of rank 1.
@@ -126,7 +133,7 @@ fn each_violated_assumption_has_its_error() {
         let row = p.d.view((p1, 0), (1, m1)).into_owned();
         p.d.view_mut((p1 + 1, 0), (1, m1)).copy_from(&(row * 2.0));
         assert!(matches!(
-            hinfsyn(&p, 2, 2, &opts),
+            hinfsyn(&part(&p, 2, 2), &opts),
             Err(HinfError::D21RankDeficient { rank: 1, .. })
         ));
         // Unstable mode that the controls cannot reach.
@@ -134,7 +141,7 @@ fn each_violated_assumption_has_its_error() {
         isolate_last(&mut p, 0.5);
         p.b.view_mut((n - 1, m1), (1, 2)).fill(0.0);
         assert!(matches!(
-            hinfsyn(&p, 2, 2, &opts),
+            hinfsyn(&part(&p, 2, 2), &opts),
             Err(HinfError::NotStabilizable { .. })
         ));
         // Unstable mode that the measurements do not see.
@@ -142,7 +149,7 @@ fn each_violated_assumption_has_its_error() {
         isolate_last(&mut p, 0.5);
         p.c.view_mut((p1, n - 1), (2, 1)).fill(0.0);
         assert!(matches!(
-            hinfsyn(&p, 2, 2, &opts),
+            hinfsyn(&part(&p, 2, 2), &opts),
             Err(HinfError::NotDetectable { .. })
         ));
         // Integrator invisible in z (but controllable and measured): P12 zero at s = 0.
@@ -150,7 +157,7 @@ fn each_violated_assumption_has_its_error() {
         isolate_last(&mut p, 0.0);
         p.c.view_mut((0, n - 1), (p1, 1)).fill(0.0);
         assert!(matches!(
-            hinfsyn(&p, 2, 2, &opts),
+            hinfsyn(&part(&p, 2, 2), &opts),
             Err(HinfError::P12JwAxisZero)
         ));
         // Integrator not driven by w (but controllable and measured): P21 zero at s = 0.
@@ -158,7 +165,7 @@ fn each_violated_assumption_has_its_error() {
         isolate_last(&mut p, 0.0);
         p.b.view_mut((n - 1, 0), (1, m1)).fill(0.0);
         assert!(matches!(
-            hinfsyn(&p, 2, 2, &opts),
+            hinfsyn(&part(&p, 2, 2), &opts),
             Err(HinfError::P21JwAxisZero)
         ));
         // A γ ceiling below the optimum.
@@ -167,20 +174,20 @@ fn each_violated_assumption_has_its_error() {
             ..HinfOptions::default()
         };
         assert!(matches!(
-            hinfsyn(&base, 2, 2, &tiny),
+            hinfsyn(&part(&base, 2, 2), &tiny),
             Err(HinfError::Infeasible { .. })
         ));
         // Bad partition and bad options.
         assert!(matches!(
-            hinfsyn(&base, 9, 2, &opts),
-            Err(HinfError::Dimension(_))
+            Partitioned::new(base.clone(), 9, 2),
+            Err(LtiError::Partition { n_meas: 9, .. })
         ));
         let bad = HinfOptions {
             tol: 0.0,
             ..HinfOptions::default()
         };
         assert!(matches!(
-            hinfsyn(&base, 2, 2, &bad),
+            hinfsyn(&part(&base, 2, 2), &bad),
             Err(HinfError::InvalidOption(_))
         ));
     }
