@@ -29,7 +29,7 @@
 
 use crate::analysis::mu::SweepOptions;
 use crate::analysis::mu::{mu_sweep, mu_upper_warm, MuError, MuOptions, MuScaling, MuSweep};
-use crate::analysis::{BlockError, BlockKind, BlockStructure};
+use crate::lti::{BlockError, BlockKind, BlockStructure};
 use crate::lti::{CMatrix, FrequencyEvaluator, LtiError, StateSpace};
 
 /// Relative distance below which two analysis frequencies are one

@@ -107,10 +107,10 @@ pub fn build_models(spec: &Spec) -> Result<Models, AppError> {
 
 /// The exported JSON of a generalized plant (DESIGN.md §5).
 pub fn plant_json(p: &GeneralizedPlant) -> SystemJson {
-    let mut j = SystemJson::from_system(&p.sys);
-    j.n_meas = Some(p.n_meas);
-    j.n_ctrl = Some(p.n_ctrl);
-    j.blocks = Some(p.blocks.clone());
+    let mut j = SystemJson::from_system(p.plant.sys());
+    j.n_meas = Some(p.plant.n_meas());
+    j.n_ctrl = Some(p.plant.n_ctrl());
+    j.blocks = Some(p.plant.blocks().clone());
     j
 }
 
@@ -189,15 +189,8 @@ fn floor_ray_cap(spec: &Spec) -> f64 {
 pub fn design_floor(spec: &Spec, p: &GeneralizedPlant) -> Result<Floor, AppError> {
     let omegas = spec.synthesis.grid.omegas();
     let r = match p.structure {
-        Structure::Complex => floor::nominal_floor(&p.sys, p.n_meas, p.n_ctrl, &p.blocks, &omegas),
-        Structure::Mixed => floor::mixed_floor(
-            &p.sys,
-            p.n_meas,
-            p.n_ctrl,
-            &p.blocks,
-            &omegas,
-            floor_ray_cap(spec),
-        ),
+        Structure::Complex => floor::nominal_floor(&p.plant, &omegas),
+        Structure::Mixed => floor::mixed_floor(&p.plant, &omegas, floor_ray_cap(spec)),
     };
     r.map_err(|e| AppError::Internal(format!("floor: {e}")))
 }
@@ -223,7 +216,7 @@ pub fn analyse(
     k: &StateSpace,
     omegas: &[f64],
 ) -> Result<RobustAnalysis, AppError> {
-    robust_analysis(&p.sys, &p.blocks, k, omegas).map_err(AppError::from)
+    robust_analysis(p.plant.sys(), p.plant.blocks(), k, omegas).map_err(AppError::from)
 }
 
 /// `closedloop.csv`: the nominal rigid vehicle with actuators, closed by each controller
@@ -390,7 +383,7 @@ fn run_mu_design(
     settings.deadline = opts.deadline;
     console.line(&format!(
         "{} iteration ({name}):\n  iteration controller order D-scale order G-scale order gamma achieved  peak mu value",
-        if p.blocks.has_real() { "D,G-K" } else { "D-K" }
+        if p.plant.blocks().has_real() { "D,G-K" } else { "D-K" }
     ));
     let mut obs = TableObserver {
         console,
@@ -398,7 +391,7 @@ fn run_mu_design(
         name: name.to_string(),
     };
     let t = Instant::now();
-    let dk = dk_iteration(&p.sys, p.n_meas, p.n_ctrl, &p.blocks, &settings, &mut obs)
+    let dk = dk_iteration(&p.plant, &settings, &mut obs)
         .map_err(|e| AppError::Failed(format!("{name}: {e}")))?;
     obs.bar.finish_and_clear();
     timings.insert(format!("{name}_synthesis"), t.elapsed().as_secs_f64());
@@ -539,8 +532,8 @@ pub fn run_design(
         models.rigid.nstates(),
         models.flexible.nstates(),
         models.bending_hz,
-        models.plant_complex.sys.nstates(),
-        models.plant_mixed.sys.nstates()
+        models.plant_complex.plant.sys().nstates(),
+        models.plant_mixed.plant.sys().nstates()
     ));
     let omegas = spec.output_grid.omegas();
     for f in io::contract::OUTPUT_FILES {
@@ -591,11 +584,11 @@ pub fn run_design(
     let t = Instant::now();
     let pc = &models.plant_complex;
     let lqg = lqg_design(
-        &pc.sys,
-        pc.n_delta_inputs(),
-        pc.n_delta_outputs(),
-        pc.n_meas,
-        pc.n_ctrl,
+        pc.plant.sys(),
+        pc.plant.n_delta_inputs(),
+        pc.plant.n_delta_outputs(),
+        pc.plant.n_meas(),
+        pc.plant.n_ctrl(),
         &spec.lqg,
     )
     .map_err(AppError::from)

@@ -64,9 +64,9 @@
 
 use crate::analysis::mu::{mu_sweep, mu_upper_warm, MuError, MuOptions, MuScaling, SweepOptions};
 use crate::analysis::robust::{sigma_max, RobustError, RobustPartition};
-use crate::analysis::{BlockError, BlockStructure};
 use crate::config::{ReductionMethod, ReductionSpec};
-use crate::lti::{CMatrix, FrequencyEvaluator, LtiError, StateSpace};
+use crate::lti::{BlockError, BlockStructure};
+use crate::lti::{CMatrix, FrequencyEvaluator, LtiError, StateSpace, DEFAULT_STABILITY_MARGIN};
 use crate::plant::GeneralizedPlant;
 use crate::reduce::{
     sweep_hinf_norm, Method, ReduceError, Reduced, Reducer, SweepSettings as ErrorSweepSettings,
@@ -78,9 +78,6 @@ pub const DEFAULT_COARSE_POINTS: usize = 40;
 /// Default relative loss of robust performance allowed when the full-order controller
 /// misses the μ target (`μ_RP(K_r) ≤ (1 + tol) μ_RP(K)`, the 2 %).
 pub const DEFAULT_RELATIVE_TOLERANCE: f64 = 0.02;
-/// Default stability margin: the closed loop counts as stable when its spectral abscissa
-/// is below `−margin` (rad/s).
-pub const DEFAULT_STABILITY_MARGIN: f64 = 1e-9;
 /// Default BFGS iterations per smoothing stage of the μ_RS bounds (informative figures,
 /// cheaper than the μ_RP bounds that decide; still certified upper bounds).
 pub const DEFAULT_RS_ITERATIONS: usize = 60;
@@ -488,13 +485,13 @@ pub fn order_search_with(
     check_input(plant, k, full_mu_peak, spec, omegas, mu_target)?;
     let criterion = Criterion::new(full_mu_peak, mu_target, settings.relative_tolerance);
     let parts = partition_of(plant)?;
-    let full_cl = plant.sys.lft_lower(k)?;
+    let full_cl = plant.plant.sys().lft_lower(k)?;
     let abscissa = full_cl.spectral_abscissa();
     let stable = abscissa < -settings.stability_margin;
     if !stable {
         return Err(ReductionError::FullOrderUnstable { abscissa });
     }
-    let grid = SearchGrid::new(&full_cl, &plant.blocks, omegas, settings)?;
+    let grid = SearchGrid::new(&full_cl, plant.plant.blocks(), omegas, settings)?;
     let reducer = Reducer::new(k)?;
     let n_k = k.nstates();
     let n_unstable = reducer.n_unstable();
@@ -600,12 +597,12 @@ fn check_input(
     omegas: &[f64],
     mu_target: f64,
 ) -> Result<(), ReductionError> {
-    if k.ninputs() != plant.n_meas || k.noutputs() != plant.n_ctrl {
+    if k.ninputs() != plant.plant.n_meas() || k.noutputs() != plant.plant.n_ctrl() {
         return Err(ReductionError::ControllerShape {
             inputs: k.ninputs(),
             outputs: k.noutputs(),
-            n_meas: plant.n_meas,
-            n_ctrl: plant.n_ctrl,
+            n_meas: plant.plant.n_meas(),
+            n_ctrl: plant.plant.n_ctrl(),
         });
     }
     for (name, value) in [("full_mu_peak", full_mu_peak), ("mu_target", mu_target)] {
@@ -638,16 +635,16 @@ fn check_input(
 /// The closed-loop partition of the plant's structure, checked against the plant's
 /// `z`/`w` channels.
 fn partition_of(plant: &GeneralizedPlant) -> Result<RobustPartition, ReductionError> {
-    if plant.blocks.blocks.len() < 2 {
+    if plant.plant.blocks().blocks.len() < 2 {
         return Err(ReductionError::InvalidSpec(
             RobustError::NoUncertainty.to_string(),
         ));
     }
-    plant.blocks.check_matrix(
-        plant.sys.noutputs() - plant.n_meas,
-        plant.sys.ninputs() - plant.n_ctrl,
+    plant.plant.blocks().check_matrix(
+        plant.plant.sys().noutputs() - plant.plant.n_meas(),
+        plant.plant.sys().ninputs() - plant.plant.n_ctrl(),
     )?;
-    RobustPartition::new(&plant.blocks).map_err(|e| match e {
+    RobustPartition::new(plant.plant.blocks()).map_err(|e| match e {
         RobustError::Blocks(b) => ReductionError::Blocks(b),
         other => ReductionError::InvalidSpec(other.to_string()),
     })
@@ -772,7 +769,7 @@ fn test_candidate(
     settings: &OrderSearchSettings,
     row: &mut ReductionRow,
 ) -> Result<bool, ReductionError> {
-    let cl = plant.sys.lft_lower(&reduced.sys)?;
+    let cl = plant.plant.sys().lft_lower(&reduced.sys)?;
     row.max_real_part = cl.spectral_abscissa();
     row.stable = row.max_real_part < -settings.stability_margin;
     if !row.stable {
@@ -802,7 +799,12 @@ fn test_candidate(
         let values: Vec<Result<(f64, f64), MuError>> = batch
             .par_iter()
             .map(|&i| {
-                let up = mu_upper_warm(&ms[i], &plant.blocks, &settings.mu, Some(&grid.warm[i]))?;
+                let up = mu_upper_warm(
+                    &ms[i],
+                    plant.plant.blocks(),
+                    &settings.mu,
+                    Some(&grid.warm[i]),
+                )?;
                 let rs = parts.rs_upper(&ms[i], &settings.rs_mu, Some(&up.scaling))?;
                 Ok((up.value, rs))
             })
@@ -838,12 +840,12 @@ fn verify(
     omegas: &[f64],
     settings: &OrderSearchSettings,
 ) -> Result<Verification, ReductionError> {
-    let cl = plant.sys.lft_lower(kr)?;
+    let cl = plant.plant.sys().lft_lower(kr)?;
     let opts = SweepOptions {
         mu: settings.mu.clone(),
         ..settings.verify_sweep.clone()
     };
-    let rp = mu_sweep(&cl, &plant.blocks, omegas, &opts)?;
+    let rp = mu_sweep(&cl, plant.plant.blocks(), omegas, &opts)?;
     let ev = FrequencyEvaluator::new(&cl);
     let figures: Vec<Result<(f64, f64), ReductionError>> = rp
         .omega

@@ -1,6 +1,6 @@
 //! Shared set-up of the μ regression tests.
 
-use suspmu::analysis::BlockStructure;
+use suspmu::lti::BlockStructure;
 use suspmu::lti::StateSpace;
 
 /// The paper's mixed plant closed with the D,G–K controller of
@@ -18,7 +18,12 @@ pub fn closed_loop() -> (StateSpace, BlockStructure, Vec<f64>) {
         .expect("controller JSON")
         .to_system(&path)
         .expect("controller");
-    let cl = models.plant_mixed.sys.lft_lower(&k).expect("closed loop");
+    let cl = models
+        .plant_mixed
+        .plant
+        .sys()
+        .lft_lower(&k)
+        .expect("closed loop");
     let grid = suspmu::analysis::robust::analysis_omegas(&spec.synthesis.grid.omegas(), &cl);
-    (cl, models.plant_mixed.blocks.clone(), grid)
+    (cl, models.plant_mixed.plant.blocks().clone(), grid)
 }
