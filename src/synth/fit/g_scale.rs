@@ -170,8 +170,7 @@ pub(super) fn g_sk(
         .collect();
     let mut den: Vec<f64> = poly_from_roots(&roots).into_iter().rev().collect();
     let mut lambda = vec![1.0_f64; n];
-    let mut best: Option<(Vec<f64>, Vec<f64>, f64)> = None;
-    let mut since_best = 0;
+    let mut best = BestFit::new();
     for round in 0..LAWSON_ROUNDS {
         let cw: Vec<f64> = c.iter().zip(&lambda).map(|(ci, l)| ci * l.sqrt()).collect();
         let iters = if round == 0 { SK_ITERATIONS } else { 6 };
@@ -189,36 +188,15 @@ pub(super) fn g_sk(
         if !err.is_finite() {
             break;
         }
-        match &best {
-            Some(b) if err >= b.2 * (1.0 - SIGNIFICANT_IMPROVEMENT) => {
-                if err < b.2 {
-                    best = Some((num_asc, den_asc.clone(), err));
-                }
-                since_best += 1;
-                if since_best >= 3 {
-                    break;
-                }
-            }
-            _ => {
-                best = Some((num_asc, den_asc.clone(), err));
-                since_best = 0;
-            }
-        }
-        den = den_asc;
-        let mut sum = 0.0;
-        for (l, e) in lambda.iter_mut().zip(&errs) {
-            *l *= e;
-            sum += *l;
-        }
-        if !(sum > 0.0 && sum.is_finite()) {
+        if !best.offer(num_asc, den_asc.clone(), err) {
             break;
         }
-        let floor = LAWSON_WEIGHT_FLOOR;
-        for l in lambda.iter_mut() {
-            *l = (*l * n as f64 / sum).max(floor);
+        den = den_asc;
+        if !lawson_reweight(&mut lambda, &errs) {
+            break;
         }
     }
-    best
+    best.best
 }
 
 /// `iters` Sanathanan–Koerner steps from the ascending monic denominator `den0`, each
@@ -310,8 +288,7 @@ pub(super) fn g_para_skew(
     }
     let eval = |p: &[f64], xi: f64| p.iter().rev().fold(0.0, |acc, &cf| acc * xi + cf);
     let mut lambda = vec![1.0_f64; n];
-    let mut best: Option<(Vec<f64>, Vec<f64>, f64)> = None;
-    let mut since_best = 0;
+    let mut best = BestFit::new();
     for round in 0..LAWSON_ROUNDS {
         let cw: Vec<f64> = c.iter().zip(&lambda).map(|(ci, l)| ci * l.sqrt()).collect();
         let iters = if round == 0 { SK_ITERATIONS } else { 6 };
@@ -363,34 +340,72 @@ pub(super) fn g_para_skew(
         if !err.is_finite() {
             break;
         }
-        match &best {
-            Some(bst) if err >= bst.2 * (1.0 - SIGNIFICANT_IMPROVEMENT) => {
-                if err < bst.2 {
-                    best = Some((p_asc, q.clone(), err));
-                }
-                since_best += 1;
-                if since_best >= 3 {
-                    break;
-                }
-            }
-            _ => {
-                best = Some((p_asc, q.clone(), err));
-                since_best = 0;
-            }
-        }
-        let mut sum = 0.0;
-        for (l, e) in lambda.iter_mut().zip(&errs) {
-            *l *= e;
-            sum += *l;
-        }
-        if !(sum > 0.0 && sum.is_finite()) {
+        if !best.offer(p_asc, q.clone(), err) || !lawson_reweight(&mut lambda, &errs) {
             break;
         }
-        for l in lambda.iter_mut() {
-            *l = (*l * n as f64 / sum).max(LAWSON_WEIGHT_FLOOR);
+    }
+    best.best
+}
+
+/// Number of Lawson rounds in a row without a significant improvement after which the
+/// iteration stops (the reweighting has settled; more rounds only wobble).
+const LAWSON_STALL_ROUNDS: usize = 3;
+
+/// The best rational fit (ascending numerator, denominator, weighted max error) met along
+/// a Lawson iteration, with the count of rounds since the last significant improvement.
+struct BestFit {
+    best: Option<(Vec<f64>, Vec<f64>, f64)>,
+    since_best: usize,
+}
+
+impl BestFit {
+    fn new() -> Self {
+        BestFit {
+            best: None,
+            since_best: 0,
         }
     }
-    best
+
+    /// Offers the fit `(num, den)` of error `err`. It replaces the best one if its error is
+    /// lower; a round that does not lower the best error by the relative margin
+    /// `SIGNIFICANT_IMPROVEMENT` is a stall. Returns `false` once `LAWSON_STALL_ROUNDS`
+    /// stalls in a row have been met (the iteration should stop).
+    fn offer(&mut self, num: Vec<f64>, den: Vec<f64>, err: f64) -> bool {
+        match &self.best {
+            Some(b) if err >= b.2 * (1.0 - SIGNIFICANT_IMPROVEMENT) => {
+                if err < b.2 {
+                    self.best = Some((num, den, err));
+                }
+                self.since_best += 1;
+                self.since_best < LAWSON_STALL_ROUNDS
+            }
+            _ => {
+                self.best = Some((num, den, err));
+                self.since_best = 0;
+                true
+            }
+        }
+    }
+}
+
+/// Lawson's reweighting toward the minimax fit: `λᵢ ← λᵢ eᵢ`, rescaled to mean 1
+/// (`λᵢ ← n λᵢ / Σ λ`) and floored at `LAWSON_WEIGHT_FLOOR` so that no point is dropped for
+/// good. Returns `false` (weights left unscaled) when `Σ λ` is zero or not finite: the
+/// errors vanished or overflowed, and the iteration should stop.
+fn lawson_reweight(lambda: &mut [f64], errs: &[f64]) -> bool {
+    let n = lambda.len();
+    let mut sum = 0.0;
+    for (l, e) in lambda.iter_mut().zip(errs) {
+        *l *= e;
+        sum += *l;
+    }
+    if !(sum > 0.0 && sum.is_finite()) {
+        return false;
+    }
+    for l in lambda.iter_mut() {
+        *l = (*l * n as f64 / sum).max(LAWSON_WEIGHT_FLOOR);
+    }
+    true
 }
 
 /// Makes an ascending `Q(x)` with `Q(0) = 1` positive on `x ≥ 0` and of degree `k`:
@@ -533,16 +548,7 @@ pub fn fit_g(
         }
     }
     let errs: Vec<f64> = fits.iter().map(|f| f.2).collect();
-    let best_err = errs.iter().copied().fold(f64::INFINITY, f64::min);
-    let (order, met) = match errs.iter().position(|&e| e <= opts.tol) {
-        Some(k) => (k, true),
-        None => (
-            errs.iter()
-                .position(|&e| e <= best_err * (1.0 + opts.rel_improvement))
-                .expect("the best order satisfies its own bound"),
-            false,
-        ),
-    };
+    let (order, met) = select_order(&errs, opts.tol, opts.rel_improvement);
     // Certify the returned G_h and factor it; on a numerical failure fall back to the
     // next lower order (order 0, G_h = 0 and G_s = 1, always succeeds).
     let mut chosen = None;

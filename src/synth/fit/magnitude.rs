@@ -604,16 +604,7 @@ pub fn fit_magnitude(
         fits.push(best);
     }
     let errs: Vec<f64> = fits.iter().map(|f| f.1).collect();
-    let best_err = errs.iter().copied().fold(f64::INFINITY, f64::min);
-    let (order, met) = match errs.iter().position(|&e| e <= tol_ln) {
-        Some(k) => (k, true),
-        None => (
-            errs.iter()
-                .position(|&e| e <= best_err * (1.0 + opts.rel_improvement))
-                .expect("the best order satisfies its own bound"),
-            false,
-        ),
-    };
+    let (order, met) = select_order(&errs, tol_ln, opts.rel_improvement);
     // Certify stability and minimum phase of the polynomials actually returned; should
     // rounding push a root onto the axis (only conceivable for extremely lightly damped
     // factors), fall back to the next lower order and report the tolerance as not met.

@@ -288,6 +288,22 @@ fn check_data(
     Ok((data, keep))
 }
 
+/// The order a fit returns, from the errors `errs[k]` of the fits of order `k`: the lowest
+/// order with `errs[k] ≤ tol` (and `true`, the tolerance is met), else the lowest order
+/// within the factor `1 + rel_improvement` of the smallest error (and `false`).
+fn select_order(errs: &[f64], tol: f64, rel_improvement: f64) -> (usize, bool) {
+    let best_err = errs.iter().copied().fold(f64::INFINITY, f64::min);
+    match errs.iter().position(|&e| e <= tol) {
+        Some(k) => (k, true),
+        None => (
+            errs.iter()
+                .position(|&e| e <= best_err * (1.0 + rel_improvement))
+                .expect("the best order satisfies its own bound"),
+            false,
+        ),
+    }
+}
+
 /// Least squares `min ‖A z − b‖` with column equilibration and a truncated SVD.
 fn scaled_lstsq(a: &DMatrix<f64>, b: &DVector<f64>) -> Option<DVector<f64>> {
     if !(a.iter().all(|v| v.is_finite()) && b.iter().all(|v| v.is_finite())) {
