@@ -38,16 +38,7 @@ fn sign(a: f64, b: f64) -> f64 {
 /// [`LinalgError::NotSquare`], [`LinalgError::NonFinite`], or
 /// [`LinalgError::SchurNoConvergence`] if the QR iteration exceeds its sweep limit.
 pub fn eigenvalues(m: &DMatrix<f64>) -> Result<Vec<Complex64>, LinalgError> {
-    let n = m.nrows();
-    if m.ncols() != n {
-        return Err(LinalgError::NotSquare {
-            rows: n,
-            cols: m.ncols(),
-        });
-    }
-    if !m.iter().all(|x| x.is_finite()) {
-        return Err(LinalgError::NonFinite);
-    }
+    let n = super::square_finite(m)?;
     if n == 0 {
         return Ok(Vec::new());
     }

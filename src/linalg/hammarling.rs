@@ -101,6 +101,22 @@ fn hammarling_triangular(t: &DMatrix<Complex64>, g0: &DMatrix<Complex64>) -> DMa
     r
 }
 
+/// Unit eigenvector `v` of the real 2×2 block `B = [b11 b12; b21 b22]` for its eigenvalue
+/// `λ` (non-real). Both columns of `adj(B − λI)` (up to sign), `(b12, λ − b11)` and
+/// `(λ − b22, b21)`, are eigenvectors; the longer one is normalised, which avoids the
+/// cancellation in the shorter.
+fn unit_eigenvector_2x2(
+    (b11, b12, b21, b22): (f64, f64, f64, f64),
+    lambda: Complex64,
+) -> (Complex64, Complex64) {
+    let va = (Complex64::new(b12, 0.0), lambda - b11);
+    let vb = (lambda - b22, Complex64::new(b21, 0.0));
+    let na = (va.0.norm_sqr() + va.1.norm_sqr()).sqrt();
+    let nb = (vb.0.norm_sqr() + vb.1.norm_sqr()).sqrt();
+    let (v, nv) = if na >= nb { (va, na) } else { (vb, nb) };
+    (v.0 / nv, v.1 / nv)
+}
+
 /// The 2×2 step of Hammarling's method: for a real 2×2 block `s` with eigenvalues
 /// `λ, λ̄` (`Re λ < 0`, `Im λ ≠ 0`) and an upper triangular `β`, the upper triangular `r`
 /// with `s r rᵀ + r rᵀ sᵀ + β βᵀ = 0`, together with `m = r⁻¹ s r` and `n = r⁻¹ β`
@@ -124,12 +140,7 @@ fn block_step_2x2(
     let half_tr = 0.5 * (b11 + b22);
     let disc = 0.25 * (b11 - b22) * (b11 - b22) + b12 * b21;
     let lambda = Complex64::new(half_tr, (-disc).max(0.0).sqrt());
-    let va = (Complex64::new(b12, 0.0), lambda - b11);
-    let vb = (lambda - b22, Complex64::new(b21, 0.0));
-    let na = (va.0.norm_sqr() + va.1.norm_sqr()).sqrt();
-    let nb = (vb.0.norm_sqr() + vb.1.norm_sqr()).sqrt();
-    let (v, nv) = if na >= nb { (va, na) } else { (vb, nb) };
-    let (v1, v2) = (v.0 / nv, v.1 / nv);
+    let (v1, v2) = unit_eigenvector_2x2((b11, b12, b21, b22), lambda);
     let w = DMatrix::from_row_slice(2, 2, &[v1, -v2.conj(), v2, v1.conj()]);
     let sc = s.map(|x| Complex64::new(x, 0.0));
     let mut t = w.adjoint() * &sc * &w;
@@ -361,16 +372,7 @@ pub struct GramianFactor {
 /// # Errors
 /// [`LinalgError::NotSquare`], [`LinalgError::NonFinite`].
 pub fn gramian_factor(w: &DMatrix<f64>) -> Result<GramianFactor, LinalgError> {
-    let n = w.nrows();
-    if w.ncols() != n {
-        return Err(LinalgError::NotSquare {
-            rows: n,
-            cols: w.ncols(),
-        });
-    }
-    if !w.iter().all(|x| x.is_finite()) {
-        return Err(LinalgError::NonFinite);
-    }
+    let n = super::square_finite(w)?;
     if n == 0 {
         return Ok(GramianFactor {
             l: DMatrix::zeros(0, 0),
@@ -457,12 +459,7 @@ mod tests {
                     s.t[(k + 1, k)],
                     s.t[(k + 1, k + 1)],
                 );
-                let va = (Complex64::new(b12, 0.0), lambda - b11);
-                let vb = (lambda - b22, Complex64::new(b21, 0.0));
-                let na = (va.0.norm_sqr() + va.1.norm_sqr()).sqrt();
-                let nb = (vb.0.norm_sqr() + vb.1.norm_sqr()).sqrt();
-                let (v, nv) = if na >= nb { (va, na) } else { (vb, nb) };
-                let (v1, v2) = (v.0 / nv, v.1 / nv);
+                let (v1, v2) = unit_eigenvector_2x2((b11, b12, b21, b22), lambda);
                 let (w1, w2) = (-v2.conj(), v1.conj());
                 for j in k..n {
                     let (x, y) = (t[(k, j)], t[(k + 1, j)]);

@@ -42,18 +42,7 @@ pub(super) fn small_sylvester(
         }
         return Ok(DMatrix::from_element(1, 1, r[(0, 0)] / den));
     }
-    let mut k = DMatrix::<f64>::zeros(p * q, p * q);
-    for j in 0..q {
-        for i in 0..p {
-            let row = i + j * p;
-            for l in 0..p {
-                k[(row, l + j * p)] += s[(i, l)];
-            }
-            for l in 0..q {
-                k[(row, i + l * p)] += t[(l, j)];
-            }
-        }
-    }
+    let k = super::sylvester_kron(s, t, 1.0);
     let (kinv, rcond) = super::inverse_with_rcond(&k).ok_or(LinalgError::SingularSylvester)?;
     if rcond <= f64::EPSILON {
         return Err(LinalgError::SingularSylvester);

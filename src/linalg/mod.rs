@@ -134,6 +134,48 @@ pub(crate) fn inverse_with_rcond(
     }
 }
 
+/// Checks that `m` is square with finite entries and returns its order `n`.
+///
+/// # Errors
+/// [`LinalgError::NotSquare`], then [`LinalgError::NonFinite`].
+pub(crate) fn square_finite(m: &nalgebra::DMatrix<f64>) -> Result<usize, LinalgError> {
+    let n = m.nrows();
+    if m.ncols() != n {
+        return Err(LinalgError::NotSquare {
+            rows: n,
+            cols: m.ncols(),
+        });
+    }
+    if !m.iter().all(|x| x.is_finite()) {
+        return Err(LinalgError::NonFinite);
+    }
+    Ok(n)
+}
+
+/// The `pq×pq` matrix `K = I_q ⊗ S + σ (Tᵀ ⊗ I_p)` of the map `X ↦ S X + σ X T` on `p×q`
+/// matrices `X` stacked by columns (`K vec X = vec(S X + σ X T)`), for `S` `p×p` and `T`
+/// `q×q`: the Kronecker form of a small Sylvester equation.
+pub(crate) fn sylvester_kron(
+    s: &nalgebra::DMatrix<f64>,
+    t: &nalgebra::DMatrix<f64>,
+    sigma: f64,
+) -> nalgebra::DMatrix<f64> {
+    let (p, q) = (s.nrows(), t.nrows());
+    let mut k = nalgebra::DMatrix::<f64>::zeros(p * q, p * q);
+    for j in 0..q {
+        for i in 0..p {
+            let row = i + j * p;
+            for l in 0..p {
+                k[(row, l + j * p)] += s[(i, l)];
+            }
+            for l in 0..q {
+                k[(row, i + l * p)] += sigma * t[(l, j)];
+            }
+        }
+    }
+    k
+}
+
 /// `(M + Mᵀ) / 2`.
 pub(crate) fn symmetrize(m: &nalgebra::DMatrix<f64>) -> nalgebra::DMatrix<f64> {
     (m + m.transpose()) * 0.5

@@ -135,16 +135,7 @@ impl RealSchur {
     /// [`LinalgError::NotSquare`], [`LinalgError::NonFinite`], or
     /// [`LinalgError::SchurNoConvergence`] if the QR iteration does not converge.
     pub fn new(m: &DMatrix<f64>) -> Result<Self, LinalgError> {
-        let n = m.nrows();
-        if m.ncols() != n {
-            return Err(LinalgError::NotSquare {
-                rows: n,
-                cols: m.ncols(),
-            });
-        }
-        if !m.iter().all(|x| x.is_finite()) {
-            return Err(LinalgError::NonFinite);
-        }
+        let n = super::square_finite(m)?;
         if n == 0 {
             return Ok(Self {
                 q: DMatrix::zeros(0, 0),
@@ -280,18 +271,7 @@ impl RealSchur {
         let t12 = self.t.view((k, k + p), (p, q)).into_owned();
         let t22 = self.t.view((k + p, k + p), (q, q)).into_owned();
         // Solve T11 X − X T22 = −T12 via the Kronecker form (at most 4×4).
-        let mut kron = DMatrix::<f64>::zeros(p * q, p * q);
-        for j in 0..q {
-            for i in 0..p {
-                let row = i + j * p;
-                for l in 0..p {
-                    kron[(row, l + j * p)] += t11[(i, l)];
-                }
-                for l in 0..q {
-                    kron[(row, i + l * p)] -= t22[(l, j)];
-                }
-            }
-        }
+        let kron = super::sylvester_kron(&t11, &t22, -1.0);
         let rhs = DMatrix::from_fn(p * q, 1, |r, _| -t12[(r % p, r / p)]);
         let x = kron
             .lu()

@@ -83,10 +83,9 @@ use super::linalg::{c, herm_eig, herm_max_eig, sigma_max, J};
 use super::{check_input, MuError, MuOptions};
 use crate::analysis::blocks::{BlockKind, BlockStructure};
 use crate::lti::CMatrix;
-use bfgs::bfgs;
 use nalgebra::DMatrix;
 use num_complex::Complex64;
-use objective::{certificate_of, optimise, HVar, Problem};
+use objective::{certificate_of, optimise, smoothing_stages, HVar, Problem};
 
 /// Which bound was certified.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -291,24 +290,12 @@ fn finish(
             }
             lmax = pb.eval(&x, 1.0)?.map_or(f64::INFINITY, |e| e.value);
             evals += 1;
+            // The last two smoothing stages, without a floor on the smoothing.
             let n = opts.smoothing.len();
-            for &trel in &opts.smoothing[n.saturating_sub(2)..] {
-                if lmax <= 0.0 || !lmax.is_finite() {
-                    break;
-                }
-                let t = trel * lmax;
-                let (xn, ln, ne) = bfgs(
-                    |x| pb.eval(x, t),
-                    x.clone(),
-                    opts.upper_iterations,
-                    opts.upper_rtol,
-                )?;
-                evals += ne;
-                if ln <= lmax {
-                    x = xn;
-                    lmax = ln;
-                }
-            }
+            let last = &opts.smoothing[n.saturating_sub(2)..];
+            let (xs, ls, ne) = smoothing_stages(&pb, x, lmax, last, 0.0, opts)?;
+            (x, lmax) = (xs, ls);
+            evals += ne;
         }
     }
     let pb = pb;

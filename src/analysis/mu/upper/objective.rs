@@ -207,6 +207,22 @@ impl<'a> Problem<'a> {
         Ok(x)
     }
 
+    /// The scalar `v` when the scaling `D̂_i` of block `i` is `v·I` (a full block, or a
+    /// repeated block of size 1): `Some(Some(v))`; `Some(None)` when `D̂_i` is a matrix;
+    /// `None` when `v` is zero or not finite (the factor is singular).
+    fn scalar_scale(&self, i: usize, sc: &MuScaling) -> Option<Option<Complex64>> {
+        let (b, d) = (&self.s.blocks[i], &sc.dhat[i]);
+        if d.shape() == (1, 1) && (b.kind == BlockKind::Full || b.inputs == 1) {
+            let v = d[(0, 0)];
+            if !(v.norm() > 0.0 && v.norm().is_finite()) {
+                return None;
+            }
+            Some(Some(v))
+        } else {
+            Some(None)
+        }
+    }
+
     /// `D̂_r` (`p×p`) and `D̂_c⁻¹` (`q×q`), or `None` if a factor is singular.
     pub(super) fn factors(&self, sc: &MuScaling) -> Option<(CMatrix, CMatrix, CMatrix)> {
         let (p, q) = (self.m.nrows(), self.m.ncols());
@@ -216,11 +232,7 @@ impl<'a> Problem<'a> {
         for (i, b) in self.s.blocks.iter().enumerate() {
             let (r0, c0) = (self.row_off[i], self.col_off[i]);
             let d = &sc.dhat[i];
-            if d.shape() == (1, 1) && (b.kind == BlockKind::Full || b.inputs == 1) {
-                let v = d[(0, 0)];
-                if !(v.norm() > 0.0 && v.norm().is_finite()) {
-                    return None;
-                }
+            if let Some(v) = self.scalar_scale(i, sc)? {
                 for a in 0..b.outputs {
                     dr[(r0 + a, r0 + a)] = v;
                 }
@@ -248,11 +260,7 @@ impl<'a> Problem<'a> {
         for (i, b) in self.s.blocks.iter().enumerate() {
             let (r0, c0) = (self.row_off[i], self.col_off[i]);
             let d = &sc.dhat[i];
-            if d.shape() == (1, 1) && (b.kind == BlockKind::Full || b.inputs == 1) {
-                let v = d[(0, 0)];
-                if !(v.norm() > 0.0 && v.norm().is_finite()) {
-                    return None;
-                }
+            if let Some(v) = self.scalar_scale(i, sc)? {
                 let mut rows = n.rows_mut(r0, b.outputs);
                 rows *= v;
                 let mut cols = n.columns_mut(c0, b.inputs);
@@ -515,7 +523,25 @@ pub(super) fn optimise(
         evals += 1;
     }
     let floor = SMOOTHING_FLOOR * lmax.abs();
-    for &trel in &opts.smoothing {
+    let (x, lmax, ne) = smoothing_stages(pb, x, lmax, &opts.smoothing, floor, opts)?;
+    Ok((x, lmax, evals + ne))
+}
+
+/// Continuation in the smoothing: for each relative smoothing `trel` of `stages`, BFGS on
+/// the smoothed bound `λ_t` at `t = trel · max(λ_max, floor)` from the current point, the
+/// result kept when it does not raise `λ_max` (the smoothed bound is above `λ_max`, so a
+/// stage may end at a worse point). Stops early once `λ_max ≤ 0` or is not finite.
+/// Returns the point, its `λ_max` and the number of evaluations.
+pub(super) fn smoothing_stages(
+    pb: &Problem<'_>,
+    mut x: Vec<f64>,
+    mut lmax: f64,
+    stages: &[f64],
+    floor: f64,
+    opts: &MuOptions,
+) -> Result<(Vec<f64>, f64, usize), MuError> {
+    let mut evals = 0;
+    for &trel in stages {
         if lmax <= 0.0 || !lmax.is_finite() {
             break;
         }
