@@ -9,7 +9,7 @@
 pub mod schema;
 
 use crate::lti::{LtiError, TransferFunction};
-use crate::vehicle::{FlexibleBody, HalfCar, Uncertainty};
+use crate::vehicle::{FlexibleBody, HalfCar, Uncertainty, VehicleError};
 pub use schema::{RawConfig, WeightSpec};
 use std::path::Path;
 
@@ -274,24 +274,9 @@ pub struct ReductionSpec {
     pub order: Option<usize>,
 }
 
-/// Bump simulation and sampled-vehicle settings.
-#[derive(Debug, Clone, PartialEq)]
-pub struct SimulationSpec {
-    /// Bump height [m].
-    pub bump_height: f64,
-    /// Bump length [m].
-    pub bump_length: f64,
-    /// Vehicle speed [m/s].
-    pub speed: f64,
-    /// Time step [s].
-    pub dt: f64,
-    /// Simulated time [s].
-    pub duration: f64,
-    /// Number of sampled vehicles.
-    pub samples: usize,
-    /// Seed of the sampled vehicles.
-    pub seed: u64,
-}
+/// Bump simulation and sampled-vehicle settings: the `[simulation]` section as read (it
+/// needs no conversion), every value checked by [`Spec::from_raw`].
+pub type SimulationSpec = schema::RawSimulation;
 
 /// The validated specification of a run.
 #[derive(Debug, Clone, PartialEq)]
@@ -338,6 +323,22 @@ fn nonnegative(path: &str, x: f64) -> Result<f64, ConfigError> {
         return Err(invalid(path, format!("must be >= 0, found {x}")));
     }
     Ok(x)
+}
+
+/// The error of a [`HalfCar::check`] failure at its TOML path `vehicle.<name>`, with the
+/// messages of [`positive`] and [`nonnegative`].
+fn vehicle_invalid(e: VehicleError) -> ConfigError {
+    let (name, value, bound) = match e {
+        VehicleError::NonPositive { name, value } => (name, value, "> 0"),
+        VehicleError::Negative { name, value } => (name, value, ">= 0"),
+        other => return invalid("vehicle", other.to_string()),
+    };
+    let path = format!("vehicle.{name}");
+    if value.is_finite() {
+        invalid(&path, format!("must be {bound}, found {value}"))
+    } else {
+        invalid(&path, format!("must be a finite number, found {value}"))
+    }
 }
 
 /// A sample time in seconds: `0` turns the discrete export off (`None`), anything else must
@@ -478,21 +479,8 @@ impl Spec {
                 ),
             ));
         }
-        let v = &raw.vehicle;
-        let vehicle = HalfCar {
-            m_s: positive("vehicle.m_s", v.m_s)?,
-            i_theta: positive("vehicle.i_theta", v.i_theta)?,
-            m_uf: positive("vehicle.m_uf", v.m_uf)?,
-            m_ur: positive("vehicle.m_ur", v.m_ur)?,
-            k_sf: positive("vehicle.k_sf", v.k_sf)?,
-            k_sr: positive("vehicle.k_sr", v.k_sr)?,
-            k_tf: positive("vehicle.k_tf", v.k_tf)?,
-            k_tr: positive("vehicle.k_tr", v.k_tr)?,
-            b_sf: nonnegative("vehicle.b_sf", v.b_sf)?,
-            b_sr: nonnegative("vehicle.b_sr", v.b_sr)?,
-            l_f: positive("vehicle.l_f", v.l_f)?,
-            l_r: positive("vehicle.l_r", v.l_r)?,
-        };
+        let vehicle: HalfCar = raw.vehicle;
+        vehicle.check().map_err(vehicle_invalid)?;
         let u = &raw.uncertainty;
         let uncertainty = Uncertainty {
             d_ms: range_fraction("uncertainty.d_ms", u.d_ms)?,
@@ -632,16 +620,16 @@ impl Spec {
             max_order: r.max_order,
             order: (r.order > 0).then_some(r.order),
         };
-        let m = &raw.simulation;
-        let simulation = SimulationSpec {
-            bump_height: positive("simulation.bump_height", m.bump_height)?,
-            bump_length: positive("simulation.bump_length", m.bump_length)?,
-            speed: positive("simulation.speed", m.speed)?,
-            dt: positive("simulation.dt", m.dt)?,
-            duration: positive("simulation.duration", m.duration)?,
-            samples: m.samples,
-            seed: m.seed,
-        };
+        let simulation: SimulationSpec = raw.simulation.clone();
+        for (path, x) in [
+            ("simulation.bump_height", simulation.bump_height),
+            ("simulation.bump_length", simulation.bump_length),
+            ("simulation.speed", simulation.speed),
+            ("simulation.dt", simulation.dt),
+            ("simulation.duration", simulation.duration),
+        ] {
+            positive(path, x)?;
+        }
         if simulation.duration / simulation.dt > 1e7 {
             return Err(invalid(
                 "simulation.dt",
@@ -730,39 +718,51 @@ mod tests {
         assert_eq!(raw.output.sample_time, 0.002);
     }
 
+    /// The message of the error [`load`] gives for the single override `o`.
+    fn override_error(o: &str) -> String {
+        load(None, &[o.into()]).unwrap_err().to_string()
+    }
+
     #[test]
     fn bad_values_name_their_path() {
-        let e = load(None, &["vehicle.m_s=-580".into()]).unwrap_err();
-        assert_eq!(e.to_string(), "vehicle.m_s: must be > 0, found -580");
-        let e = load(None, &["uncertainty.d_ms=1.0".into()]).unwrap_err();
-        assert!(e
-            .to_string()
-            .starts_with("uncertainty.d_ms: a relative range must be < 1"));
-        let e = load(None, &["weights.w_p1={num=[1,2],den=[1]}".into()]).unwrap_err();
-        assert!(
-            e.to_string()
-                .contains("weights.w_p1: a weight must be proper"),
-            "{e}"
-        );
-        let e = load(None, &["weights.w_p1={num=[1],den=[1,-2]}".into()]).unwrap_err();
-        assert!(
-            e.to_string()
-                .contains("weights.w_p1: a weight must be stable"),
-            "{e}"
-        );
-        let e = load(None, &["output.sample_time=-0.001".into()]).unwrap_err();
-        assert_eq!(
-            e.to_string(),
-            "output.sample_time: must be > 0 seconds (or 0: no discrete-time export), found -0.001"
-        );
-        let e = load(None, &["output.sample_time=inf".into()]).unwrap_err();
-        assert!(
-            e.to_string()
-                .starts_with("output.sample_time: must be a finite number of seconds"),
-            "{e}"
-        );
-        let e = load(None, &["vehicle.mass=1".into()]).unwrap_err();
-        assert!(e.to_string().contains("unknown field `mass`"), "{e}");
+        for (o, message) in [
+            ("vehicle.m_s=-580", "vehicle.m_s: must be > 0, found -580"),
+            ("vehicle.b_sr=-1", "vehicle.b_sr: must be >= 0, found -1"),
+            ("vehicle.l_f=nan", "vehicle.l_f: must be a finite number, found NaN"),
+            (
+                "output.sample_time=-0.001",
+                "output.sample_time: must be > 0 seconds (or 0: no discrete-time export), found -0.001",
+            ),
+        ] {
+            assert_eq!(override_error(o), message);
+        }
+        for (o, start) in [
+            (
+                "uncertainty.d_ms=1.0",
+                "uncertainty.d_ms: a relative range must be < 1",
+            ),
+            (
+                "output.sample_time=inf",
+                "output.sample_time: must be a finite number of seconds",
+            ),
+        ] {
+            let e = override_error(o);
+            assert!(e.starts_with(start), "{e}");
+        }
+        for (o, part) in [
+            (
+                "weights.w_p1={num=[1,2],den=[1]}",
+                "weights.w_p1: a weight must be proper",
+            ),
+            (
+                "weights.w_p1={num=[1],den=[1,-2]}",
+                "weights.w_p1: a weight must be stable",
+            ),
+            ("vehicle.mass=1", "unknown field `mass`"),
+        ] {
+            let e = override_error(o);
+            assert!(e.contains(part), "{e}");
+        }
         let e = load(None, &["nokey".into()]).unwrap_err();
         assert!(matches!(e, ConfigError::Override { .. }));
     }

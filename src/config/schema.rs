@@ -3,6 +3,7 @@
 //! written as `manifest.toml`.
 
 use super::{ConfigError, DesignMethod, ReductionMethod};
+use crate::vehicle::HalfCar;
 use serde::de::{self, MapAccess, SeqAccess, Visitor};
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
 use std::fmt;
@@ -165,44 +166,6 @@ impl<'de> Visitor<'de> for PairVisitor {
 impl<'de> Deserialize<'de> for PairSpec {
     fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
         d.deserialize_any(PairVisitor)
-    }
-}
-
-/// `[vehicle]`: paper §4 values; `l_f`, `l_r` our choice.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-#[allow(missing_docs)]
-pub struct RawVehicle {
-    pub m_s: f64,
-    pub i_theta: f64,
-    pub m_uf: f64,
-    pub m_ur: f64,
-    pub k_sf: f64,
-    pub k_sr: f64,
-    pub k_tf: f64,
-    pub k_tr: f64,
-    pub b_sf: f64,
-    pub b_sr: f64,
-    pub l_f: f64,
-    pub l_r: f64,
-}
-
-impl Default for RawVehicle {
-    fn default() -> Self {
-        Self {
-            m_s: 580.0,
-            i_theta: 1100.0,
-            m_uf: 40.0,
-            m_ur: 40.0,
-            k_sf: 23500.0,
-            k_sr: 25500.0,
-            k_tf: 190000.0,
-            k_tr: 190000.0,
-            b_sf: 1000.0,
-            b_sr: 1100.0,
-            l_f: 1.2,
-            l_r: 1.58,
-        }
     }
 }
 
@@ -379,14 +342,20 @@ impl Default for RawReduction {
 /// `[simulation]`: bump and sampled vehicles.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
-#[allow(missing_docs)]
 pub struct RawSimulation {
+    /// Bump height [m].
     pub bump_height: f64,
+    /// Bump length [m].
     pub bump_length: f64,
+    /// Vehicle speed [m/s].
     pub speed: f64,
+    /// Time step [s].
     pub dt: f64,
+    /// Simulated time [s].
     pub duration: f64,
+    /// Number of sampled vehicles.
     pub samples: usize,
+    /// Seed of the sampled vehicles.
     pub seed: u64,
 }
 
@@ -434,7 +403,7 @@ impl Default for RawOutput {
 pub struct RawConfig {
     pub version: i64,
     #[serde(default)]
-    pub vehicle: RawVehicle,
+    pub vehicle: HalfCar,
     #[serde(default)]
     pub uncertainty: RawUncertainty,
     #[serde(default)]

@@ -117,7 +117,11 @@ pub enum VehicleError {
 }
 
 /// Nominal parameters of the half-car (paper §2, Fig. 1). SI units.
-#[derive(Debug, Clone, Copy, PartialEq)]
+///
+/// Also the `[vehicle]` section of a config: every key optional with the value of
+/// [`HalfCar::paper`], unknown keys rejected; [`HalfCar::check`] validates it.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
 pub struct HalfCar {
     /// Sprung (body) mass m_s, kg.
     pub m_s: f64,
@@ -143,6 +147,13 @@ pub struct HalfCar {
     pub l_f: f64,
     /// Distance from the centre of gravity to the rear axle l_r, m.
     pub l_r: f64,
+}
+
+impl Default for HalfCar {
+    /// [`HalfCar::paper`].
+    fn default() -> Self {
+        Self::paper()
+    }
 }
 
 impl HalfCar {
@@ -177,6 +188,7 @@ impl HalfCar {
     /// [`VehicleError::NonPositive`] or [`VehicleError::Negative`] naming the first
     /// offending parameter.
     pub fn check(&self) -> Result<(), VehicleError> {
+        // In field order, so that the first offending parameter is the first in the file.
         let positive = [
             ("m_s", self.m_s),
             ("i_theta", self.i_theta),
@@ -186,14 +198,15 @@ impl HalfCar {
             ("k_sr", self.k_sr),
             ("k_tf", self.k_tf),
             ("k_tr", self.k_tr),
-            ("l_f", self.l_f),
-            ("l_r", self.l_r),
         ];
         for (name, value) in positive {
             check_positive(name, value)?;
         }
         for (name, value) in [("b_sf", self.b_sf), ("b_sr", self.b_sr)] {
             check_non_negative(name, value)?;
+        }
+        for (name, value) in [("l_f", self.l_f), ("l_r", self.l_r)] {
+            check_positive(name, value)?;
         }
         Ok(())
     }
