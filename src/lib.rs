@@ -20,4 +20,6 @@ pub mod report;
 pub mod rng;
 pub mod sim;
 pub mod synth;
+#[doc(hidden)]
+pub mod testkit;
 pub mod vehicle;

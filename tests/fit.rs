@@ -15,6 +15,7 @@ use suspmu::synth::fit::{
     FitError, FitOptions, GFitOptions, GMethod, PolyError,
 };
 use suspmu::synth::scale::{fit_block_scalings, scaled_plant, ScaleError};
+use suspmu::testkit::normal_matrix;
 
 fn jw(w: f64) -> Complex64 {
     Complex64::new(0.0, w)
@@ -417,11 +418,12 @@ fn para_skew_g_fit_recovers_an_odd_rational_function() {
     assert!(fs.max_error > 0.1, "{}", fs.max_error);
 }
 
+/// A system with `A = N − 3 I` (`N` Gaussian), `B`, `C` Gaussian and `D = 0.3·N(0, 1)`.
 fn random_system(rng: &mut SplitMix64, n: usize, m: usize, p: usize) -> StateSpace {
-    let a = DMatrix::from_fn(n, n, |i, j| rng.normal() - if i == j { 3.0 } else { 0.0 });
-    let b = DMatrix::from_fn(n, m, |_, _| rng.normal());
-    let cm = DMatrix::from_fn(p, n, |_, _| rng.normal());
-    let d = DMatrix::from_fn(p, m, |_, _| 0.3 * rng.normal());
+    let a = normal_matrix(rng, n, n) - DMatrix::identity(n, n) * 3.0;
+    let b = normal_matrix(rng, n, m);
+    let cm = normal_matrix(rng, p, n);
+    let d = normal_matrix(rng, p, m) * 0.3;
     StateSpace::new(a, b, cm, d).unwrap()
 }
 

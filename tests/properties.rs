@@ -41,9 +41,7 @@ fn config() -> Config {
     c
 }
 
-fn randn(rng: &mut SplitMix64, r: usize, c: usize) -> DMatrix<f64> {
-    DMatrix::from_fn(r, c, |_, _| rng.normal())
-}
+use suspmu::testkit::normal_matrix as randn;
 
 /// A random stable `A`: Gaussian entries shifted left by their Frobenius norm plus
 /// `margin` (every eigenvalue then has real part ≤ −margin).

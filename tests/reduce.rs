@@ -14,6 +14,7 @@ use suspmu::reduce::{
     SweepSettings, DEFAULT_STABILITY_MARGIN,
 };
 use suspmu::rng::SplitMix64;
+use suspmu::testkit;
 
 struct Case {
     sys: StateSpace,
@@ -166,21 +167,9 @@ fn slicot_n50_3x2() {
     check_case("n50_3x2");
 }
 
+/// A random stable system with spectral abscissa `−0.3` and a Gaussian `D`.
 fn random_stable(seed: u64, n: usize, m: usize, p: usize) -> StateSpace {
-    let mut rng = SplitMix64::new(seed);
-    let mut a = DMatrix::from_fn(n, n, |_, _| rng.normal());
-    let shift = a
-        .complex_eigenvalues()
-        .iter()
-        .map(|l| l.re)
-        .fold(f64::MIN, f64::max);
-    for i in 0..n {
-        a[(i, i)] -= shift + 0.3;
-    }
-    let b = DMatrix::from_fn(n, m, |_, _| rng.normal());
-    let c = DMatrix::from_fn(p, n, |_, _| rng.normal());
-    let d = DMatrix::from_fn(p, m, |_, _| rng.normal());
-    StateSpace::new(a, b, c, d).unwrap()
+    testkit::stable_system(&mut SplitMix64::new(seed), n, m, p, 0.3, 1.0)
 }
 
 #[test]

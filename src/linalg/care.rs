@@ -321,19 +321,16 @@ pub fn care_with(
 mod tests {
     use super::*;
     use crate::rng::SplitMix64;
-
-    fn random(r: &mut SplitMix64, n: usize, m: usize) -> DMatrix<f64> {
-        DMatrix::from_fn(n, m, |_, _| r.normal())
-    }
+    use crate::testkit::normal_matrix;
 
     #[test]
     fn lqr_riccati_random() {
         let mut rng = SplitMix64::new(42);
         for &n in &[1usize, 3, 10, 30, 60] {
-            let a = random(&mut rng, n, n);
+            let a = normal_matrix(&mut rng, n, n);
             let m = n / 2 + 1;
-            let b = random(&mut rng, n, m);
-            let c = random(&mut rng, m, n);
+            let b = normal_matrix(&mut rng, n, m);
+            let c = normal_matrix(&mut rng, m, n);
             let r = &b * b.transpose();
             let q = c.transpose() * &c;
             let sol = care(&a, &r, &q).unwrap();
@@ -362,10 +359,10 @@ mod tests {
         // R = B2 B2ᵀ − γ⁻² B1 B1ᵀ for a large γ is indefinite but solvable.
         let mut rng = SplitMix64::new(7);
         let n = 12;
-        let a = random(&mut rng, n, n);
-        let b1 = random(&mut rng, n, 3);
-        let b2 = random(&mut rng, n, 2);
-        let c = random(&mut rng, 3, n);
+        let a = normal_matrix(&mut rng, n, n);
+        let b1 = normal_matrix(&mut rng, n, 3);
+        let b2 = normal_matrix(&mut rng, n, 2);
+        let c = normal_matrix(&mut rng, 3, n);
         let r = &b2 * b2.transpose() - &b1 * b1.transpose() / 400.0;
         let q = c.transpose() * &c;
         let sol = care(&a, &r, &q).unwrap();

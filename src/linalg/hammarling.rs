@@ -429,11 +429,11 @@ pub fn hankel_singular_values(
 #[cfg(test)]
 mod tests {
     use super::super::lyap::lyapunov;
-    use super::super::test_matrices::{random, stable};
     use super::super::RealSchur;
     use super::*;
     use crate::lti::StateSpace;
     use crate::rng::SplitMix64;
+    use crate::testkit::{normal_matrix, shift_stable};
 
     /// Complex Schur form `A = Z T Zᴴ` (`Z` unitary, `T` upper triangular) from a real Schur
     /// form `A = Q S Qᵀ`: each 2×2 diagonal block of `S`, holding the pair `λ, λ̄`
@@ -506,14 +506,14 @@ mod tests {
             (23, 3),
             (40, 2),
         ] {
-            let a = stable(&mut r, n);
+            let a = shift_stable(normal_matrix(&mut r, n, n), 0.5);
             pairs_seen += RealSchur::new(&a)
                 .unwrap()
                 .blocks
                 .iter()
                 .filter(|&&b| b == 2)
                 .count();
-            let b = random(&mut r, n, m);
+            let b = normal_matrix(&mut r, n, m);
             let u = lyapunov_cholesky(&a, &b).unwrap();
             assert_eq!(u.shape(), (n, n));
             for j in 0..n {
@@ -637,7 +637,7 @@ mod tests {
             // the diagonal similarity x = Σ^{1/2} x' gives the input-normal realization
             // (Wc = I, Wo = Σ², eigenvalues of Wo down to 1e-24·σ_1²).
             let n = sigma.len();
-            let q = random(&mut r, n, n).qr().q();
+            let q = normal_matrix(&mut r, n, n).qr().q();
             let rotated = sys.similarity(&q).unwrap();
             let root = nalgebra::DVector::from_iterator(n, sigma.iter().map(|s| s.sqrt()));
             let input_normal = sys.similarity(&DMatrix::from_diagonal(&root)).unwrap();
@@ -689,8 +689,8 @@ mod tests {
         let mut r = SplitMix64::new(31);
         let mut pairs = 0;
         for &(n, m) in &[(2usize, 2usize), (6, 3), (11, 4), (16, 3)] {
-            let a = stable(&mut r, n);
-            let b = random(&mut r, n, m);
+            let a = shift_stable(normal_matrix(&mut r, n, n), 0.5);
+            let b = normal_matrix(&mut r, n, m);
             let u1 = lyapunov_cholesky(&a, &b).unwrap();
             let u2 = complex_path_factor(&a, &b);
             let (x1, x2) = (u1.transpose() * &u1, u2.transpose() * &u2);

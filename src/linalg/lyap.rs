@@ -243,18 +243,18 @@ pub fn observability_gramian(
 #[cfg(test)]
 mod tests {
     use super::super::hammarling::{gramian_factor, hankel_singular_values};
-    use super::super::test_matrices::{random, stable};
     use super::*;
     use crate::lti::StateSpace;
     use crate::rng::SplitMix64;
+    use crate::testkit::{normal_matrix, shift_stable};
 
     #[test]
     fn sylvester_residual_random() {
         let mut r = SplitMix64::new(11);
         for &(n, m) in &[(1, 1), (3, 5), (12, 7), (40, 30)] {
-            let a = random(&mut r, n, n);
-            let b = random(&mut r, m, m) + DMatrix::identity(m, m) * 10.0;
-            let c = random(&mut r, n, m);
+            let a = normal_matrix(&mut r, n, n);
+            let b = normal_matrix(&mut r, m, m) + DMatrix::identity(m, m) * 10.0;
+            let c = normal_matrix(&mut r, n, m);
             let x = sylvester(&a, &b, &c).unwrap();
             let res = relative_residual(&a, &b, &c, &x);
             assert!(
@@ -268,8 +268,8 @@ mod tests {
     fn lyapunov_residual_and_psd() {
         let mut r = SplitMix64::new(5);
         for &n in &[1usize, 2, 9, 35, 80] {
-            let a = stable(&mut r, n);
-            let b = random(&mut r, n, 2);
+            let a = shift_stable(normal_matrix(&mut r, n, n), 0.5);
+            let b = normal_matrix(&mut r, n, 2);
             let q = &b * b.transpose();
             let x = lyapunov(&a, &q).unwrap();
             let res = relative_residual(&a, &a.transpose(), &(-&q), &x);
@@ -291,11 +291,11 @@ mod tests {
     fn gramians_and_hankel_values() {
         let mut r = SplitMix64::new(99);
         let n = 10;
-        let a = stable(&mut r, n);
+        let a = shift_stable(normal_matrix(&mut r, n, n), 0.5);
         let sys = StateSpace::new(
             a.clone(),
-            random(&mut r, n, 2),
-            random(&mut r, 3, n),
+            normal_matrix(&mut r, n, 2),
+            normal_matrix(&mut r, 3, n),
             DMatrix::zeros(3, 2),
         )
         .unwrap();
@@ -313,7 +313,7 @@ mod tests {
         let tr = (&wc * &wo).trace();
         let s2: f64 = hsv.iter().map(|s| s * s).sum();
         assert!((tr - s2).abs() <= 1e-10 * tr);
-        let t = random(&mut r, n, n) + DMatrix::identity(n, n) * 4.0;
+        let t = normal_matrix(&mut r, n, n) + DMatrix::identity(n, n) * 4.0;
         let similar = sys.similarity(&t).unwrap();
         let hsv2 = hankel_singular_values(&similar.a, &similar.b, &similar.c).unwrap();
         for (x, y) in hsv.iter().zip(&hsv2) {

@@ -15,8 +15,6 @@ pub mod hammarling;
 pub mod lyap;
 pub mod schur;
 pub mod svd;
-#[cfg(test)]
-mod test_matrices;
 
 pub use care::{care, care_with, CareOptions, CareSolution};
 pub use eig::eigenvalues;

@@ -336,8 +336,7 @@ mod tests {
     use crate::rng::SplitMix64;
 
     fn random(seed: u64, n: usize) -> DMatrix<f64> {
-        let mut r = SplitMix64::new(seed);
-        DMatrix::from_fn(n, n, |_, _| r.normal())
+        crate::testkit::normal_matrix(&mut SplitMix64::new(seed), n, n)
     }
 
     fn check(m: &DMatrix<f64>, s: &RealSchur) {

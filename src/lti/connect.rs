@@ -90,9 +90,9 @@ pub fn connect<S: AsRef<str>>(
 
 #[cfg(test)]
 mod tests {
-    use super::super::tests::random_system;
     use super::*;
     use crate::lti::CMatrix;
+    use crate::testkit::random_stable as random_system;
 
     #[test]
     fn connect_reproduces_feedback_loop() {

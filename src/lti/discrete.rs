@@ -391,19 +391,8 @@ impl DiscreteFrequencyEvaluator {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::rng::SplitMix64;
 
-    /// A random stable system: `A = s (S − M Mᵀ − 0.1 I)` with `S` skew, so the symmetric
-    /// part of `A` is negative definite and every eigenvalue has a negative real part.
-    fn random_stable(seed: u64, n: usize, m: usize, p: usize, scale: f64) -> StateSpace {
-        let mut rng = SplitMix64::new(seed);
-        let mut r = |k: usize, l: usize| DMatrix::from_fn(k, l, |_, _| rng.normal());
-        let g = r(n, n);
-        let mm = r(n, n);
-        let skew = &g - g.transpose();
-        let a = (skew - &mm * mm.transpose() / n as f64 - DMatrix::identity(n, n) * 0.1) * scale;
-        StateSpace::new(a, r(n, m), r(p, n), r(p, m)).unwrap()
-    }
+    use crate::testkit::dissipative_system as random_stable;
 
     fn rel_err(a: &CMatrix, b: &CMatrix) -> f64 {
         (a - b).norm() / b.norm().max(f64::MIN_POSITIVE)

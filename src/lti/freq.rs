@@ -148,8 +148,8 @@ pub fn logspace(lo: f64, hi: f64, count: usize) -> Vec<f64> {
 
 #[cfg(test)]
 mod tests {
-    use super::super::tests::random_system;
     use super::*;
+    use crate::testkit::random_stable as random_system;
 
     #[test]
     fn hessenberg_response_equals_dense_formula() {

@@ -678,26 +678,7 @@ impl StateSpace {
 mod tests {
     use super::*;
 
-    pub(crate) fn random_system(seed: u64, n: usize, m: usize, p: usize) -> StateSpace {
-        let mut rng = crate::lti::tests::Lcg(seed);
-        let a = DMatrix::from_fn(n, n, |i, j| rng.next() - if i == j { 2.0 } else { 0.0 });
-        let b = DMatrix::from_fn(n, m, |_, _| rng.next());
-        let c = DMatrix::from_fn(p, n, |_, _| rng.next());
-        let d = DMatrix::from_fn(p, m, |_, _| rng.next());
-        StateSpace::new(a, b, c, d).unwrap()
-    }
-
-    /// Small deterministic generator for tests (values in [-1, 1)).
-    pub(crate) struct Lcg(pub u64);
-    impl Lcg {
-        pub fn next(&mut self) -> f64 {
-            self.0 = self
-                .0
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            ((self.0 >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
-        }
-    }
+    use crate::testkit::random_stable as random_system;
 
     fn close(a: &CMatrix, b: &CMatrix, tol: f64) -> bool {
         let scale = 1.0 + b.norm();

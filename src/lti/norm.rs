@@ -290,24 +290,17 @@ mod tests {
     use super::*;
     use crate::lti::logspace;
     use crate::rng::SplitMix64;
+    use crate::testkit;
 
+    /// A stable system ([`testkit::shift_stable`]) with a random stability margin in
+    /// `[0.05, 0.35)`, and `D = 0.3·N(0, 1)` if `with_d` (else 0).
     fn random_stable(seed: u64, n: usize, m: usize, p: usize, with_d: bool) -> StateSpace {
         let mut r = SplitMix64::new(seed);
-        let a = DMatrix::from_fn(n, n, |_, _| r.normal());
-        let shift = a
-            .clone()
-            .complex_eigenvalues()
-            .iter()
-            .map(|l| l.re)
-            .fold(f64::NEG_INFINITY, f64::max);
-        let a = a - DMatrix::identity(n, n) * (shift + 0.05 + 0.3 * r.uniform());
-        let b = DMatrix::from_fn(n, m, |_, _| r.normal());
-        let c = DMatrix::from_fn(p, n, |_, _| r.normal());
-        let d = if with_d {
-            DMatrix::from_fn(p, m, |_, _| 0.3 * r.normal())
-        } else {
-            DMatrix::zeros(p, m)
-        };
+        let a = testkit::normal_matrix(&mut r, n, n);
+        let a = testkit::shift_stable(a, 0.05 + 0.3 * r.uniform());
+        let b = testkit::normal_matrix(&mut r, n, m);
+        let c = testkit::normal_matrix(&mut r, p, n);
+        let d = testkit::normal_matrix(&mut r, p, m) * if with_d { 0.3 } else { 0.0 };
         StateSpace::new(a, b, c, d).unwrap()
     }
 

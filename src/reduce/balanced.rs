@@ -137,9 +137,9 @@ pub fn balanced_truncation(sys: &StateSpace, r: usize) -> Result<Reduced, Reduce
 
 #[cfg(test)]
 mod tests {
-    use super::super::test_systems::stable_random;
     use super::*;
     use crate::linalg::{controllability_gramian, observability_gramian};
+    use crate::testkit::random_stable as stable_random;
 
     #[test]
     fn balanced_gramians_are_diagonal_hsv() {

@@ -216,8 +216,8 @@ pub(super) fn hankel_of_balanced(
 
 #[cfg(test)]
 mod tests {
-    use super::super::test_systems::stable_random;
     use super::*;
+    use crate::testkit::random_stable as stable_random;
 
     fn sigma_max(m: &crate::lti::CMatrix) -> f64 {
         crate::linalg::sigma_max(m).unwrap()

@@ -168,29 +168,3 @@ pub fn hinf_error(sys: &StateSpace, reduced: &Reduced) -> Result<f64, ReduceErro
 fn stable_hinf_error(gs: &StateSpace, grs: &StateSpace) -> Result<f64, ReduceError> {
     Ok(hinf_norm(&difference(gs, grs)?)?.value)
 }
-
-/// Seeded random stable systems shared by the reduction unit tests.
-#[cfg(test)]
-pub(crate) mod test_systems {
-    use crate::lti::StateSpace;
-    use crate::rng::SplitMix64;
-    use nalgebra::DMatrix;
-
-    /// Gaussian `(A, B, C, D)` with `A` shifted so that its spectral abscissa is −0.5.
-    pub(crate) fn stable_random(seed: u64, n: usize, m: usize, p: usize) -> StateSpace {
-        let mut r = SplitMix64::new(seed);
-        let mut a = DMatrix::from_fn(n, n, |_, _| r.normal());
-        let shift = a
-            .complex_eigenvalues()
-            .iter()
-            .map(|l| l.re)
-            .fold(f64::MIN, f64::max);
-        for i in 0..n {
-            a[(i, i)] -= shift + 0.5;
-        }
-        let b = DMatrix::from_fn(n, m, |_, _| r.normal());
-        let c = DMatrix::from_fn(p, n, |_, _| r.normal());
-        let d = DMatrix::from_fn(p, m, |_, _| r.normal());
-        StateSpace::new(a, b, c, d).expect("consistent dimensions")
-    }
-}

@@ -124,20 +124,9 @@ mod tests {
     use super::*;
     use crate::rng::SplitMix64;
 
+    /// A random plant with `(m1, m2, p1, p2) = (3, 2, 3, 2)` and `D11 = 0`.
     fn random_plant(seed: u64, n: usize, d22: bool) -> StateSpace {
-        let (m1, m2, p1, p2) = (3, 2, 3, 2);
-        let mut r = SplitMix64::new(seed);
-        let mut g = |rows: usize, cols: usize| DMatrix::from_fn(rows, cols, |_, _| r.normal());
-        let a = g(n, n);
-        let b = g(n, m1 + m2);
-        let c = g(p1 + p2, n);
-        let mut d = DMatrix::zeros(p1 + p2, m1 + m2);
-        d.view_mut((0, m1), (p1, m2)).copy_from(&g(p1, m2));
-        d.view_mut((p1, 0), (p2, m1)).copy_from(&g(p2, m1));
-        if d22 {
-            d.view_mut((p1, m1), (p2, m2)).copy_from(&g(p2, m2));
-        }
-        StateSpace::new(a, b, c, d).unwrap()
+        crate::testkit::random_plant(seed, n, (3, 2, 3, 2), false, d22)
     }
 
     #[test]

@@ -5,12 +5,9 @@ use super::*;
 use crate::analysis::blocks::{Block, BlockKind};
 use crate::lti::StateSpace;
 use crate::rng::SplitMix64;
+use crate::testkit::complex_matrix;
 use nalgebra::DMatrix;
 use num_complex::Complex64;
-
-fn cmat(rng: &mut SplitMix64, p: usize, q: usize) -> CMatrix {
-    CMatrix::from_fn(p, q, |_, _| Complex64::new(rng.normal(), rng.normal()))
-}
 
 fn structure(v: Vec<Block>) -> BlockStructure {
     BlockStructure::new(v).unwrap()
@@ -32,7 +29,7 @@ fn one_full_block_is_sigma_max() {
     let mut rng = SplitMix64::new(1);
     // A non-square 4×8 full block: M is 8×4.
     let s = structure(vec![Block::full(4, 8)]);
-    let m = cmat(&mut rng, 8, 4);
+    let m = complex_matrix(&mut rng, 8, 4);
     let b = mu_bounds(&m, &s, &MuOptions::default()).unwrap();
     let smax = sigma_max(&m).unwrap();
     assert!(b.upper.certified);
@@ -46,7 +43,7 @@ fn one_full_block_is_sigma_max() {
 fn repeated_complex_scalar_is_spectral_radius() {
     let mut rng = SplitMix64::new(2);
     let s = structure(vec![Block::complex(5)]);
-    let m = cmat(&mut rng, 5, 5);
+    let m = complex_matrix(&mut rng, 5, 5);
     let rho = m
         .clone()
         .schur()
@@ -70,7 +67,7 @@ fn repeated_complex_scalar_is_spectral_radius() {
 /// `M = V diag(λ) V⁻¹` with a complex eigenvalue of larger modulus than the real ones.
 fn with_eigenvalues(rng: &mut SplitMix64, lam: &[Complex64]) -> CMatrix {
     let n = lam.len();
-    let v = cmat(rng, n, n);
+    let v = complex_matrix(rng, n, n);
     let vi = v.clone().try_inverse().unwrap();
     &v * CMatrix::from_diagonal(&nalgebra::DVector::from_column_slice(lam)) * vi
 }
@@ -137,7 +134,7 @@ fn structured_similarity(
             }
         } else {
             let k = b.inputs;
-            let l = CMatrix::identity(k, k) + cmat(rng, k, k) * c(0.3);
+            let l = CMatrix::identity(k, k) + complex_matrix(rng, k, k) * c(0.3);
             let li = l.clone().try_inverse().unwrap();
             dr.view_mut((ro[i], ro[i]), (k, k)).copy_from(&l);
             dri.view_mut((ro[i], ro[i]), (k, k)).copy_from(&li);
@@ -171,7 +168,7 @@ fn random_structures() -> Vec<BlockStructure> {
 fn upper_bound_is_invariant_under_d_similarity() {
     let mut rng = SplitMix64::new(4);
     for s in random_structures() {
-        let m = cmat(&mut rng, s.rows(), s.cols());
+        let m = complex_matrix(&mut rng, s.rows(), s.cols());
         let (dr, dri, dc, dci) = structured_similarity(&mut rng, &s);
         let md = &dr * &m * &dci;
         let opts = MuOptions::default();
@@ -203,7 +200,7 @@ fn lower_never_exceeds_upper_on_random_cases() {
     let opts = MuOptions::default();
     for s in random_structures() {
         for _ in 0..5 {
-            let m = cmat(&mut rng, s.rows(), s.cols());
+            let m = complex_matrix(&mut rng, s.rows(), s.cols());
             let b = mu_bounds(&m, &s, &opts).unwrap();
             assert!(b.upper.certified, "{s:?}");
             assert!(b.upper.value <= b.upper.sigma_max * (1.0 + 1e-12));
@@ -233,7 +230,7 @@ fn gamma_condition_holds_with_block_scalars() {
     let mut rng = SplitMix64::new(6);
     let s = paper_structure();
     for _ in 0..4 {
-        let m = cmat(&mut rng, 15, 11);
+        let m = complex_matrix(&mut rng, 15, 11);
         let u = mu_upper(&m, &s, &MuOptions::default()).unwrap();
         assert!(u.certified);
         assert_eq!(*u.block_d.last().unwrap(), 1.0);
@@ -329,7 +326,7 @@ fn switched_off_channel_is_certified_soundly() {
 fn tampered_certificates_are_rejected() {
     let mut rng = SplitMix64::new(7);
     let s = paper_structure();
-    let m = cmat(&mut rng, 15, 11);
+    let m = complex_matrix(&mut rng, 15, 11);
     let opts = MuOptions::default();
     let u = mu_upper(&m, &s, &opts).unwrap();
     let f = opts.certificate_factor;
@@ -386,19 +383,7 @@ fn zero_matrix_has_mu_zero() {
 
 /// A random stable system with `ny` outputs and `nu` inputs.
 fn stable_system(rng: &mut SplitMix64, n: usize, nu: usize, ny: usize) -> StateSpace {
-    let mut a = DMatrix::from_fn(n, n, |_, _| rng.normal());
-    let shift = a
-        .complex_eigenvalues()
-        .iter()
-        .map(|z| z.re)
-        .fold(f64::MIN, f64::max);
-    for i in 0..n {
-        a[(i, i)] -= shift + 0.3;
-    }
-    let b = DMatrix::from_fn(n, nu, |_, _| rng.normal());
-    let cm = DMatrix::from_fn(ny, n, |_, _| rng.normal());
-    let d = DMatrix::from_fn(ny, nu, |_, _| 0.2 * rng.normal());
-    StateSpace::new(a, b, cm, d).unwrap()
+    crate::testkit::stable_system(rng, n, nu, ny, 0.3, 0.2)
 }
 
 #[test]
@@ -465,7 +450,7 @@ fn badly_scaled_matrices_are_certified() {
     // not be fooled by the entry range.
     let mut rng = SplitMix64::new(11);
     let s = paper_structure();
-    let m = cmat(&mut rng, 15, 11);
+    let m = complex_matrix(&mut rng, 15, 11);
     let opts = MuOptions::default();
     let base = mu_upper(&m, &s, &opts).unwrap();
     let (ro, co) = (s.row_offsets(), s.col_offsets());
@@ -521,7 +506,7 @@ fn g_limit_bounds_the_real_scalings_and_keeps_the_certificate() {
     let mut rng = SplitMix64::new(12);
     let s = paper_structure();
     for _ in 0..3 {
-        let m = cmat(&mut rng, 15, 11);
+        let m = complex_matrix(&mut rng, 15, 11);
         let free = mu_upper(&m, &s, &MuOptions::default()).unwrap();
         let gmax = 0.5 * free.block_g.iter().fold(0.0f64, |a, g| a.max(g.abs()));
         let opts = MuOptions {

@@ -1,33 +1,7 @@
 //! Unit tests of the H∞ synthesis: assumptions, normalization and small plants.
 
 use super::*;
-use crate::rng::SplitMix64;
-
-/// Seeded random plant with `n` states, `m1` disturbances, `m2` controls, `p1`
-/// performance outputs and `p2` measurements.
-fn random_plant(
-    seed: u64,
-    n: usize,
-    (m1, m2, p1, p2): (usize, usize, usize, usize),
-    d11: bool,
-    d22: bool,
-) -> StateSpace {
-    let mut r = SplitMix64::new(seed);
-    let mut g = |rows: usize, cols: usize| DMatrix::from_fn(rows, cols, |_, _| r.normal());
-    let a = g(n, n);
-    let b = g(n, m1 + m2);
-    let c = g(p1 + p2, n);
-    let mut d = DMatrix::zeros(p1 + p2, m1 + m2);
-    d.view_mut((0, m1), (p1, m2)).copy_from(&g(p1, m2));
-    d.view_mut((p1, 0), (p2, m1)).copy_from(&g(p2, m1));
-    if d11 {
-        d.view_mut((0, 0), (p1, m1)).copy_from(&(g(p1, m1) * 0.5));
-    }
-    if d22 {
-        d.view_mut((p1, m1), (p2, m2)).copy_from(&g(p2, m2));
-    }
-    StateSpace::new(a, b, c, d).unwrap()
-}
+use crate::testkit::random_plant;
 
 const DIMS: (usize, usize, usize, usize) = (3, 2, 3, 2);
 
