@@ -75,6 +75,28 @@ const POLISH_STEPS: usize = 30;
 const POLISH_BACKTRACKS: usize = 5;
 /// Maximum number of projected ascent steps of the local search.
 const ASCENT_STEPS: usize = 6;
+/// Power iteration converged: `β` changes by at most `POWER_RTOL` per sweep (rounding
+/// level) and the gains `β = ‖M b‖`, `ν` agree to `POWER_AGREE` (equal at a fixed
+/// point; the slack is the rounding of the alignment step for ill-conditioned `M`).
+const POWER_RTOL: f64 = 1e-12;
+const POWER_AGREE: f64 = 1e-9;
+/// Inverse iteration factors `Δ M − σ I`, `σ = λ + (1 + j)·this·(|λ| + SHIFT_FLOOR)`: not
+/// singular, yet two solves give the eigenvector to working accuracy (floor for `λ = 0`).
+const INVERSE_SHIFT_OFFSET: f64 = 1e-10;
+const SHIFT_FLOOR: f64 = 1e-300;
+/// Smallest `|yᴴ x|` of unit eigenvectors in `dλ = yᴴ dA x / (yᴴ x)`: below, `λ` is
+/// numerically defective (condition `1/|yᴴ x| > 1/(100 ε)`).
+const MIN_EIGVEC_ALIGNMENT: f64 = 1e-14;
+/// The Newton polish stops at `|Im λ|/|λ| ≤ this`: real to rounding (a few hundred `ε`).
+const REAL_TO_ROUNDING: f64 = 1e-13;
+/// A real `δ_i` within this of `±1` is at its bound (rounding of the clamp).
+const AT_BOUND: f64 = 1e-12;
+/// An ascent step must raise the bound by more than this (less is rounding of the polish).
+const ASCENT_GAIN_RTOL: f64 = 1e-12;
+/// The local search stops below this step length (the parameters lie in `[−1, 1]`).
+const MIN_ASCENT_STEP: f64 = 1e-6;
+/// `σ̄(Δ) = 1/value` must hold to this for the checked `Δ` (rounding of its scaling, SVD).
+const NORM_CHECK_RTOL: f64 = 1e-10;
 
 /// A lower bound of `μ_Δ(M)` with the perturbation that proves it.
 #[derive(Debug, Clone)]
@@ -377,7 +399,7 @@ impl<'a> Ctx<'a> {
                 };
                 b.rows_mut(self.col_off[i], blk.inputs).copy_from(&bi);
             }
-            if (beta - prev).abs() <= 1e-12 * beta && (beta - nu).abs() <= 1e-9 * beta {
+            if (beta - prev).abs() <= POWER_RTOL * beta && (beta - nu).abs() <= POWER_AGREE * beta {
                 break;
             }
             prev = beta;
@@ -542,7 +564,8 @@ impl<'a> Ctx<'a> {
         };
         let a = delta * self.e;
         let n = a.nrows();
-        let shift = lam + Complex64::new(1.0, 1.0) * (1e-10 * (lam.norm() + 1e-300));
+        let shift =
+            lam + Complex64::new(1.0, 1.0) * (INVERSE_SHIFT_OFFSET * (lam.norm() + SHIFT_FLOOR));
         let sh = &a - CMatrix::identity(n, n) * shift;
         let ones = DVector::from_fn(n, |i, _| Complex64::new(1.0, 0.1 * i as f64));
         let lu = sh.clone().lu();
@@ -573,7 +596,7 @@ impl<'a> Ctx<'a> {
         y: &DVector<Complex64>,
     ) -> Option<Vec<Complex64>> {
         let yx = y.dotc(x);
-        if !(yx.norm() > 1e-14) {
+        if !(yx.norm() > MIN_EIGVEC_ALIGNMENT) {
             return None;
         }
         let u = self.e * x;
@@ -621,7 +644,7 @@ impl<'a> Ctx<'a> {
         };
         let mut cur = rel(lam);
         for _ in 0..POLISH_STEPS {
-            if !(cur > 1e-13) {
+            if !(cur > REAL_TO_ROUNDING) {
                 break;
             }
             let Some(sens) = self.sensitivities(&delta, &x, &y) else {
@@ -638,7 +661,8 @@ impl<'a> Ctx<'a> {
                 let mut held = false;
                 for (j, r) in reals.iter().enumerate() {
                     let step = -f * gi[nth + j] / gg;
-                    if (*r >= 1.0 - 1e-12 && step > 0.0) || (*r <= -1.0 + 1e-12 && step < 0.0) {
+                    if (*r >= 1.0 - AT_BOUND && step > 0.0) || (*r <= -1.0 + AT_BOUND && step < 0.0)
+                    {
                         gi[nth + j] = 0.0;
                         held = true;
                     }
@@ -717,11 +741,11 @@ impl<'a> Ctx<'a> {
         let mut cur = start;
         let mut step = step;
         for _ in 0..ASCENT_STEPS {
-            if step < 1e-6 {
+            if step < MIN_ASCENT_STEP {
                 break;
             }
             match self.polish_steps(&cur, step)? {
-                Step::Moved(b) if b.value > cur.value * (1.0 + 1e-12) => cur = b,
+                Step::Moved(b) if b.value > cur.value * (1.0 + ASCENT_GAIN_RTOL) => cur = b,
                 Step::Stationary => break,
                 _ => step *= 0.25,
             }
@@ -747,7 +771,7 @@ impl<'a> Ctx<'a> {
         let mut reals = self.reals(&cur.delta);
         for (j, r) in reals.iter().enumerate() {
             let k = nth + j;
-            if (*r >= 1.0 - 1e-12 && gr[k] > 0.0) || (*r <= -1.0 + 1e-12 && gr[k] < 0.0) {
+            if (*r >= 1.0 - AT_BOUND && gr[k] > 0.0) || (*r <= -1.0 + AT_BOUND && gr[k] < 0.0) {
                 gr[k] = 0.0;
                 gi[k] = 0.0;
             }
@@ -869,7 +893,7 @@ impl<'a> Ctx<'a> {
             .iter()
             .copied()
             .fold(f64::INFINITY, f64::min);
-        let norm_ok = (nd * value - 1.0).abs() <= 1e-10;
+        let norm_ok = (nd * value - 1.0).abs() <= NORM_CHECK_RTOL;
         let checked = norm_ok && residual <= opts.lower_check_tol * (1.0 + sigma_max(&md)?);
         let real_params = self.reals(&delta).iter().map(|r| r * value).collect();
         Ok(MuLower {
@@ -887,16 +911,13 @@ impl<'a> Ctx<'a> {
 mod tests {
     use super::*;
     use crate::analysis::blocks::Block;
+    use crate::testkit::complex_matrix;
 
     fn paper_structure() -> BlockStructure {
         let mut v = vec![Block::real(1); 5];
         v.push(Block::full(2, 2));
         v.push(Block::full(4, 8));
         BlockStructure::new(v).expect("valid structure")
-    }
-
-    fn cmat(rng: &mut SplitMix64, p: usize, q: usize) -> CMatrix {
-        CMatrix::from_fn(p, q, |_, _| Complex64::new(rng.normal(), rng.normal()))
     }
 
     /// `σ_min(I − M Δ) / (1 + σ̄(M Δ))` and `σ̄(Δ)` by SVDs.
@@ -923,8 +944,8 @@ mod tests {
         let mut rng = SplitMix64::new(41);
         let mut found = 0;
         for _ in 0..6 {
-            let m = cmat(&mut rng, 15, 11);
-            let m_near = &m + cmat(&mut rng, 15, 11) * c(1e-3);
+            let m = complex_matrix(&mut rng, 15, 11);
+            let m_near = &m + complex_matrix(&mut rng, 15, 11) * c(1e-3);
             let near = super::super::mu_bounds(&m_near, &s, &opts).unwrap();
             let up = super::super::mu_upper(&m, &s, &opts).unwrap();
             if !near.lower.checked {
@@ -947,7 +968,7 @@ mod tests {
         let opts = MuOptions::default();
         let mut rng = SplitMix64::new(43);
         for _ in 0..6 {
-            let m = cmat(&mut rng, 15, 11);
+            let m = complex_matrix(&mut rng, 15, 11);
             let b = super::super::mu_bounds(&m, &s, &opts).unwrap();
             if !b.lower.checked {
                 continue;
@@ -963,7 +984,7 @@ mod tests {
     fn bad_continuation_starts_are_errors() {
         let s = paper_structure();
         let opts = MuOptions::default();
-        let m = cmat(&mut SplitMix64::new(3), 15, 11);
+        let m = complex_matrix(&mut SplitMix64::new(3), 15, 11);
         let bad = [
             CMatrix::zeros(15, 11),
             CMatrix::zeros(11, 15),
