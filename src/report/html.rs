@@ -66,6 +66,38 @@ fn plain(v: Option<&serde_json::Value>) -> String {
     }
 }
 
+/// The cells of the object `v` at the summary keys of `columns` (`(header, key)` pairs).
+fn cells(v: &serde_json::Value, columns: &[(&str, &str)]) -> Vec<String> {
+    columns.iter().map(|(_, key)| cell(v.get(*key))).collect()
+}
+
+/// Columns of the designs table between the design name and the reduced controller:
+/// (header, key of the design in `summary.json`).
+const DESIGN_COLUMNS: &[(&str, &str)] = &[
+    ("status", "status"),
+    ("order", "controller_order"),
+    ("peak μ (own structure)", "mu_peak"),
+    ("lower bound", "mu_lower_peak"),
+    ("floor", "mu_floor"),
+    ("peak μ (mixed structure)", "mu_peak_mixed"),
+    ("nominal performance", "nominal_performance_peak"),
+    ("robust stability (mixed)", "robust_stability_peak_mixed"),
+    ("robust performance", "robust_performance"),
+    ("certified", "certified"),
+];
+
+/// Columns of an iteration table: (header, key of an iteration in `summary.json`).
+const ITERATION_COLUMNS: &[(&str, &str)] = &[
+    ("iteration", "iteration"),
+    ("controller order", "controller_order"),
+    ("D-scale order", "d_scale_order"),
+    ("G-scale order", "g_scale_order"),
+    ("γ achieved", "gamma"),
+    ("peak μ", "mu_peak"),
+    ("at ω [rad/s]", "mu_peak_omega"),
+    ("note", "note"),
+];
+
 fn table(s: &mut String, header: &[&str], rows: &[Vec<String>]) {
     s.push_str("<table>\n<thead><tr>");
     for h in header {
@@ -146,39 +178,15 @@ fn designs_section(s: &mut String, summary: &serde_json::Value) {
                 _ => cell(r.get("status")),
             },
         );
-        rows.push(vec![
-            escape(name),
-            cell(d.get("status")),
-            cell(d.get("controller_order")),
-            cell(d.get("mu_peak")),
-            cell(d.get("mu_lower_peak")),
-            cell(d.get("mu_floor")),
-            cell(d.get("mu_peak_mixed")),
-            cell(d.get("nominal_performance_peak")),
-            cell(d.get("robust_stability_peak_mixed")),
-            cell(d.get("robust_performance")),
-            cell(d.get("certified")),
-            reduced,
-        ]);
+        let mut row = vec![escape(name)];
+        row.extend(cells(d, DESIGN_COLUMNS));
+        row.push(reduced);
+        rows.push(row);
     }
-    table(
-        s,
-        &[
-            "design",
-            "status",
-            "order",
-            "peak μ (own structure)",
-            "lower bound",
-            "floor",
-            "peak μ (mixed structure)",
-            "nominal performance",
-            "robust stability (mixed)",
-            "robust performance",
-            "certified",
-            "reduced controller",
-        ],
-        &rows,
-    );
+    let mut header = vec!["design"];
+    header.extend(DESIGN_COLUMNS.iter().map(|(h, _)| *h));
+    header.push("reduced controller");
+    table(s, &header, &rows);
     s.push_str("<p class=\"note\">Every μ is a certified upper bound (its D,G certificate checked by an eigenvalue solve). The floor is the controller-independent lower bound at the tyre-hop invariant point: the body accelerations there are the same for every controller, so no design can go below it.</p>\n");
     for (name, d) in designs {
         if let Some(reason) = d.get("reason").and_then(|r| r.as_str()) {
@@ -211,35 +219,9 @@ fn iterations_section(s: &mut String, summary: &serde_json::Value) {
             "D–K iteration (complex μ synthesis, as in the paper's Table 1)"
         };
         let _ = writeln!(s, "<h3>{}: {method}</h3>", escape(name));
-        let rows: Vec<Vec<String>> = its
-            .iter()
-            .map(|r| {
-                vec![
-                    cell(r.get("iteration")),
-                    cell(r.get("controller_order")),
-                    cell(r.get("d_scale_order")),
-                    cell(r.get("g_scale_order")),
-                    cell(r.get("gamma")),
-                    cell(r.get("mu_peak")),
-                    cell(r.get("mu_peak_omega")),
-                    cell(r.get("note")),
-                ]
-            })
-            .collect();
-        table(
-            s,
-            &[
-                "iteration",
-                "controller order",
-                "D-scale order",
-                "G-scale order",
-                "γ achieved",
-                "peak μ",
-                "at ω [rad/s]",
-                "note",
-            ],
-            &rows,
-        );
+        let rows: Vec<Vec<String>> = its.iter().map(|r| cells(r, ITERATION_COLUMNS)).collect();
+        let header: Vec<&str> = ITERATION_COLUMNS.iter().map(|(h, _)| *h).collect();
+        table(s, &header, &rows);
     }
 }
 
