@@ -481,14 +481,11 @@ impl Spec {
         }
         let vehicle: HalfCar = raw.vehicle;
         vehicle.check().map_err(vehicle_invalid)?;
-        let u = &raw.uncertainty;
-        let uncertainty = Uncertainty {
-            d_ms: range_fraction("uncertainty.d_ms", u.d_ms)?,
-            d_ksf: range_fraction("uncertainty.d_ksf", u.d_ksf)?,
-            d_ksr: range_fraction("uncertainty.d_ksr", u.d_ksr)?,
-            d_ktf: range_fraction("uncertainty.d_ktf", u.d_ktf)?,
-            d_ktr: range_fraction("uncertainty.d_ktr", u.d_ktr)?,
-        };
+        let uncertainty: Uncertainty = raw.uncertainty;
+        let names = ["d_ms", "d_ksf", "d_ksr", "d_ktf", "d_ktr"];
+        for (name, x) in names.into_iter().zip(uncertainty.as_array()) {
+            range_fraction(&format!("uncertainty.{name}"), x)?;
+        }
         let actuator = weight_tf(
             "actuator",
             &WeightSpec::NumDen {

@@ -3,7 +3,7 @@
 //! written as `manifest.toml`.
 
 use super::{ConfigError, DesignMethod, ReductionMethod};
-use crate::vehicle::HalfCar;
+use crate::vehicle::{HalfCar, Uncertainty};
 use serde::de::{self, MapAccess, SeqAccess, Visitor};
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
 use std::fmt;
@@ -166,30 +166,6 @@ impl<'de> Visitor<'de> for PairVisitor {
 impl<'de> Deserialize<'de> for PairSpec {
     fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
         d.deserialize_any(PairVisitor)
-    }
-}
-
-/// `[uncertainty]`: relative ranges of the paper §4.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-#[allow(missing_docs)]
-pub struct RawUncertainty {
-    pub d_ms: f64,
-    pub d_ksf: f64,
-    pub d_ksr: f64,
-    pub d_ktf: f64,
-    pub d_ktr: f64,
-}
-
-impl Default for RawUncertainty {
-    fn default() -> Self {
-        Self {
-            d_ms: 0.2,
-            d_ksf: 0.15,
-            d_ksr: 0.15,
-            d_ktf: 0.25,
-            d_ktr: 0.25,
-        }
     }
 }
 
@@ -405,7 +381,7 @@ pub struct RawConfig {
     #[serde(default)]
     pub vehicle: HalfCar,
     #[serde(default)]
-    pub uncertainty: RawUncertainty,
+    pub uncertainty: Uncertainty,
     #[serde(default)]
     pub actuator: RawActuator,
     #[serde(default)]

@@ -237,7 +237,11 @@ impl HalfCar {
 
 /// Relative ranges of the real parametric uncertainty (paper §2): `m_s = m̄_s (1 + d_ms δ)`,
 /// `k_i = k̄_i (1 + d_ki δ)`, `δ ∈ [−1, 1]`. Dimensionless.
-#[derive(Debug, Clone, Copy, PartialEq)]
+///
+/// Also the `[uncertainty]` section of a config: every key optional with the value of
+/// [`Uncertainty::paper`], unknown keys rejected.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
 pub struct Uncertainty {
     /// Relative range of the sprung mass.
     pub d_ms: f64,
@@ -249,6 +253,13 @@ pub struct Uncertainty {
     pub d_ktf: f64,
     /// Relative range of the rear tyre stiffness.
     pub d_ktr: f64,
+}
+
+impl Default for Uncertainty {
+    /// [`Uncertainty::paper`].
+    fn default() -> Self {
+        Self::paper()
+    }
 }
 
 impl Uncertainty {
