@@ -101,6 +101,22 @@ fn hammarling_triangular(t: &DMatrix<Complex64>, g0: &DMatrix<Complex64>) -> DMa
     r
 }
 
+/// Unit eigenvector `v` of the real 2×2 block `B = [b11 b12; b21 b22]` for its eigenvalue
+/// `λ` (non-real). Both columns of `adj(B − λI)` (up to sign), `(b12, λ − b11)` and
+/// `(λ − b22, b21)`, are eigenvectors; the longer one is normalised, which avoids the
+/// cancellation in the shorter.
+fn unit_eigenvector_2x2(
+    (b11, b12, b21, b22): (f64, f64, f64, f64),
+    lambda: Complex64,
+) -> (Complex64, Complex64) {
+    let va = (Complex64::new(b12, 0.0), lambda - b11);
+    let vb = (lambda - b22, Complex64::new(b21, 0.0));
+    let na = (va.0.norm_sqr() + va.1.norm_sqr()).sqrt();
+    let nb = (vb.0.norm_sqr() + vb.1.norm_sqr()).sqrt();
+    let (v, nv) = if na >= nb { (va, na) } else { (vb, nb) };
+    (v.0 / nv, v.1 / nv)
+}
+
 /// The 2×2 step of Hammarling's method: for a real 2×2 block `s` with eigenvalues
 /// `λ, λ̄` (`Re λ < 0`, `Im λ ≠ 0`) and an upper triangular `β`, the upper triangular `r`
 /// with `s r rᵀ + r rᵀ sᵀ + β βᵀ = 0`, together with `m = r⁻¹ s r` and `n = r⁻¹ β`
@@ -124,12 +140,7 @@ fn block_step_2x2(
     let half_tr = 0.5 * (b11 + b22);
     let disc = 0.25 * (b11 - b22) * (b11 - b22) + b12 * b21;
     let lambda = Complex64::new(half_tr, (-disc).max(0.0).sqrt());
-    let va = (Complex64::new(b12, 0.0), lambda - b11);
-    let vb = (lambda - b22, Complex64::new(b21, 0.0));
-    let na = (va.0.norm_sqr() + va.1.norm_sqr()).sqrt();
-    let nb = (vb.0.norm_sqr() + vb.1.norm_sqr()).sqrt();
-    let (v, nv) = if na >= nb { (va, na) } else { (vb, nb) };
-    let (v1, v2) = (v.0 / nv, v.1 / nv);
+    let (v1, v2) = unit_eigenvector_2x2((b11, b12, b21, b22), lambda);
     let w = DMatrix::from_row_slice(2, 2, &[v1, -v2.conj(), v2, v1.conj()]);
     let sc = s.map(|x| Complex64::new(x, 0.0));
     let mut t = w.adjoint() * &sc * &w;
@@ -361,16 +372,7 @@ pub struct GramianFactor {
 /// # Errors
 /// [`LinalgError::NotSquare`], [`LinalgError::NonFinite`].
 pub fn gramian_factor(w: &DMatrix<f64>) -> Result<GramianFactor, LinalgError> {
-    let n = w.nrows();
-    if w.ncols() != n {
-        return Err(LinalgError::NotSquare {
-            rows: n,
-            cols: w.ncols(),
-        });
-    }
-    if !w.iter().all(|x| x.is_finite()) {
-        return Err(LinalgError::NonFinite);
-    }
+    let n = super::square_finite(w)?;
     if n == 0 {
         return Ok(GramianFactor {
             l: DMatrix::zeros(0, 0),
@@ -427,11 +429,11 @@ pub fn hankel_singular_values(
 #[cfg(test)]
 mod tests {
     use super::super::lyap::lyapunov;
-    use super::super::test_matrices::{random, stable};
     use super::super::RealSchur;
     use super::*;
     use crate::lti::StateSpace;
     use crate::rng::SplitMix64;
+    use crate::testkit::{normal_matrix, shift_stable};
 
     /// Complex Schur form `A = Z T Zᴴ` (`Z` unitary, `T` upper triangular) from a real Schur
     /// form `A = Q S Qᵀ`: each 2×2 diagonal block of `S`, holding the pair `λ, λ̄`
@@ -457,12 +459,7 @@ mod tests {
                     s.t[(k + 1, k)],
                     s.t[(k + 1, k + 1)],
                 );
-                let va = (Complex64::new(b12, 0.0), lambda - b11);
-                let vb = (lambda - b22, Complex64::new(b21, 0.0));
-                let na = (va.0.norm_sqr() + va.1.norm_sqr()).sqrt();
-                let nb = (vb.0.norm_sqr() + vb.1.norm_sqr()).sqrt();
-                let (v, nv) = if na >= nb { (va, na) } else { (vb, nb) };
-                let (v1, v2) = (v.0 / nv, v.1 / nv);
+                let (v1, v2) = unit_eigenvector_2x2((b11, b12, b21, b22), lambda);
                 let (w1, w2) = (-v2.conj(), v1.conj());
                 for j in k..n {
                     let (x, y) = (t[(k, j)], t[(k + 1, j)]);
@@ -509,14 +506,14 @@ mod tests {
             (23, 3),
             (40, 2),
         ] {
-            let a = stable(&mut r, n);
+            let a = shift_stable(normal_matrix(&mut r, n, n), 0.5);
             pairs_seen += RealSchur::new(&a)
                 .unwrap()
                 .blocks
                 .iter()
                 .filter(|&&b| b == 2)
                 .count();
-            let b = random(&mut r, n, m);
+            let b = normal_matrix(&mut r, n, m);
             let u = lyapunov_cholesky(&a, &b).unwrap();
             assert_eq!(u.shape(), (n, n));
             for j in 0..n {
@@ -640,7 +637,7 @@ mod tests {
             // the diagonal similarity x = Σ^{1/2} x' gives the input-normal realization
             // (Wc = I, Wo = Σ², eigenvalues of Wo down to 1e-24·σ_1²).
             let n = sigma.len();
-            let q = random(&mut r, n, n).qr().q();
+            let q = normal_matrix(&mut r, n, n).qr().q();
             let rotated = sys.similarity(&q).unwrap();
             let root = nalgebra::DVector::from_iterator(n, sigma.iter().map(|s| s.sqrt()));
             let input_normal = sys.similarity(&DMatrix::from_diagonal(&root)).unwrap();
@@ -692,8 +689,8 @@ mod tests {
         let mut r = SplitMix64::new(31);
         let mut pairs = 0;
         for &(n, m) in &[(2usize, 2usize), (6, 3), (11, 4), (16, 3)] {
-            let a = stable(&mut r, n);
-            let b = random(&mut r, n, m);
+            let a = shift_stable(normal_matrix(&mut r, n, n), 0.5);
+            let b = normal_matrix(&mut r, n, m);
             let u1 = lyapunov_cholesky(&a, &b).unwrap();
             let u2 = complex_path_factor(&a, &b);
             let (x1, x2) = (u1.transpose() * &u1, u2.transpose() * &u2);
