@@ -87,3 +87,13 @@ fn n32_d11_d22() {
 fn n64_a() {
     check("n64_a");
 }
+
+#[test]
+fn campaign_case_with_a_failed_riccati_solve_is_not_infeasible() {
+    check("campaign_d11_square_d21_n8");
+}
+
+#[test]
+fn campaign_case_in_badly_scaled_coordinates_is_stabilizable() {
+    check("campaign_scaled_d11_n16");
+}

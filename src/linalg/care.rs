@@ -16,8 +16,8 @@
 //! Hamiltonian and a scalar scaling balancing `‖Q‖` against `‖R‖`; real Schur form of `H`,
 //! reordered by block swaps so the stable eigenvalues come first ([`super::schur`]);
 //! `X = X2 X1⁻¹` from the orthonormal basis — no Hamiltonian eigenvectors are used; then
-//! one Newton (Kleinman) step `(A − R X)ᵀ Δ + Δ (A − R X) = −Res(X)`, kept only if it
-//! lowers the residual. The result is checked for residual, symmetry and stability.
+//! Newton (Kleinman) steps `(A − R X)ᵀ Δ + Δ (A − R X) = −Res(X)` (one by default), each
+//! kept only if it lowers the residual. The result is checked for residual, symmetry and stability.
 //!
 //! Errors: eigenvalues within `axis_tol·‖H‖` of the imaginary axis, a stable subspace of
 //! the wrong dimension, a singular `X1` (rcond below `x1_rcond_min`), a solution that does
@@ -55,8 +55,11 @@ pub struct CareOptions {
     pub residual_tol: f64,
     /// Apply symplectic diagonal balancing and scalar scaling before the Schur step.
     pub balance: bool,
-    /// Apply one Newton (Kleinman) refinement step.
+    /// Apply Newton (Kleinman) refinement steps.
     pub refine: bool,
+    /// Most Newton steps when `refine` is set; each is kept only if it lowers the residual,
+    /// and the refinement stops at the first that does not.
+    pub newton_steps: usize,
     /// Verify stability of `A − R X` by an explicit eigenvalue computation. When false,
     /// [`CareSolution::closed_loop_abscissa`] is the largest real part of the stable
     /// Hamiltonian eigenvalues (equal in exact arithmetic).
@@ -71,6 +74,7 @@ impl Default for CareOptions {
             residual_tol: CARE_RESIDUAL_TOL,
             balance: true,
             refine: true,
+            newton_steps: 1,
             check_stability: true,
         }
     }
@@ -270,17 +274,25 @@ pub fn care_with(
     let mut x = DMatrix::from_fn(n, n, |i, j| s * xs[(i, j)] / (d[i] * d[j]));
     let (res0, mut residual) = residual_of(a, &r, &q, &x);
     let mut refined = false;
-    if opts.refine && residual > 0.0 {
-        let ac = a - &r * &x;
-        if let Ok(delta) = lyapunov(&ac.transpose(), &res0) {
-            let xn = symmetrize(&(&x + delta));
-            let (_, rn) = residual_of(a, &r, &q, &xn);
-            if rn < residual {
-                x = xn;
-                residual = rn;
-                refined = true;
-            }
+    let mut res = res0;
+    let steps = if opts.refine { opts.newton_steps } else { 0 };
+    for _ in 0..steps {
+        if residual <= 0.0 {
+            break;
         }
+        let ac = a - &r * &x;
+        let Ok(delta) = lyapunov(&ac.transpose(), &res) else {
+            break;
+        };
+        let xn = symmetrize(&(&x + delta));
+        let (rn_mat, rn) = residual_of(a, &r, &q, &xn);
+        if rn >= residual {
+            break;
+        }
+        x = xn;
+        residual = rn;
+        res = rn_mat;
+        refined = true;
     }
     if !residual.is_finite() || residual > opts.residual_tol {
         return Err(LinalgError::Residual {

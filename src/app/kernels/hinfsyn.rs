@@ -10,6 +10,9 @@ pub struct GammaTestJson {
     pub gamma: f64,
     /// Whether the Riccati test accepted it.
     pub feasible: bool,
+    /// A rejection that proves nothing: a Riccati solve that failed numerically even after
+    /// its retries (it narrows the search, never the proven `gamma_low`).
+    pub inconclusive: bool,
     /// `ρ(X Y)` when both Riccati solutions exist, else `null`.
     pub rho_xy: Option<f64>,
 }
@@ -19,7 +22,7 @@ pub struct GammaTestJson {
 pub struct HinfsynReport {
     /// Smallest γ found feasible (`γ_high`).
     pub gamma: f64,
-    /// Largest γ known infeasible (`γ_low`).
+    /// Largest γ proven infeasible (`γ_low`), never above `closed_loop_hinf_norm`.
     pub gamma_low: f64,
     /// γ at which the controller was built (slightly above `gamma`).
     pub gamma_controller: f64,
@@ -35,7 +38,8 @@ pub struct HinfsynReport {
     pub y_riccati_residual: f64,
     /// `ρ(X Y) / γ²` at `gamma_controller` (below 1).
     pub coupling: f64,
-    /// `converged` or `max_iterations`.
+    /// `converged`, `max_iterations` or `inconclusive` (the bracket closed only through
+    /// inconclusive tests: `gamma` is an upper bound, `gamma_low` the proven lower one).
     pub status: &'static str,
     /// Number of γ tests.
     pub iterations: usize,
@@ -68,6 +72,10 @@ pub fn hinfsyn_report(
             Ok(GammaTestJson {
                 gamma: fin("gamma_tests.gamma", t.gamma)?,
                 feasible: t.rejection.is_none(),
+                inconclusive: t
+                    .rejection
+                    .as_ref()
+                    .is_some_and(|r| !r.proves_infeasibility()),
                 rho_xy: t.rho_xy.filter(|r| r.is_finite()),
             })
         })
@@ -89,6 +97,7 @@ pub fn hinfsyn_report(
             HinfStatus::Converged => "converged",
             HinfStatus::MaxIterations => "max_iterations",
             HinfStatus::FixedGamma => "fixed_gamma",
+            HinfStatus::Inconclusive => "inconclusive",
         },
         iterations: sol.iterations,
         gamma_tests,

@@ -177,6 +177,24 @@ pub enum GammaRejection {
     Coupling(f64),
 }
 
+impl GammaRejection {
+    /// Whether the rejection proves that γ is infeasible: γ at or below the Parrott bound,
+    /// a Riccati equation without a stabilizing solution by the spectrum of its
+    /// Hamiltonian ([`normalize::proves_no_solution`]), `X` or `Y` indefinite beyond the
+    /// rounding tolerance, or `ρ(X Y) ≥ γ²`. A Riccati solve that failed numerically even
+    /// after its retries is *inconclusive*: it moves the search but never the certified
+    /// lower bound `gamma_low`.
+    pub fn proves_infeasibility(&self) -> bool {
+        match self {
+            Self::XRiccati(e) | Self::YRiccati(e) => normalize::proves_no_solution(e),
+            Self::BelowParrott
+            | Self::XIndefinite(_)
+            | Self::YIndefinite(_)
+            | Self::Coupling(_) => true,
+        }
+    }
+}
+
 /// One γ test of the iteration.
 #[derive(Debug, Clone, PartialEq)]
 pub struct GammaTest {
@@ -198,6 +216,10 @@ pub enum HinfStatus {
     MaxIterations,
     /// The controller was built at a fixed γ ([`hinf_controller_at`]).
     FixedGamma,
+    /// The bracket closed to `tol` only through inconclusive tests (Riccati solves that
+    /// failed numerically): `gamma` is a valid upper bound, but only `gamma_low` is proven
+    /// and the gap between them exceeds `tol`.
+    Inconclusive,
 }
 
 /// Verified H∞ controller with its certificates.
@@ -207,7 +229,9 @@ pub struct HinfSolution {
     pub controller: StateSpace,
     /// Smallest γ found feasible by the Riccati test (`γ_high`).
     pub gamma: f64,
-    /// Largest γ known infeasible (`γ_low`): a rejected γ or a certified lower bound.
+    /// Largest γ proven infeasible (`γ_low`): a γ rejected with proof
+    /// ([`GammaRejection::proves_infeasibility`]) or the certified bound `sqrt(ρ(X Y))` of a
+    /// feasible test; never above `closed_loop_norm`.
     pub gamma_low: f64,
     /// γ at which the controller was built.
     pub gamma_controller: f64,
@@ -413,8 +437,12 @@ fn h2_closed_loop_estimate(
 /// geometric bisection when `φ` is missing or the bracket shrinks too slowly. Every
 /// feasible γ also raises the certified lower bound to `sqrt(ρ(X Y))`.
 struct GammaSearch {
-    /// Largest known lower bound (rejected γ, certified bound or Parrott bound).
+    /// Lower end of the search bracket: the largest rejected γ (proven or inconclusive),
+    /// certified bound or Parrott bound.
     lo: f64,
+    /// Largest *proven* lower bound on the optimal γ (see
+    /// [`GammaRejection::proves_infeasibility`]); at most `lo`.
+    proven: f64,
     /// Smallest feasible γ.
     hi: f64,
     /// Largest rejected γ with known φ.
@@ -435,6 +463,7 @@ impl GammaSearch {
     fn new(lo: f64, tol: f64) -> Self {
         Self {
             lo,
+            proven: lo,
             hi: f64::INFINITY,
             lo_pt: None,
             phi_hi: None,
@@ -476,12 +505,16 @@ impl GammaSearch {
                 }
                 // X, Y decrease with γ, so no γ ≤ sqrt(ρ(X Y)) can be feasible.
                 let bound = f.rho.sqrt();
+                self.proven = self.proven.max(bound);
                 if bound > self.lo {
                     self.lo = bound;
                     self.lo_untested = self.lo_pt.is_none();
                 }
             }
-            Err(_) => {
+            Err(r) => {
+                if r.proves_infeasibility() {
+                    self.proven = self.proven.max(gamma);
+                }
                 self.lo_untested = false;
                 self.lo = self.lo.max(gamma);
                 if let Some(p) = phi {
@@ -567,7 +600,19 @@ pub fn hinfsyn(
             "the plant has no states: the static problem is a Parrott matrix dilation, which hinfsyn does not solve".into(),
         ));
     }
-    let np = normalize(plant, n_meas, n_ctrl)?;
+    // A stabilizability or detectability verdict is a rank decision, and in badly scaled
+    // state coordinates (entries of A spanning many decades) the PBH tolerance swamps the
+    // small entries: such a verdict is rechecked on the balanced realization (same
+    // transfer function, so the same controllers) before it is reported.
+    let balanced;
+    let (plant, np) = match normalize(plant, n_meas, n_ctrl) {
+        Err(HinfError::NotStabilizable { .. } | HinfError::NotDetectable { .. }) => {
+            balanced = plant.balance_states();
+            let np = normalize(&balanced, n_meas, n_ctrl)?;
+            (&balanced, np)
+        }
+        other => (plant, other?),
+    };
     let (x2, y2) = h2_riccatis(&np, &fast_care())?;
     let care_opts = fast_care();
     let mut it = GammaSearch::new(np.parrott, opts.tol);
@@ -589,12 +634,15 @@ pub fn hinfsyn(
         let c = it.next_candidate();
         it.record(c, np.test(c, &care_opts));
     }
-    let status = if it.converged() {
-        HinfStatus::Converged
-    } else {
+    let proven_gap = it.hi / it.proven.max(f64::MIN_POSITIVE) - 1.0;
+    let mut status = if !it.converged() {
         HinfStatus::MaxIterations
+    } else if proven_gap > opts.tol {
+        HinfStatus::Inconclusive
+    } else {
+        HinfStatus::Converged
     };
-    let (lo, hi, history) = (it.lo, it.hi, it.history);
+    let (proven, hi, history) = (it.proven, it.hi, it.history);
     // Build at γ_high (1 + margin); enlarge the margin if verification fails.
     let mut margin = opts.controller_margin;
     let mut last_err = None;
@@ -603,10 +651,15 @@ pub fn hinfsyn(
         match np.test(gc, &CareOptions::default()) {
             Ok(feas) => match build_and_verify(plant, &np, gc, &feas, opts.verify_slack) {
                 Ok((controller, norm, peak, abscissa)) => {
+                    // The controller's measured norm bounds the optimum from above; one
+                    // below a "proven" bound means a rounding-level proof failed.
+                    if norm < proven {
+                        status = HinfStatus::Inconclusive;
+                    }
                     return Ok(HinfSolution {
                         controller,
                         gamma: hi,
-                        gamma_low: lo,
+                        gamma_low: proven.min(norm),
                         gamma_controller: gc,
                         closed_loop_norm: norm,
                         closed_loop_peak_omega: peak,
@@ -617,7 +670,7 @@ pub fn hinfsyn(
                         iterations: history.len(),
                         status,
                         history,
-                    })
+                    });
                 }
                 Err(e) => last_err = Some(e),
             },

@@ -218,6 +218,58 @@ pub(super) fn check_stabilizable(
     Ok(())
 }
 
+/// Newton steps of the retry in [`care_conclusive`]: Kleinman's iteration converges
+/// quadratically from the Schur solution, so a few steps bring a residual of 10⁻⁷ to
+/// rounding level.
+const RETRY_NEWTON_STEPS: usize = 8;
+
+/// Whether a failed Riccati solve proves that no stabilizing solution exists: an
+/// eigenvalue of the Hamiltonian on the imaginary axis (within `axis_tol·‖H‖`), or a
+/// stable invariant subspace of the wrong dimension. A residual above tolerance, a
+/// singular `X1` (rcond below its floor) or a solution that does not verify as stabilizing
+/// are numerical failures of this solve, not facts about the equation.
+pub(super) fn proves_no_solution(e: &LinalgError) -> bool {
+    matches!(
+        e,
+        LinalgError::ImaginaryAxisEigenvalues { .. } | LinalgError::StableSubspaceDimension { .. }
+    )
+}
+
+/// [`care_with`], retried after an inconclusive failure ([`proves_no_solution`] false)
+/// with Newton refinement and an explicit stability check, then once more with the
+/// symplectic balancing switched; the last error is returned when every attempt fails.
+fn care_conclusive(
+    a: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    opts: &CareOptions,
+) -> Result<CareSolution, LinalgError> {
+    let first = care_with(a, r, q, opts);
+    let Err(e) = first else {
+        return first;
+    };
+    if proves_no_solution(&e) {
+        return Err(e);
+    }
+    let refined = CareOptions {
+        refine: true,
+        newton_steps: RETRY_NEWTON_STEPS,
+        check_stability: true,
+        ..*opts
+    };
+    care_with(a, r, q, &refined).or_else(|_| {
+        care_with(
+            a,
+            r,
+            q,
+            &CareOptions {
+                balance: !opts.balance,
+                ..refined
+            },
+        )
+    })
+}
+
 pub(super) fn fast_care() -> CareOptions {
     CareOptions {
         refine: false,
@@ -342,14 +394,14 @@ impl NormalizedPlant {
         let qx = self.c1.transpose()
             * (DMatrix::identity(self.p1, self.p1) - &d1r * &rinv * d1r.transpose())
             * &self.c1;
-        let x = care_with(&ax, &rx, &qx, opts).map_err(GammaRejection::XRiccati)?;
+        let x = care_conclusive(&ax, &rx, &qx, opts).map_err(GammaRejection::XRiccati)?;
         let crt = c.transpose() * &rtinv;
         let ay = self.a.transpose() - &crt * &d1c * self.b1.transpose();
         let ry = &crt * &c;
         let qy = &self.b1
             * (DMatrix::identity(self.m1, self.m1) - d1c.transpose() * &rtinv * &d1c)
             * self.b1.transpose();
-        let y = care_with(&ay, &ry, &qy, opts).map_err(GammaRejection::YRiccati)?;
+        let y = care_conclusive(&ay, &ry, &qy, opts).map_err(GammaRejection::YRiccati)?;
         let (xmin, _) = psd_factor(&x.x);
         if xmin < -PSD_TOL * x.x.norm().max(1.0) {
             return Err(GammaRejection::XIndefinite(xmin));
