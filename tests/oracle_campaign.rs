@@ -16,9 +16,9 @@
 //!   `suspmu mu` against AB13MD where the structure is expressible, with the soundness
 //!   identities (lower ≤ upper, lower ≤ AB13MD, the returned perturbation re-checked).
 //!
-//! Both print the seed of every failing case so it can be replayed. They are ignored in
-//! the default suite: the H∞ campaign still finds false infeasibility verdicts for plants
-//! with D11 ≠ 0 and badly scaled plants reported as not stabilizable.
+//! Both print the seed of every failing case so it can be replayed; found cases join
+//! `tests/data/hinf/campaign_*.json` with their provenance. They are ignored in the default
+//! suite because they need slycot and take minutes.
 
 use std::process::Command;
 
