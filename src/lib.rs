@@ -18,6 +18,7 @@ pub mod plant;
 pub mod reduce;
 pub mod reduction;
 pub mod report;
+pub mod ride;
 pub mod rng;
 pub mod sim;
 pub mod simulate;

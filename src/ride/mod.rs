@@ -1,0 +1,211 @@
+//! Ride evaluation in physical units: ISO 8608 random roads, the ISO 2631-1 comfort
+//! weighting, and the exact (spectral) and simulated (time-domain) ride metrics of a
+//! vehicle with or without a controller.
+//!
+//! The road is one track met by the front wheel and, `τ = (l_f + l_r)/v` later, by the
+//! rear wheel, so the two road inputs have the spectral density matrix
+//!
+//! ```text
+//!   Φ(ω) = S(f) [[1, e^{jωτ}], [e^{−jωτ}, 1]],   f = ω/2π,   S(f) = G_d(f/v)/v,
+//! ```
+//!
+//! and the mean square of an output with transfer functions `h_f, h_r` from the two road
+//! inputs is
+//!
+//! ```text
+//!   RMS² = ∫_band |h_f(jω) + h_r(jω) e^{−jωτ}|² S(f) df,
+//! ```
+//!
+//! over the ISO 8608 band `n ∈ [0.011, 2.83]` cycles/m (`f = v n`), with the W_k weighting
+//! applied to the heave acceleration only.
+//!
+//! - [`road`]: [`RoadSpec`] (class or `G_d(n₀)`, waviness, speed), seeded realizations by
+//!   harmonic superposition, and the Welch self-check of a realization against its PSD;
+//! - [`weighting`]: the ISO 2631-1 / ISO 8041 W_k filter as a state-space system;
+//! - [`model`]: the open-loop ride model of a vehicle with actuators ([`RideModel`]) and its
+//!   closed loops;
+//! - [`spectral`]: every RMS metric by adaptive Gauss–Kronrod quadrature of the integral
+//!   above ([`spectral_metrics`]);
+//! - [`time`]: the same metrics, the vibration dose value, peak travel and lift-off from a
+//!   simulation on a seeded realization, with actuator saturation and bump stops
+//!   ([`time_metrics`]).
+//!
+//! References: ISO 8608:2016 *Mechanical vibration — Road surface profiles — Reporting of
+//! measured data*; ISO 2631-1:1997 *Mechanical vibration and shock — Evaluation of human
+//! exposure to whole-body vibration — Part 1: General requirements*; ISO 8041:2005 *Human
+//! response to vibration — Measuring instrumentation*; M. Shinozuka & C.-M. Jan, "Digital
+//! simulation of random processes and its applications", J. Sound Vib. 25(1), 1972;
+//! P. D. Welch, "The use of fast Fourier transform for the estimation of power spectra",
+//! IEEE Trans. Audio Electroacoust. 15(2), 1967.
+
+mod fft;
+pub mod model;
+pub mod road;
+pub mod spectral;
+pub mod time;
+pub mod weighting;
+
+pub use model::{closed_loop, ride_model, RideModel, RIDE_INPUTS, RIDE_OUTPUTS};
+pub use road::{psd_check, realize, welch, PsdCheck, RoadClass, RoadSpec, Welch};
+pub use spectral::{spectral_metrics, SpectralResult, SpectralSettings};
+pub use time::{time_metrics, TimeResult, TimeSettings};
+pub use weighting::wk;
+
+use crate::lti::LtiError;
+use crate::sim::SimError;
+use crate::vehicle::VehicleError;
+
+/// Standard acceleration of gravity g, m/s² (ISO 80000-3), for the static wheel loads.
+pub const GRAVITY: f64 = 9.80665;
+
+/// The RMS ride metrics of one vehicle and controller on one road (the keys of
+/// `ride_summary.json`, DESIGN.md §5).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct RideMetrics {
+    /// RMS of the W_k-weighted vertical acceleration at the centre of gravity, m/s².
+    pub heave_acc_wk_rms: f64,
+    /// RMS of the unweighted pitch acceleration, rad/s² (no ISO 2631-1 rotational
+    /// weighting is applied).
+    pub pitch_acc_rms: f64,
+    /// RMS front suspension deflection, m.
+    pub sd_f_rms: f64,
+    /// RMS rear suspension deflection, m.
+    pub sd_r_rms: f64,
+    /// Front dynamic load coefficient: RMS dynamic tyre force `k_tf td_f` over the static
+    /// front wheel load (dimensionless).
+    pub dlc_f: f64,
+    /// Rear dynamic load coefficient (dimensionless).
+    pub dlc_r: f64,
+    /// RMS front actuator force, N.
+    pub force_f_rms: f64,
+    /// RMS rear actuator force, N.
+    pub force_r_rms: f64,
+}
+
+impl RideMetrics {
+    /// Metrics from the mean squares of [`RIDE_OUTPUTS`] (with the heave acceleration
+    /// already W_k-weighted) and the static wheel loads.
+    pub(crate) fn from_mean_squares(ms: &[f64; 8], static_load: [f64; 2]) -> Self {
+        let r = |i: usize| ms[i].max(0.0).sqrt();
+        Self {
+            heave_acc_wk_rms: r(0),
+            pitch_acc_rms: r(1),
+            sd_f_rms: r(2),
+            sd_r_rms: r(3),
+            dlc_f: r(4) / static_load[0],
+            dlc_r: r(5) / static_load[1],
+            force_f_rms: r(6),
+            force_r_rms: r(7),
+        }
+    }
+
+    /// The metrics in [`RIDE_OUTPUTS`] order (heave weighted, tyre loads as DLC).
+    pub fn as_array(&self) -> [f64; 8] {
+        [
+            self.heave_acc_wk_rms,
+            self.pitch_acc_rms,
+            self.sd_f_rms,
+            self.sd_r_rms,
+            self.dlc_f,
+            self.dlc_r,
+            self.force_f_rms,
+            self.force_r_rms,
+        ]
+    }
+}
+
+/// Bad input to a ride computation, or a failure of a model or simulation beneath it.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum RideError {
+    /// A road class name other than `A` … `H`.
+    #[error("unknown road class '{0}' (expected one of A, B, C, D, E, F, G, H)")]
+    UnknownClass(String),
+    /// A parameter outside its range.
+    #[error("{name} must be {expected}, found {value}")]
+    InvalidParameter {
+        /// Parameter name.
+        name: &'static str,
+        /// The range required, in words.
+        expected: &'static str,
+        /// The value given.
+        value: f64,
+    },
+    /// The sample time cannot represent the road band (Nyquist frequency below its top).
+    #[error(
+        "time step {dt} s is too coarse for the road band up to {f_max:.3} Hz (Nyquist \
+         frequency {nyquist:.3} Hz)"
+    )]
+    Aliasing {
+        /// Time step, s.
+        dt: f64,
+        /// Top of the road band, Hz.
+        f_max: f64,
+        /// `1/(2 dt)`, Hz.
+        nyquist: f64,
+    },
+    /// A record too short for the requested estimate.
+    #[error("record of {len} samples is too short: {needed} needed")]
+    ShortRecord {
+        /// Samples given.
+        len: usize,
+        /// Samples needed.
+        needed: usize,
+    },
+    /// A model lacks a signal the ride evaluation needs.
+    #[error("model has no {kind} named '{name}'")]
+    MissingSignal {
+        /// `input` or `output`.
+        kind: &'static str,
+        /// The signal name.
+        name: String,
+    },
+    /// A controller of the wrong shape (it must map the two measurements to the two
+    /// commands).
+    #[error("controller must have {inputs} inputs and {outputs} outputs, found {found_inputs} and {found_outputs}")]
+    ControllerShape {
+        /// Inputs required.
+        inputs: usize,
+        /// Outputs required.
+        outputs: usize,
+        /// Inputs found.
+        found_inputs: usize,
+        /// Outputs found.
+        found_outputs: usize,
+    },
+    /// The closed loop has a pole with non-negative real part: no stationary response.
+    #[error("closed loop is not stable (spectral abscissa {abscissa:.3e})")]
+    Unstable {
+        /// Largest real part of the closed-loop poles.
+        abscissa: f64,
+    },
+    /// A direct feedthrough that the one-step coupling of the time run cannot take.
+    #[error("vehicle model has a direct feedthrough from {from} to {to}")]
+    Feedthrough {
+        /// Input group.
+        from: &'static str,
+        /// Output group.
+        to: &'static str,
+    },
+    /// Building or evaluating a linear system failed.
+    #[error(transparent)]
+    Lti(#[from] LtiError),
+    /// Discretization or simulation failed.
+    #[error(transparent)]
+    Sim(#[from] SimError),
+    /// The vehicle parameters are invalid.
+    #[error(transparent)]
+    Vehicle(#[from] VehicleError),
+}
+
+/// `Ok(value)` if `value` is finite and `> 0`.
+pub(crate) fn positive(name: &'static str, value: f64) -> Result<f64, RideError> {
+    if value.is_finite() && value > 0.0 {
+        Ok(value)
+    } else {
+        Err(RideError::InvalidParameter {
+            name,
+            expected: "finite and > 0",
+            value,
+        })
+    }
+}
