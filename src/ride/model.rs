@@ -256,10 +256,7 @@ mod tests {
         ));
         let renamed = rigid
             .clone()
-            .named(
-                &["a", "b", "c", "d"],
-                &VEHICLE_OUTPUTS.map(|s| s.to_string()),
-            )
+            .named(&["a", "b", "c", "d"], &VEHICLE_OUTPUTS)
             .unwrap();
         assert!(matches!(
             ride_model(&car, &renamed, &actuator()),

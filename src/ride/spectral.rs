@@ -18,8 +18,9 @@
 //! its output's total is bisected until, for every output, the summed error estimate is at
 //! most `rtol` times the integral. The initial panels are [`INITIAL_PANELS`] equal
 //! intervals in `ln f`, further split at every closed-loop pole's natural frequency `|p|`
-//! and its half-power points `|Im p| ± |Re p|` inside the band, so that no lightly damped
-//! resonance (the flexible body's bending modes) can fall between the nodes unseen. The
+//! and at `|Im p| ± 4^j |Re p|` (`j = 0 … 7`, from the half-power points outwards) inside
+//! the band, so that no lightly damped resonance (the flexible body's bending modes, one of
+//! them at ζ ≈ 2·10⁻⁴ on the paper's car) can fall between the nodes unseen. The
 //! transfer functions come from [`FrequencyEvaluator`] (Hessenberg form, `O(n²)` per
 //! frequency), W_k from its factors.
 //!
@@ -41,6 +42,12 @@ pub const DEFAULT_RTOL: f64 = 1e-7;
 pub const DEFAULT_MAX_PANELS: usize = 20_000;
 /// Equal panels in `ln f` before adaptation.
 pub const INITIAL_PANELS: usize = 32;
+/// Breakpoints placed either side of each resonance `Im p`, at offsets
+/// `|Re p|·4^j`, `j < POLE_BREAK_LEVELS`: graded panels that follow the Lorentzian peak of a
+/// lightly damped pole and its tails down to the initial panel size.
+const POLE_BREAK_LEVELS: usize = 8;
+/// Ratio of successive breakpoint offsets around a resonance.
+const POLE_BREAK_RATIO: f64 = 4.0;
 /// Gauss–Kronrod abscissae on `[−1, 1]` (non-negative half, descending; the odd-indexed
 /// ones are the 7-point Gauss nodes).
 const XGK: [f64; 8] = [
@@ -189,14 +196,22 @@ fn integrate(
     let mut breaks: Vec<f64> = (0..=INITIAL_PANELS)
         .map(|i| u_lo + (u_hi - u_lo) * i as f64 / INITIAL_PANELS as f64)
         .collect();
+    let mut omegas = Vec::new();
     for p in poles.iter().filter(|p| p.im > 0.0) {
-        for w in [p.norm(), p.im - p.re.abs(), p.im + p.re.abs()] {
-            let f = w / (2.0 * PI);
-            if f > f_lo && f < f_hi {
-                breaks.push(f.ln());
-            }
+        omegas.push(p.norm());
+        let mut offset = p.re.abs();
+        for _ in 0..POLE_BREAK_LEVELS {
+            omegas.extend([p.im - offset, p.im + offset]);
+            offset *= POLE_BREAK_RATIO;
         }
     }
+    breaks.extend(
+        omegas
+            .into_iter()
+            .map(|w| w / (2.0 * PI))
+            .filter(|&f| f > f_lo && f < f_hi)
+            .map(f64::ln),
+    );
     breaks.sort_by(f64::total_cmp);
     breaks.dedup_by(|x, y| (*x - *y).abs() < 1e-9 * (u_hi - u_lo));
     let mut panels = breaks
@@ -425,10 +440,14 @@ mod tests {
 
     /// Without delay and with the rational input spectrum `S(f) = 2|F(j2πf)|²`,
     /// `F = 1/(s + 10)`, over `[10⁻⁵, 10⁵]` Hz, the integral is the squared H2 norm of
-    /// `G [1; 1] F` from the Lyapunov equation (up to the tails outside the band).
+    /// `G [1; 1] F` from the Lyapunov equation (up to the tails outside the band). The rigid
+    /// car is used: on the flexible one a bending mode with ζ ≈ 2·10⁻⁴ makes the Gramian
+    /// lose digits (0.8 % on pitch, where a dense trapezoid rule of 4·10⁶ points agrees with
+    /// the quadrature to 10⁻⁸).
     #[test]
     fn agrees_with_the_h2_norm_of_a_shaped_input() {
-        let model = flexible_model();
+        let car = HalfCar::paper();
+        let model = ride_model(&car, &vehicle::rigid(&car).unwrap(), &actuator()).unwrap();
         let cl = closed_loop(&model, Some(&skyhook())).unwrap();
         let sum = StateSpace::gain(DMatrix::from_row_slice(2, 1, &[1.0, 1.0]));
         let filter = TransferFunction::new(&[1.0], &[1.0, 10.0])

@@ -394,16 +394,27 @@ mod tests {
             serde_json::to_string(&a).unwrap(),
             serde_json::to_string(&b).unwrap()
         );
-        let limited = TimeSettings {
+        let saturated = TimeSettings {
             f_max: Some(0.2 * a.metrics.force_f_rms),
+            ..short
+        };
+        let c = time_metrics(&model, Some(&k), &road, &saturated).unwrap();
+        assert!(c.saturated_fraction > 0.1, "{c:?}");
+        assert_eq!(c.bump_stop_hits, 0);
+        assert!(c.metrics.force_f_rms <= saturated.f_max.unwrap() * (1.0 + 1e-12));
+        let stopped = TimeSettings {
             travel_limit: Some(0.5 * a.sd_f_peak),
             ..short
         };
-        let c = time_metrics(&model, Some(&k), &road, &limited).unwrap();
-        assert!(c.saturated_fraction > 0.1, "{c:?}");
-        assert!(c.bump_stop_hits > 0);
-        assert!(c.metrics.force_f_rms <= limited.f_max.unwrap() * (1.0 + 1e-12));
-        assert!(c.sd_f_peak < a.sd_f_peak);
+        let d = time_metrics(&model, Some(&k), &road, &stopped).unwrap();
+        assert!(d.bump_stop_hits > 0);
+        assert_eq!(d.saturated_fraction, 0.0);
+        assert!(
+            d.sd_f_peak < a.sd_f_peak,
+            "{} vs {}",
+            d.sd_f_peak,
+            a.sd_f_peak
+        );
     }
 
     #[test]
