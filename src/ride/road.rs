@@ -274,10 +274,12 @@ pub fn realize(
         let front = Complex64::from_polar(amplitude, phase);
         let rear = front * Complex64::from_polar(1.0, -2.0 * PI * f * delay);
         let rate = Complex64::new(0.0, 2.0 * PI * f);
-        spectra[0][k] = front;
-        spectra[1][k] = rear;
-        spectra[2][k] = front * rate;
-        spectra[3][k] = rear * rate;
+        for (s, v) in spectra
+            .iter_mut()
+            .zip([front, rear, front * rate, rear * rate])
+        {
+            s[k] = v;
+        }
     }
     let mut signals = spectra.into_iter().map(|mut x| {
         fft_in_place(&mut x, 1.0);

@@ -329,7 +329,7 @@ pub fn spectral_metrics_between(
 ) -> Result<SpectralResult, RideError> {
     let (r_lo, r_hi) = road.band_hz();
     let band = (band_hz.0.max(r_lo), band_hz.1.min(r_hi));
-    if !(band.0 < band.1) {
+    if band.0.is_nan() || band.1.is_nan() || band.0 >= band.1 {
         return Err(RideError::InvalidParameter {
             name: "band upper edge",
             expected: "above the lower edge, inside the road band",
@@ -424,17 +424,17 @@ mod tests {
         for j in 0..=n {
             let v = g.at(lo.ln() + h * j as f64).unwrap();
             let w = if j == 0 || j == n { 0.5 } else { 1.0 };
-            for i in 0..N_OUT {
-                sum[i] += w * h * v[i];
+            for (s, x) in sum.iter_mut().zip(v) {
+                *s += w * h * x;
             }
         }
-        for i in 0..N_OUT {
-            if sum[i] == 0.0 {
-                assert_eq!(got.mean_square[i], 0.0);
+        for (i, (&want, &have)) in sum.iter().zip(&got.mean_square).enumerate() {
+            if want == 0.0 {
+                assert_eq!(have, 0.0);
                 continue;
             }
-            let e = (got.mean_square[i] / sum[i] - 1.0).abs();
-            assert!(e < 1e-5, "output {i}: {} vs {}", got.mean_square[i], sum[i]);
+            let e = (have / want - 1.0).abs();
+            assert!(e < 1e-5, "output {i}: {have} vs {want}");
         }
     }
 
@@ -465,14 +465,10 @@ mod tests {
         )
         .unwrap();
         assert!(converged);
-        for i in 0..N_OUT {
+        for (i, m) in ms.iter().enumerate() {
             let one = shaped.select(&[0], &[i]).unwrap();
             let h2 = h2_norm(&one).unwrap().powi(2);
-            assert!(
-                (ms[i] / h2 - 1.0).abs() < 1e-4,
-                "output {i}: {} vs {h2}",
-                ms[i]
-            );
+            assert!((m / h2 - 1.0).abs() < 1e-4, "output {i}: {m} vs {h2}");
         }
     }
 
