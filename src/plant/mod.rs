@@ -32,8 +32,8 @@ use crate::lti::{connect, diag_tf, LtiError, StateSpace, TransferFunction};
 use crate::vehicle::{self, HalfCar, Uncertainty, VehicleError, DELTA_INPUTS, DELTA_OUTPUTS};
 use nalgebra::DMatrix;
 
-/// Standard gravity, m/s², used for the default acceleration scale.
-pub const STANDARD_GRAVITY: f64 = 9.81;
+/// Gravity, m/s², used for the default acceleration scale (the vehicle models' g).
+pub use crate::vehicle::GRAVITY as STANDARD_GRAVITY;
 
 /// Names of the performance outputs `z`, in order.
 pub const Z_OUTPUTS: [&str; 8] = [

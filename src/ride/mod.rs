@@ -55,8 +55,9 @@ use crate::lti::LtiError;
 use crate::sim::SimError;
 use crate::vehicle::VehicleError;
 
-/// Standard acceleration of gravity g, m/s² (ISO 80000-3), for the static wheel loads.
-pub const GRAVITY: f64 = 9.80665;
+/// The acceleration of gravity of the static wheel loads, m/s²: the vehicle models' one
+/// ([`vehicle::GRAVITY`](crate::vehicle::GRAVITY)).
+pub use crate::vehicle::GRAVITY;
 
 /// The RMS ride metrics of one vehicle and controller on one road (the keys of
 /// `ride_summary.json`, DESIGN.md §5).

@@ -9,8 +9,12 @@
 //!   outputs [heave_acc, pitch_acc, sd_f, sd_r,        m/s², rad/s², m, m
 //!            tyre_load_f, tyre_load_r,                k_t·td (N)
 //!            force_f, force_r,                        f = G_a u (N)
-//!            acc_f, acc_r]                            measured y (m/s², noise-free)
+//!            y_f, y_r]                                measured y = [acc_f, acc_r] (m/s², noise-free)
 //! ```
+//!
+//! The measured outputs carry the controllers' input names `y_f, y_r` (the body
+//! accelerations `acc_f, acc_r` above the axles), so a controller file's `input_names`
+//! match the model's last outputs.
 //!
 //! Every output is physical SI: no acceleration scale (the generalized plant's `1/g` on its
 //! performance outputs) enters here. The static wheel loads are
@@ -22,9 +26,10 @@
 //! [`vehicle::rigid`]: crate::vehicle::rigid
 //! [`vehicle::flexible`]: crate::vehicle::flexible
 
-use super::{RideError, GRAVITY};
+use super::RideError;
 use crate::lti::{connect, diag_tf, StateSpace, TransferFunction};
 use crate::vehicle::HalfCar;
+use crate::vehicle::GRAVITY;
 use nalgebra::DMatrix;
 
 /// Inputs of the ride model, in order.
@@ -41,9 +46,9 @@ pub const RIDE_OUTPUTS: [&str; 8] = [
     "force_f",
     "force_r",
 ];
-/// The measured outputs `y` (body accelerations above the axles, m/s²), the controllers'
-/// inputs in order.
-pub const MEASURED_OUTPUTS: [&str; 2] = ["acc_f", "acc_r"];
+/// The measured outputs `y` (body accelerations `acc_f, acc_r` above the axles, m/s²),
+/// named as the controllers' inputs, in order.
+pub const MEASURED_OUTPUTS: [&str; 2] = ["y_f", "y_r"];
 /// Extra force inputs of [`RideModel::with_stops`]: forces acting between body and axle in
 /// parallel with the actuators (bump stops), N, with the actuators' sign convention.
 pub const STOP_INPUTS: [&str; 2] = ["stop_f", "stop_r"];
@@ -139,6 +144,13 @@ pub fn ride_model(
             &[1.0, 0.0, 1.0, 0.0, 0.0, 1.0, 0.0, 1.0],
             &["force_f", "force_r", STOP_INPUTS[0], STOP_INPUTS[1]],
             &["f_f", "f_r"],
+        )?,
+        gain(
+            2,
+            2,
+            &[1.0, 0.0, 0.0, 1.0],
+            &["acc_f", "acc_r"],
+            &MEASURED_OUTPUTS,
         )?,
         gain(
             2,

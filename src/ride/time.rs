@@ -152,7 +152,7 @@ const U_COLS: [usize; 2] = [2, 3];
 const S_COLS: [usize; 2] = [4, 5];
 
 /// The ride model with stops and W_k on the heave acceleration: inputs `[w_f, w_r, u_f,
-/// u_r, stop_f, stop_r]`, outputs `[heave_acc_wk, pitch_acc, …, force_r, acc_f, acc_r]`.
+/// u_r, stop_f, stop_r]`, outputs `[heave_acc_wk, pitch_acc, …, force_r, y_f, y_r]`.
 fn weighted_vehicle(model: &RideModel) -> Result<StateSpace, RideError> {
     let inputs: Vec<String> = model.with_stops.input_names.clone();
     let mut outputs: Vec<&str> = vec!["heave_acc_wk"];
@@ -308,12 +308,12 @@ pub fn time_metrics(
                 saturated += 1;
             }
         }
-        xn.gemv(1.0, &veh.phi, &x, 0.0);
-        xn.gemv(1.0, &veh.gamma, &input, 1.0);
+        xn.gemv(1.0, &veh.a, &x, 0.0);
+        xn.gemv(1.0, &veh.b, &input, 1.0);
         std::mem::swap(&mut x, &mut xn);
         if let Some(kd) = &ctrl {
-            xin.gemv(1.0, &kd.phi, &xi, 0.0);
-            xin.gemv(1.0, &kd.gamma, &y, 1.0);
+            xin.gemv(1.0, &kd.a, &xi, 0.0);
+            xin.gemv(1.0, &kd.b, &y, 1.0);
             std::mem::swap(&mut xi, &mut xin);
         }
     }

@@ -37,6 +37,12 @@ pub use rigid::{rigid, rigid_lft};
 
 use crate::lti::LtiError;
 
+/// Acceleration of gravity g, m/s²: the static wheel loads and the generalized plant's
+/// acceleration unit `g` (`accel_unit = "g"`: scale `1/g`). The paper's value 9.81, not
+/// the ISO 80000-3 standard 9.80665 (0.03 % apart), so that every part of the tool uses
+/// one g.
+pub const GRAVITY: f64 = 9.81;
+
 /// Names of the normalised δ input channels of [`rigid_lft`], in order.
 pub const DELTA_INPUTS: [&str; 5] = ["ud_ms", "ud_ksf", "ud_ksr", "ud_ktf", "ud_ktr"];
 /// Names of the normalised δ output channels of [`rigid_lft`], in order.
