@@ -6,10 +6,12 @@
 //! Each error names the TOML path, what was expected and what was found; parse errors
 //! carry line and column from the TOML parser.
 
+pub mod ride;
 pub mod schema;
 
 use crate::lti::{LtiError, TransferFunction};
 use crate::vehicle::{FlexibleBody, HalfCar, Uncertainty};
+pub use ride::{RideSpec, RoadLevel};
 pub use schema::{RawConfig, WeightSpec};
 use std::path::Path;
 
@@ -318,6 +320,8 @@ pub struct Spec {
     pub output_grid: Grid,
     /// Sample time [s] of the discrete-time (Tustin) controller files; `None`: not written.
     pub sample_time: Option<f64>,
+    /// Road and time-run settings of the ride evaluation.
+    pub ride: RideSpec,
 }
 
 fn positive(path: &str, x: f64) -> Result<f64, ConfigError> {
@@ -654,6 +658,7 @@ impl Spec {
         let o = &raw.output;
         let output_grid = grid("output", o.omega_min, o.omega_max, o.omega_points)?;
         let sample_time = sample_time("output.sample_time", o.sample_time)?;
+        let ride = ride::ride_spec(&raw.ride)?;
         Ok(Spec {
             vehicle,
             uncertainty,
@@ -666,6 +671,7 @@ impl Spec {
             simulation,
             output_grid,
             sample_time,
+            ride,
         })
     }
 }

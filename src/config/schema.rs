@@ -453,6 +453,8 @@ pub struct RawConfig {
     pub simulation: RawSimulation,
     #[serde(default)]
     pub output: RawOutput,
+    #[serde(default)]
+    pub ride: super::ride::RawRide,
 }
 
 impl RawConfig {
