@@ -240,9 +240,17 @@ pub struct SimulateArgs {
     /// Folder holding the designed controllers (default: the output folder).
     #[arg(long, value_name = "DIR")]
     pub from: Option<PathBuf>,
-    /// Use the full-order controllers instead of the reduced ones.
+    /// Use the full-order controllers instead of the reduced ones (bump and sampled
+    /// vehicles; the ride evaluation always takes both).
     #[arg(long)]
     pub full: bool,
+    /// Also evaluate the ride on an ISO 8608 road: class A-H or G_d(n0) in m^3 (default:
+    /// ride.class / ride.gd_n0 of the config; none: no ride evaluation).
+    #[arg(long, value_name = "CLASS|GD_N0")]
+    pub road: Option<String>,
+    /// Vehicle speed of the ride evaluation [m/s] (default: ride.speed of the config).
+    #[arg(long, value_name = "V")]
+    pub speed: Option<f64>,
     /// Run `design` first (into the same folder) when it holds no design.
     #[arg(long)]
     pub design: bool,
@@ -484,6 +492,7 @@ pub fn run(cli: Cli) -> Result<(), AppError> {
                 }
                 spec.simulation.bump_height = h;
             }
+            let road = crate::app::ride::road_request(&mut spec, args.road.as_deref(), args.speed)?;
             let out = cli
                 .out
                 .clone()
@@ -505,8 +514,14 @@ pub fn run(cli: Cli) -> Result<(), AppError> {
                     from.display()
                 )));
             }
-            let result =
+            let mut result =
                 crate::app::simulate::run_simulation(&spec, &from, &out, args.full, &console);
+            if let (Some(road), Ok(()) | Err(AppError::Failed(_))) = (&road, &result) {
+                let ride = crate::app::ride::run_ride(&spec, road, &from, &out, &console);
+                if ride.is_err() || result.is_ok() {
+                    result = ride.and(result);
+                }
+            }
             if !cli.no_plots && matches!(result, Ok(()) | Err(AppError::Failed(_))) {
                 crate::app::design::write_plots(&out, &console)?;
             }

@@ -674,7 +674,10 @@ pub fn run_design(
         models.plant_mixed.sys.nstates()
     ));
     let omegas = spec.output_grid.omegas();
-    for f in io::contract::OUTPUT_FILES {
+    for f in io::contract::OUTPUT_FILES
+        .iter()
+        .chain(&io::ride::RIDE_FILES)
+    {
         match std::fs::remove_file(dir.join(f)) {
             Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
                 return Err(AppError::BadInput(format!(
@@ -694,6 +697,7 @@ pub fn run_design(
         &plant_json(&models.plant_complex),
     )?;
     io::write_json(dir, "plant_mixed.json", &plant_json(&models.plant_mixed))?;
+    crate::app::ride::write_vehicle_models(spec, &models, dir)?;
 
     let mut failures = Vec::new();
     let mut designs = Vec::new();

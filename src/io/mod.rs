@@ -9,6 +9,7 @@
 
 pub mod contract;
 pub mod mu_matrix;
+pub mod ride;
 pub mod summary;
 pub mod system_json;
 

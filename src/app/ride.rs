@@ -1,0 +1,509 @@
+//! `suspmu simulate --road`: ride evaluation of every design on an ISO 8608 road, and the
+//! vehicle models `design` exports for it.
+//!
+//! For the passive car (`u = 0`) and every controller in the folder (`controller_<d>.json`
+//! and `controller_<d>_reduced.json`, `u = K y`), on the road `S(f) = G_d(f/v)/v` with the
+//! rear wheel `τ = (l_f + l_r)/v` behind the front one ([`crate::ride`]):
+//!
+//! * exact spectral RMS metrics ([`ride::spectral_metrics`]) on the nominal rigid and the
+//!   nominal flexible car, and on every sampled flexible vehicle — the `[simulation]`
+//!   random draws and the 32 vertices of the uncertainty box, the same vehicles as the
+//!   stability check of `simulate` — summarised by count, stable count, median and worst
+//!   (largest) per metric over the stable ones;
+//! * a time run on the nominal flexible car on the seeded realization
+//!   ([`ride::time_metrics`]) with the actuator limit and the bump stops of `[ride]`;
+//! * the ratio of each metric to the passive car's (nominal flexible; worst sampled over
+//!   passive's worst sampled), and the verdict *idle* when every comfort, travel and
+//!   tyre-load ratio on the nominal flexible car lies within [`IDLE_TOLERANCE`] of 1 — a
+//!   controller that does not change the ride (DESIGN.md §3b).
+//!
+//! The road realization is checked against its target PSD by Welch's method
+//! ([`ride::psd_check`]); the verdict goes into `ride_summary.json`. Sampled vehicles are
+//! evaluated in parallel (rayon) and collected in draw order, so the files are the same
+//! bytes for any number of threads.
+
+use crate::app::design::Models;
+use crate::app::simulate::{sample_deltas, VERTICES};
+use crate::app::{AppError, Console};
+use crate::config::{RoadLevel, Spec};
+use crate::io::contract::PASSIVE;
+use crate::io::ride::{
+    display_order, vehicle_json, write_ride, DesignRideJson, PsdBandJson, RatiosJson, RideRatios,
+    RideSummary, RoadJson, SampledJson, SamplesJson, SelfCheckJson, TimeRunJson, IDLE_TOLERANCE,
+};
+use crate::io::SystemJson;
+use crate::lti::StateSpace;
+use crate::ride::road::{BAND_N_MAX, BAND_N_MIN, N0};
+use crate::ride::{
+    self, psd_check, realize, ride_model, spectral_metrics, time_metrics, RideError, RideMetrics,
+    RideModel, RoadSpec, SpectralSettings,
+};
+use crate::vehicle::{self, HalfCar};
+use rayon::prelude::*;
+use std::collections::BTreeMap;
+use std::path::Path;
+
+/// Relative quadrature tolerance on the sampled vehicles' mean squares: the statistics
+/// (median, worst) need three digits, not seven, and there are a thousand vehicles.
+pub const SAMPLED_RTOL: f64 = 1e-5;
+/// Log-spaced bins per decade of the Welch estimate kept in `ride_summary.json`.
+const WELCH_BINS_PER_DECADE: f64 = 40.0;
+
+fn failed(stage: &str, e: impl std::fmt::Display) -> AppError {
+    AppError::Failed(format!("ride: {stage}: {e}"))
+}
+
+/// The ride model of `car` around the unactuated vehicle model `g`, with the spec's
+/// actuators.
+fn model_of(spec: &Spec, car: &HalfCar, g: &StateSpace) -> Result<RideModel, RideError> {
+    ride_model(car, g, &spec.actuator)
+}
+
+/// Writes `vehicle_rigid.json` and `vehicle_flexible.json` (DESIGN.md §5) into `dir`.
+///
+/// # Errors
+/// [`AppError::BadInput`] if the ride models cannot be built from the spec;
+/// an output error if a file cannot be written.
+pub fn write_vehicle_models(spec: &Spec, models: &Models, dir: &Path) -> Result<(), AppError> {
+    let car = spec.vehicle;
+    for (file, g) in [
+        ("vehicle_rigid.json", &models.rigid),
+        ("vehicle_flexible.json", &models.flexible),
+    ] {
+        let m = model_of(spec, &car, g).map_err(|e| AppError::BadInput(format!("{file}: {e}")))?;
+        crate::io::write_json(dir, file, &vehicle_json(&m))?;
+    }
+    Ok(())
+}
+
+/// The road `simulate` evaluates, if any: `--road` (a class letter or a `G_d(n₀)` in m³)
+/// and `--speed` override `[ride]`; without `--road` and without `ride.class` /
+/// `ride.gd_n0` there is none and `simulate` runs no ride evaluation.
+///
+/// # Errors
+/// [`AppError::BadInput`] for a bad flag value (naming the flag), or `--speed` without a
+/// road.
+pub fn road_request(
+    spec: &mut Spec,
+    road: Option<&str>,
+    speed: Option<f64>,
+) -> Result<Option<RoadSpec>, AppError> {
+    let bad = |flag: &str, e: crate::config::ConfigError| {
+        AppError::BadInput(format!("{flag}: {}", message_of(&e)))
+    };
+    if let Some(r) = road {
+        spec.ride.level = Some(RoadLevel::parse(r, "--road").map_err(|e| bad("--road", e))?);
+    }
+    if let Some(v) = speed {
+        if !(v.is_finite() && v > 0.0) {
+            return Err(AppError::BadInput(format!(
+                "--speed: the speed must be a positive number of m/s, found {v}"
+            )));
+        }
+        spec.ride.speed = v;
+        crate::config::ride::check_nyquist(&spec.ride, "--speed").map_err(AppError::from)?;
+    }
+    let Some(level) = spec.ride.level else {
+        if speed.is_some() {
+            return Err(AppError::BadInput(
+                "--speed: give a road too (--road CLASS or ride.class in the config)".into(),
+            ));
+        }
+        return Ok(None);
+    };
+    spec.ride.road(level).map(Some).map_err(AppError::from)
+}
+
+fn message_of(e: &crate::config::ConfigError) -> String {
+    match e {
+        crate::config::ConfigError::Invalid { message, .. } => message.clone(),
+        other => other.to_string(),
+    }
+}
+
+/// Every controller in `dir` for the ride evaluation, by design name: `<d>` for
+/// `controller_<d>.json`, `<d>_reduced` for `controller_<d>_reduced.json` (the
+/// discrete-time twins are skipped), sorted by name.
+///
+/// # Errors
+/// [`AppError::BadInput`] for an unreadable folder or file, a malformed file, or a folder
+/// without controllers.
+pub fn load_ride_controllers(dir: &Path) -> Result<Vec<(String, StateSpace)>, AppError> {
+    let read_err = |p: &Path, e: std::io::Error| {
+        AppError::BadInput(format!("cannot read '{}': {e}", p.display()))
+    };
+    let mut files = BTreeMap::new();
+    for entry in std::fs::read_dir(dir).map_err(|e| read_err(dir, e))? {
+        let entry = entry.map_err(|e| read_err(dir, e))?;
+        let file = entry.file_name().to_string_lossy().into_owned();
+        if let Some(name) = file
+            .strip_prefix("controller_")
+            .and_then(|s| s.strip_suffix(".json"))
+            .filter(|s| !s.is_empty() && !s.ends_with("_discrete") && *s != PASSIVE)
+        {
+            files.insert(name.to_string(), entry.path());
+        }
+    }
+    if files.is_empty() {
+        return Err(AppError::BadInput(format!(
+            "no controller_<design>.json in '{}': run `suspmu design` first (or pass --design)",
+            dir.display()
+        )));
+    }
+    files
+        .into_iter()
+        .map(|(name, path)| {
+            let text = std::fs::read_to_string(&path).map_err(|e| read_err(&path, e))?;
+            let src = path.display().to_string();
+            let sys = SystemJson::parse(&text, &src)
+                .and_then(|j| j.to_system(&src))
+                .map_err(|e| AppError::BadInput(e.to_string()))?;
+            Ok((name, sys))
+        })
+        .collect()
+}
+
+/// Median and largest of each metric over `values` (non-empty).
+fn median_worst(values: &[RideMetrics]) -> (RideMetrics, RideMetrics) {
+    let columns: Vec<[f64; 8]> = values.iter().map(RideMetrics::as_array).collect();
+    let stat = |pick: &dyn Fn(&mut Vec<f64>) -> f64| -> [f64; 8] {
+        std::array::from_fn(|i| {
+            let mut c: Vec<f64> = columns.iter().map(|a| a[i]).collect();
+            c.sort_by(f64::total_cmp);
+            pick(&mut c)
+        })
+    };
+    let median = stat(&|c| {
+        let n = c.len();
+        if n % 2 == 1 {
+            c[n / 2]
+        } else {
+            0.5 * (c[n / 2 - 1] + c[n / 2])
+        }
+    });
+    let worst = stat(&|c| c[c.len() - 1]);
+    (from_array(median), from_array(worst))
+}
+
+fn from_array(a: [f64; 8]) -> RideMetrics {
+    RideMetrics {
+        heave_acc_wk_rms: a[0],
+        pitch_acc_rms: a[1],
+        sd_f_rms: a[2],
+        sd_r_rms: a[3],
+        dlc_f: a[4],
+        dlc_r: a[5],
+        force_f_rms: a[6],
+        force_r_rms: a[7],
+    }
+}
+
+/// Spectral metrics of one loop; an unstable loop is `None`.
+fn spectral_or_unstable(
+    model: &RideModel,
+    k: Option<&StateSpace>,
+    road: &RoadSpec,
+    settings: &SpectralSettings,
+) -> Result<Option<RideMetrics>, RideError> {
+    match spectral_metrics(model, k, road, settings) {
+        Ok(r) => Ok(Some(r.metrics)),
+        Err(RideError::Unstable { .. }) => Ok(None),
+        Err(e) => Err(e),
+    }
+}
+
+/// The sampled flexible vehicles' metrics per design (`loops` order), over the vehicles
+/// whose model could be built: `(count, per design the stable vehicles' metrics)`.
+fn sampled(
+    spec: &Spec,
+    road: &RoadSpec,
+    loops: &[(String, Option<&StateSpace>)],
+) -> Result<(usize, Vec<Vec<RideMetrics>>), AppError> {
+    let deltas = sample_deltas(spec.simulation.samples, spec.simulation.seed);
+    let settings = SpectralSettings {
+        rtol: SAMPLED_RTOL,
+        ..SpectralSettings::default()
+    };
+    let per_vehicle: Vec<Option<Vec<Option<RideMetrics>>>> = deltas
+        .par_iter()
+        .map(|delta| {
+            let car = spec.vehicle.perturbed(&spec.uncertainty, delta);
+            let Ok(g) = vehicle::flexible(&car, &spec.flexible) else {
+                return Ok(None);
+            };
+            let model = model_of(spec, &car, &g)?;
+            loops
+                .iter()
+                .map(|(_, k)| spectral_or_unstable(&model, *k, road, &settings))
+                .collect::<Result<Vec<_>, _>>()
+                .map(Some)
+        })
+        .collect::<Result<_, RideError>>()
+        .map_err(|e| failed("sampled vehicles", e))?;
+    let built: Vec<&Vec<Option<RideMetrics>>> = per_vehicle.iter().flatten().collect();
+    let per_design = (0..loops.len())
+        .map(|j| built.iter().filter_map(|v| v[j]).collect())
+        .collect();
+    Ok((built.len(), per_design))
+}
+
+/// The Welch self-check of the time run's front road.
+fn self_check(spec: &Spec, road: &RoadSpec, wheelbase: f64) -> Result<SelfCheckJson, AppError> {
+    let t = &spec.ride.time;
+    let profile = realize(road, wheelbase, t.dt, t.settle + t.duration, t.seed)
+        .map_err(|e| failed("road", e))?;
+    let check = psd_check(&profile.front, t.dt, road).map_err(|e| failed("road self-check", e))?;
+    let (f_lo, f_hi) = road.band_hz();
+    let mut welch_hz = Vec::new();
+    let mut welch_psd = Vec::new();
+    let mut next = f_lo;
+    for (f, p) in check.welch.freq.iter().zip(&check.welch.psd) {
+        if *f >= next && *f <= f_hi {
+            welch_hz.push(*f);
+            welch_psd.push(*p);
+            next = f * 10f64.powf(1.0 / WELCH_BINS_PER_DECADE);
+        }
+    }
+    Ok(SelfCheckJson {
+        passed: check.passed,
+        max_rel_error: check.max_rel_error,
+        tolerance: check.tolerance,
+        total_ratio: check.total_ratio,
+        resolution_hz: check.welch.resolution,
+        segments: check.welch.segments,
+        bands: check
+            .bands
+            .iter()
+            .map(|b| PsdBandJson {
+                f_lo: b.f_lo,
+                f_hi: b.f_hi,
+                target: b.target,
+                estimate: b.estimate,
+            })
+            .collect(),
+        welch_hz,
+        welch_psd,
+    })
+}
+
+/// The whole ride evaluation (module docs) of the passive car and `controllers`.
+///
+/// # Errors
+/// [`AppError::BadInput`] if the models cannot be built; [`AppError::Failed`] if the
+/// nominal closed loop of a design is unstable or a computation fails.
+pub fn ride_run(
+    spec: &Spec,
+    road: &RoadSpec,
+    controllers: &[(String, StateSpace)],
+) -> Result<RideSummary, AppError> {
+    let car = spec.vehicle;
+    let bad = |e: RideError| AppError::BadInput(format!("ride model: {e}"));
+    let rigid = model_of(
+        spec,
+        &car,
+        &vehicle::rigid(&car).map_err(|e| bad(e.into()))?,
+    )
+    .map_err(bad)?;
+    let flexible = model_of(
+        spec,
+        &car,
+        &vehicle::flexible(&car, &spec.flexible).map_err(|e| bad(e.into()))?,
+    )
+    .map_err(bad)?;
+    let mut loops: Vec<(String, Option<&StateSpace>)> = vec![(PASSIVE.to_string(), None)];
+    loops.extend(controllers.iter().map(|(n, k)| (n.clone(), Some(k))));
+    let exact = SpectralSettings::default();
+    let time = &spec.ride.time;
+    let nominal: Vec<(RideMetrics, RideMetrics, ride::TimeResult)> = loops
+        .par_iter()
+        .map(|(name, k)| {
+            let what = |case: &str, e: RideError| failed(&format!("{name}, {case}"), e);
+            let flex = spectral_metrics(&flexible, *k, road, &exact)
+                .map_err(|e| what("nominal flexible car", e))?;
+            let rig = spectral_metrics(&rigid, *k, road, &exact)
+                .map_err(|e| what("nominal rigid car", e))?;
+            let t = time_metrics(&flexible, *k, road, time).map_err(|e| what("time run", e))?;
+            Ok((flex.metrics, rig.metrics, t))
+        })
+        .collect::<Result<_, AppError>>()?;
+    let (count, per_design) = sampled(spec, road, &loops)?;
+    let summaries: Vec<SampledJson> = per_design
+        .iter()
+        .zip(&loops)
+        .map(|(v, (name, _))| {
+            if v.is_empty() {
+                return Err(AppError::Failed(format!(
+                    "ride: {name}: no sampled vehicle has a stable closed loop"
+                )));
+            }
+            let (median, worst) = median_worst(v);
+            Ok(SampledJson {
+                count,
+                stable: v.len(),
+                median,
+                worst,
+            })
+        })
+        .collect::<Result<_, _>>()?;
+    let (passive_nominal, passive_worst) = (nominal[0].0, summaries[0].worst);
+    let mut designs = BTreeMap::new();
+    for (j, (name, _)) in loops.iter().enumerate() {
+        let (flex, rig, t) = nominal[j];
+        let ratio = RatiosJson {
+            nominal_flexible: RideRatios::of(&flex, &passive_nominal),
+            sampled_worst: RideRatios::of(&summaries[j].worst, &passive_worst),
+        };
+        designs.insert(
+            name.clone(),
+            DesignRideJson {
+                status: "evaluated".into(),
+                idle: j > 0 && is_idle(&ratio),
+                nominal_flexible: flex,
+                nominal_rigid: rig,
+                sampled: summaries[j],
+                time: t,
+                ratio_to_passive: ratio,
+            },
+        );
+    }
+    let wheelbase = car.l_f + car.l_r;
+    Ok(RideSummary {
+        road: RoadJson {
+            class: road.class.map(|c| c.name().to_string()),
+            gd_n0: road.gd_n0,
+            n0: N0,
+            waviness: road.waviness,
+            speed: road.speed,
+            wheelbase_delay: road.wheelbase_delay(wheelbase),
+            band_cycles_per_m: [BAND_N_MIN, BAND_N_MAX],
+            band_hz: [road.band_hz().0, road.band_hz().1],
+            self_check: self_check(spec, road, wheelbase)?,
+        },
+        time_run: TimeRunJson {
+            duration: time.duration,
+            settle: time.settle,
+            dt: time.dt,
+            seed: time.seed,
+            f_max: time.f_max,
+            travel_limit: time.travel_limit,
+            bump_stop_stiffness: time.bump_stop_stiffness,
+        },
+        samples: SamplesJson {
+            random: spec.simulation.samples,
+            vertices: VERTICES,
+            seed: spec.simulation.seed,
+        },
+        designs,
+    })
+}
+
+/// Every comfort, travel and tyre-load ratio (all but the forces) of the nominal flexible
+/// car within [`IDLE_TOLERANCE`] of 1. The worst sampled vehicle is not part of the
+/// verdict: its worst tyre load comes from a vehicle whose lightly damped body-bending
+/// mode meets the tyre hop, which any controller damps a little.
+fn is_idle(r: &RatiosJson) -> bool {
+    r.nominal_flexible.as_array()[..6]
+        .iter()
+        .all(|v| v.is_some_and(|v| (v - 1.0).abs() <= IDLE_TOLERANCE))
+}
+
+/// `+1.2 %` for a ratio 1.012.
+fn percent(r: Option<f64>) -> String {
+    r.map_or_else(|| "—".into(), |r| format!("{:+.1} %", 100.0 * (r - 1.0)))
+        .replace('-', "−")
+}
+
+fn worse(a: Option<f64>, b: Option<f64>) -> Option<f64> {
+    match (a, b) {
+        (Some(a), Some(b)) => Some(if (a - 1.0).abs() >= (b - 1.0).abs() {
+            a
+        } else {
+            b
+        }),
+        (a, b) => a.or(b),
+    }
+}
+
+/// The console lines of a ride summary: the road and its self-check, the passive car,
+/// then per design its change against passive and the idle verdict.
+pub fn console_lines(s: &RideSummary) -> Vec<String> {
+    let r = &s.road;
+    let mut lines = vec![format!(
+        "ride: ISO 8608 {} (G_d(n0) = {:e} m^3, w = {}) at {} m/s; road realization {} its PSD self-check (worst band {:.1} % off, tolerance {:.0} %)",
+        r.class.as_deref().map_or_else(|| "road".to_string(), |c| format!("class {c}")),
+        r.gd_n0,
+        r.waviness,
+        r.speed,
+        if r.self_check.passed { "passes" } else { "FAILS" },
+        100.0 * r.self_check.max_rel_error,
+        100.0 * r.self_check.tolerance
+    )];
+    let mut idle = Vec::new();
+    for name in display_order(s) {
+        let d = &s.designs[name];
+        let m = &d.nominal_flexible;
+        if name == PASSIVE {
+            lines.push(format!(
+                "passive: W_k heave {:.3} m/s^2 rms, pitch {:.3} rad/s^2, travel {:.1}/{:.1} mm, DLC {:.3}/{:.3} (front/rear, nominal flexible car)",
+                m.heave_acc_wk_rms,
+                m.pitch_acc_rms,
+                1e3 * m.sd_f_rms,
+                1e3 * m.sd_r_rms,
+                m.dlc_f,
+                m.dlc_r
+            ));
+        } else {
+            let q = &d.ratio_to_passive.nominal_flexible;
+            lines.push(format!(
+                "{name}: comfort {} vs passive, travel {}, tyre load {}, force {:.0} N rms",
+                percent(q.heave_acc_wk_rms),
+                percent(worse(q.sd_f_rms, q.sd_r_rms)),
+                percent(worse(q.dlc_f, q.dlc_r)),
+                m.force_f_rms.max(m.force_r_rms)
+            ));
+            if d.idle {
+                idle.push(name);
+                lines.push(format!(
+                    "{name}: idle: within {:.0} % of passive on every ride metric",
+                    100.0 * IDLE_TOLERANCE
+                ));
+            }
+        }
+        let t = &d.time;
+        if t.saturated_fraction > 0.0 || t.bump_stop_hits > 0 {
+            lines.push(format!(
+                "{name}: time run saturated the actuators {:.2} % of the time and hit the bump stops {} times",
+                100.0 * t.saturated_fraction,
+                t.bump_stop_hits
+            ));
+        }
+    }
+    if idle.len() + 1 == s.designs.len() && !idle.is_empty() {
+        lines.push(
+            "ride: every design is idle — it leaves the ride of the passive car unchanged (see DESIGN.md §3b)".into(),
+        );
+    }
+    lines
+}
+
+/// `simulate --road`: evaluates the controllers in `from` on `road` and writes
+/// `ride_summary.json` and `ride.csv` into `out` (the plots come with the report).
+///
+/// # Errors
+/// As [`load_ride_controllers`] and [`ride_run`], and an output error.
+pub fn run_ride(
+    spec: &Spec,
+    road: &RoadSpec,
+    from: &Path,
+    out: &Path,
+    console: &Console,
+) -> Result<(), AppError> {
+    let controllers = load_ride_controllers(from)?;
+    let summary = ride_run(spec, road, &controllers)?;
+    crate::io::ensure_dir(out)?;
+    write_ride(out, &summary)?;
+    for line in console_lines(&summary) {
+        console.line(&line);
+    }
+    Ok(())
+}
