@@ -371,6 +371,7 @@ pub fn render(dir: &Path) -> Result<Rendered, ReportError> {
     let summary = read_json(dir, "summary.json")?;
     let bump = read_json(dir, "bump_summary.json")?;
     let robustness = read_json(dir, "robustness.json")?;
+    let ride = read_json(dir, "ride_summary.json")?;
     if summary.is_none() && !dir.join("bump.csv").is_file() {
         return Err(ReportError::Empty(dir.to_path_buf()));
     }
@@ -382,6 +383,17 @@ pub fn render(dir: &Path) -> Result<Rendered, ReportError> {
         crate::io::atomic_write(&dir.join(file), svg.as_bytes())?;
         files.push(file.clone());
         svgs.push((file, fig, svg));
+    }
+    let mut ride_svgs = Vec::new();
+    for (file, fig) in ride
+        .as_ref()
+        .map(super::ride::ride_figures)
+        .unwrap_or_default()
+    {
+        let svg = fig.to_svg();
+        crate::io::atomic_write(&dir.join(&file), svg.as_bytes())?;
+        files.push(file.clone());
+        ride_svgs.push((file, fig, svg));
     }
     let mut s = String::new();
     s.push_str("<!DOCTYPE html>\n<html xmlns=\"http://www.w3.org/1999/xhtml\" lang=\"en\">\n<head>\n<meta charset=\"utf-8\"/>\n<title>suspmu design report</title>\n");
@@ -409,6 +421,9 @@ pub fn render(dir: &Path) -> Result<Rendered, ReportError> {
     if bump.is_some() || robustness.is_some() {
         toc.push(("simulation", "Simulation"));
     }
+    if ride.is_some() {
+        toc.push(("ride", "Ride"));
+    }
     toc.push(("figures", "Figures"));
     let links: Vec<String> = toc
         .iter()
@@ -432,6 +447,9 @@ pub fn render(dir: &Path) -> Result<Rendered, ReportError> {
         reduction_section(&mut s, dir, &names)?;
     }
     simulation_section(&mut s, bump.as_ref(), robustness.as_ref());
+    if let Some(r) = &ride {
+        super::ride::ride_section(&mut s, r, &ride_svgs)?;
+    }
     s.push_str("<h2 id=\"figures\">Figures</h2>\n");
     for (file, fig, svg) in &svgs {
         let _ = writeln!(

@@ -3,6 +3,7 @@
 
 pub mod figures;
 pub mod html;
+pub mod ride;
 pub mod svg;
 
 pub use figures::ReportError;
