@@ -290,7 +290,9 @@ fn self_check(spec: &Spec, road: &RoadSpec, wheelbase: f64) -> Result<SelfCheckJ
 ///
 /// # Errors
 /// [`AppError::BadInput`] if the models cannot be built; [`AppError::Failed`] if the
-/// nominal closed loop of a design is unstable or a computation fails.
+/// passive car is unstable or a computation fails. A design whose nominal (rigid or
+/// flexible) closed loop is unstable is listed in [`RideSummary::unstable`] and not
+/// evaluated further.
 pub fn ride_run(
     spec: &Spec,
     road: &RoadSpec,
@@ -314,18 +316,43 @@ pub fn ride_run(
     loops.extend(controllers.iter().map(|(n, k)| (n.clone(), Some(k))));
     let exact = SpectralSettings::default();
     let time = &spec.ride.time;
-    let nominal: Vec<(RideMetrics, RideMetrics, ride::TimeResult)> = loops
+    let nominal: Vec<Option<(RideMetrics, RideMetrics, ride::TimeResult)>> = loops
         .par_iter()
         .map(|(name, k)| {
             let what = |case: &str, e: RideError| failed(&format!("{name}, {case}"), e);
-            let flex = spectral_metrics(&flexible, *k, road, &exact)
-                .map_err(|e| what("nominal flexible car", e))?;
-            let rig = spectral_metrics(&rigid, *k, road, &exact)
-                .map_err(|e| what("nominal rigid car", e))?;
+            let Some(flex) = spectral_or_unstable(&flexible, *k, road, &exact)
+                .map_err(|e| what("nominal flexible car", e))?
+            else {
+                return Ok(None);
+            };
+            let Some(rig) = spectral_or_unstable(&rigid, *k, road, &exact)
+                .map_err(|e| what("nominal rigid car", e))?
+            else {
+                return Ok(None);
+            };
             let t = time_metrics(&flexible, *k, road, time).map_err(|e| what("time run", e))?;
-            Ok((flex.metrics, rig.metrics, t))
+            Ok(Some((flex, rig, t)))
         })
         .collect::<Result<_, AppError>>()?;
+    let Some((passive_nominal, _, _)) = nominal[0] else {
+        return Err(AppError::Failed(
+            "ride: the passive car is not stable".into(),
+        ));
+    };
+    let unstable: Vec<String> = loops
+        .iter()
+        .zip(&nominal)
+        .filter(|(_, n)| n.is_none())
+        .map(|((name, _), _)| name.clone())
+        .collect();
+    let stable_loops: Vec<(String, Option<&StateSpace>)> = loops
+        .iter()
+        .zip(&nominal)
+        .filter(|(_, n)| n.is_some())
+        .map(|(l, _)| l.clone())
+        .collect();
+    let nominal: Vec<_> = nominal.into_iter().flatten().collect();
+    let loops = stable_loops;
     let (count, per_design) = sampled(spec, road, &loops)?;
     let summaries: Vec<SampledJson> = per_design
         .iter()
@@ -345,7 +372,7 @@ pub fn ride_run(
             })
         })
         .collect::<Result<_, _>>()?;
-    let (passive_nominal, passive_worst) = (nominal[0].0, summaries[0].worst);
+    let passive_worst = summaries[0].worst;
     let mut designs = BTreeMap::new();
     for (j, (name, _)) in loops.iter().enumerate() {
         let (flex, rig, t) = nominal[j];
@@ -394,6 +421,7 @@ pub fn ride_run(
             seed: spec.simulation.seed,
         },
         designs,
+        unstable,
     })
 }
 
@@ -505,5 +533,12 @@ pub fn run_ride(
     for line in console_lines(&summary) {
         console.line(&line);
     }
-    Ok(())
+    if summary.unstable.is_empty() {
+        Ok(())
+    } else {
+        Err(AppError::Failed(format!(
+            "ride: the nominal car is not stable with: {}; the other designs were evaluated",
+            summary.unstable.join(", ")
+        )))
+    }
 }

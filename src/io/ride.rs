@@ -258,8 +258,10 @@ pub struct RideSummary {
     pub time_run: TimeRunJson,
     /// Sampled-vehicle seed and number of random draws (plus 32 vertices).
     pub samples: SamplesJson,
-    /// Per design name.
+    /// Per design name (the designs stable on the nominal cars).
     pub designs: BTreeMap<String, DesignRideJson>,
+    /// Designs whose nominal rigid or flexible closed loop is unstable: not evaluated.
+    pub unstable: Vec<String>,
 }
 
 /// `samples` of `ride_summary.json`.
