@@ -697,7 +697,14 @@ pub fn run_design(
         &plant_json(&models.plant_complex),
     )?;
     io::write_json(dir, "plant_mixed.json", &plant_json(&models.plant_mixed))?;
-    crate::app::ride::write_vehicle_models(spec, &models, dir)?;
+    for (file, g) in [
+        ("vehicle_rigid.json", &models.rigid),
+        ("vehicle_flexible.json", &models.flexible),
+    ] {
+        let m = crate::ride::ride_model(&spec.vehicle, g, &spec.actuator)
+            .map_err(|e| model_error(file, e))?;
+        io::write_json(dir, file, &io::ride::vehicle_json(&m))?;
+    }
 
     let mut failures = Vec::new();
     let mut designs = Vec::new();

@@ -1,6 +1,9 @@
 //! `suspmu simulate --road`: ride evaluation of every design on an ISO 8608 road, and the
 //! vehicle models `design` exports for it.
 //!
+//! (`design` exports the same ride models, [`crate::ride::ride_model`] of the rigid and the
+//! flexible car, as `vehicle_rigid.json` and `vehicle_flexible.json`.)
+//!
 //! For the passive car (`u = 0`) and every controller in the folder (`controller_<d>.json`
 //! and `controller_<d>_reduced.json`, `u = K y`), on the road `S(f) = G_d(f/v)/v` with the
 //! rear wheel `τ = (l_f + l_r)/v` behind the front one ([`crate::ride`]):
@@ -22,14 +25,13 @@
 //! evaluated in parallel (rayon) and collected in draw order, so the files are the same
 //! bytes for any number of threads.
 
-use crate::app::design::Models;
 use crate::app::simulate::{sample_deltas, VERTICES};
 use crate::app::{AppError, Console};
 use crate::config::{RoadLevel, Spec};
 use crate::io::contract::PASSIVE;
 use crate::io::ride::{
-    display_order, vehicle_json, write_ride, DesignRideJson, PsdBandJson, RatiosJson, RideRatios,
-    RideSummary, RoadJson, SampledJson, SamplesJson, SelfCheckJson, TimeRunJson, IDLE_TOLERANCE,
+    display_order, write_ride, DesignRideJson, PsdBandJson, RatiosJson, RideRatios, RideSummary,
+    RoadJson, SampledJson, SamplesJson, SelfCheckJson, TimeRunJson, IDLE_TOLERANCE,
 };
 use crate::io::SystemJson;
 use crate::lti::StateSpace;
@@ -57,23 +59,6 @@ fn failed(stage: &str, e: impl std::fmt::Display) -> AppError {
 /// actuators.
 fn model_of(spec: &Spec, car: &HalfCar, g: &StateSpace) -> Result<RideModel, RideError> {
     ride_model(car, g, &spec.actuator)
-}
-
-/// Writes `vehicle_rigid.json` and `vehicle_flexible.json` (DESIGN.md §5) into `dir`.
-///
-/// # Errors
-/// [`AppError::BadInput`] if the ride models cannot be built from the spec;
-/// an output error if a file cannot be written.
-pub fn write_vehicle_models(spec: &Spec, models: &Models, dir: &Path) -> Result<(), AppError> {
-    let car = spec.vehicle;
-    for (file, g) in [
-        ("vehicle_rigid.json", &models.rigid),
-        ("vehicle_flexible.json", &models.flexible),
-    ] {
-        let m = model_of(spec, &car, g).map_err(|e| AppError::BadInput(format!("{file}: {e}")))?;
-        crate::io::write_json(dir, file, &vehicle_json(&m))?;
-    }
-    Ok(())
 }
 
 /// The road `simulate` evaluates, if any: `--road` (a class letter or a `G_d(n₀)` in m³)
