@@ -17,6 +17,7 @@ pub mod lti;
 pub mod plant;
 pub mod reduce;
 pub mod report;
+pub mod ride;
 pub mod rng;
 pub mod sim;
 pub mod synth;

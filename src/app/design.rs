@@ -536,7 +536,10 @@ pub fn run_design(
         models.plant_mixed.plant.sys().nstates()
     ));
     let omegas = spec.output_grid.omegas();
-    for f in io::contract::OUTPUT_FILES {
+    for f in io::contract::OUTPUT_FILES
+        .iter()
+        .chain(&io::ride::RIDE_FILES)
+    {
         match std::fs::remove_file(dir.join(f)) {
             Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
                 return Err(AppError::BadInput(format!(
@@ -556,6 +559,14 @@ pub fn run_design(
         &plant_json(&models.plant_complex),
     )?;
     io::write_json(dir, "plant_mixed.json", &plant_json(&models.plant_mixed))?;
+    for (file, g) in [
+        ("vehicle_rigid.json", &models.rigid),
+        ("vehicle_flexible.json", &models.flexible),
+    ] {
+        let m = crate::ride::ride_model(&spec.vehicle, g, &spec.actuator)
+            .map_err(|e| model_error(file, e))?;
+        io::write_json(dir, file, &io::ride::vehicle_json(&m))?;
+    }
 
     let mut failures = Vec::new();
     let mut designs = Vec::new();

@@ -73,7 +73,15 @@ pub fn bump_run(
 ) -> Result<BumpRun, SimulateError> {
     let car = spec.vehicle;
     let g = actuated_flexible(spec, &car)?;
-    sim::bump::bump_run(&g, car.l_f + car.l_r, &spec.simulation, controllers)
+    let s = &spec.simulation;
+    let bump = sim::bump::BumpSpec {
+        bump_height: s.bump_height,
+        bump_length: s.bump_length,
+        speed: s.speed,
+        dt: s.dt,
+        duration: s.duration,
+    };
+    sim::bump::bump_run(&g, car.l_f + car.l_r, &bump, controllers)
 }
 
 /// [`sim::sampled::sampled_vehicles`] of `spec.simulation.samples` vehicles (seed

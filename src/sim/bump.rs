@@ -18,7 +18,6 @@
 //! involving the matrix exponential", IEEE Trans. Automat. Control 23(3), 1978.
 
 use super::{Metrics, SimError};
-use crate::config::SimulationSpec;
 use crate::lti::{LtiError, StateSpace};
 use crate::plant::PlantError;
 use crate::vehicle::VehicleError;
@@ -282,6 +281,21 @@ pub(crate) fn check_controllers(controllers: &[(String, StateSpace)]) -> Result<
 /// Bump responses of the passive flexible vehicle and of each controller (see the module
 /// documentation).
 ///
+/// The bump and the time grid of [`bump_run`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BumpSpec {
+    /// Bump height [m].
+    pub bump_height: f64,
+    /// Bump length [m].
+    pub bump_length: f64,
+    /// Vehicle speed [m/s].
+    pub speed: f64,
+    /// Time step [s].
+    pub dt: f64,
+    /// Simulated time [s].
+    pub duration: f64,
+}
+
 /// `g` is the actuated flexible vehicle (module documentation). The road is
 /// [`super::bump`] with `s` (height, length, speed, `dt`, duration) and `wheelbase`
 /// (`l_f + l_r`); each stable closed loop is simulated by the exact
@@ -296,7 +310,7 @@ pub(crate) fn check_controllers(controllers: &[(String, StateSpace)]) -> Result<
 pub fn bump_run(
     g: &StateSpace,
     wheelbase: f64,
-    s: &SimulationSpec,
+    s: &BumpSpec,
     controllers: &[(String, StateSpace)],
 ) -> Result<BumpRun, SimulateError> {
     check_controllers(controllers)?;
