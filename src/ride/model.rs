@@ -28,8 +28,8 @@
 
 use super::RideError;
 use crate::lti::{connect, diag_tf, StateSpace, TransferFunction};
-use crate::vehicle::HalfCar;
 use crate::vehicle::GRAVITY;
+use crate::vehicle::{HalfCar, PHYSICAL_INPUTS, PHYSICAL_OUTPUTS};
 use nalgebra::DMatrix;
 
 /// Inputs of the ride model, in order.
@@ -52,19 +52,6 @@ pub const MEASURED_OUTPUTS: [&str; 2] = ["y_f", "y_r"];
 /// Extra force inputs of [`RideModel::with_stops`]: forces acting between body and axle in
 /// parallel with the actuators (bump stops), N, with the actuators' sign convention.
 pub const STOP_INPUTS: [&str; 2] = ["stop_f", "stop_r"];
-/// Vehicle-model inputs the ride model wires.
-const VEHICLE_INPUTS: [&str; 4] = ["w_f", "w_r", "f_f", "f_r"];
-/// Vehicle-model outputs the ride model reads.
-const VEHICLE_OUTPUTS: [&str; 8] = [
-    "heave_acc",
-    "pitch_acc",
-    "sd_f",
-    "sd_r",
-    "td_f",
-    "td_r",
-    "acc_f",
-    "acc_r",
-];
 
 /// A vehicle with actuators, ready for ride evaluation (module docs).
 #[derive(Debug, Clone)]
@@ -118,10 +105,10 @@ pub fn ride_model(
     actuator: &TransferFunction,
 ) -> Result<RideModel, RideError> {
     car.check()?;
-    for name in VEHICLE_INPUTS {
+    for name in PHYSICAL_INPUTS {
         index_of(&vehicle.input_names, name, "input")?;
     }
-    for name in VEHICLE_OUTPUTS {
+    for name in PHYSICAL_OUTPUTS {
         index_of(&vehicle.output_names, name, "output")?;
     }
     if !actuator.is_stable() {
@@ -268,7 +255,7 @@ mod tests {
         ));
         let renamed = rigid
             .clone()
-            .named(&["a", "b", "c", "d"], &VEHICLE_OUTPUTS)
+            .named(&["a", "b", "c", "d"], &PHYSICAL_OUTPUTS)
             .unwrap();
         assert!(matches!(
             ride_model(&car, &renamed, &actuator()),
