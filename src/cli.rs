@@ -31,6 +31,13 @@ pub struct Cli {
     /// (default: stop with exit code 2 naming it).
     #[arg(long, global = true)]
     pub wait: bool,
+    /// Wall-time budget of the command in seconds (sweep: of each point's design). design
+    /// and musyn stop iterating in time for their final analyses and write the best result
+    /// so far with status `time_limit`; the other commands stop at the limit with exit code
+    /// 3 (mu on one matrix: the bounds found so far, still proven, with
+    /// `"time_limit_reached": true`).
+    #[arg(long, global = true, value_name = "SECONDS")]
+    pub time_limit: Option<f64>,
     /// The command.
     #[command(subcommand)]
     pub command: Command,
@@ -136,9 +143,6 @@ pub struct SweepArgs {
     /// Program named in the --emit-jobs lines and run per point (default: this executable).
     #[arg(long, value_name = "PROGRAM")]
     pub exe: Option<PathBuf>,
-    /// Wall-time budget in seconds of each design (see `design --time-limit`).
-    #[arg(long, value_name = "SECONDS")]
-    pub time_limit: Option<f64>,
     /// Run nothing: write OUT/sweep.csv from the summary.json files of points run
     /// elsewhere (the --emit-jobs lines), given the same CONFIG, --set and --vary.
     #[arg(long, conflicts_with = "emit_jobs")]
@@ -301,10 +305,6 @@ pub struct DesignArgs {
     /// Exit with code 3 when a design misses its μ target.
     #[arg(long)]
     pub strict: bool,
-    /// Wall-time budget in seconds: no D–K iteration starts after it; the best result so
-    /// far is written with status `time_limit`.
-    #[arg(long, value_name = "SECONDS")]
-    pub time_limit: Option<f64>,
     /// Print summary.json on stdout after the run (logs stay on stderr).
     #[arg(long)]
     pub json: bool,
@@ -340,6 +340,10 @@ pub struct SimulateArgs {
     #[arg(long)]
     pub design: bool,
 }
+
+/// Largest `--time-limit` [s] (a year): beyond it the instant would overflow on some
+/// platforms, and no run needs it.
+pub const MAX_TIME_LIMIT: f64 = 3.2e7;
 
 /// Writes a kernel's file atomically, then prints its stdout and summary.
 fn emit(output: crate::app::kernels::KernelOutput, console: &Console) -> Result<(), AppError> {
@@ -384,6 +388,20 @@ fn print_fresh_summary(
 /// An [`AppError`] carrying the exit code.
 pub fn run(cli: Cli) -> Result<(), AppError> {
     let console = Console::new(cli.quiet);
+    if let Some(t) = cli.time_limit {
+        if !(t.is_finite() && t > 0.0 && t <= MAX_TIME_LIMIT) {
+            return Err(AppError::BadInput(format!(
+                "--time-limit: expected a positive number of seconds up to {MAX_TIME_LIMIT:e}, found {t}"
+            )));
+        }
+    }
+    let deadline = cli
+        .time_limit
+        .map(|t| std::time::Instant::now() + std::time::Duration::from_secs_f64(t));
+    let run = crate::app::kernels::KernelRun {
+        deadline,
+        progress: !cli.no_progress && !cli.quiet,
+    };
     let kernel = matches!(
         cli.command,
         Command::Hinfsyn(_)
@@ -409,6 +427,7 @@ pub fn run(cli: Cli) -> Result<(), AppError> {
                 args.tol,
                 args.backoff,
                 cli.out.as_deref(),
+                &run,
             )?;
             emit(out, &console)
         }
@@ -427,6 +446,7 @@ pub fn run(cli: Cli) -> Result<(), AppError> {
                         args.blocks.as_deref(),
                         &grid,
                         cli.out.as_deref(),
+                        &run,
                     )?
                 }
                 (None, Some(_))
@@ -443,6 +463,7 @@ pub fn run(cli: Cli) -> Result<(), AppError> {
                     matrix,
                     args.blocks.as_deref(),
                     cli.out.as_deref(),
+                    &run,
                 )?,
                 (None, None) => {
                     return Err(AppError::BadInput(
@@ -459,6 +480,7 @@ pub fn run(cli: Cli) -> Result<(), AppError> {
                 args.order,
                 method,
                 cli.out.as_deref(),
+                &run,
             )?;
             emit(out, &console)
         }
@@ -480,6 +502,7 @@ pub fn run(cli: Cli) -> Result<(), AppError> {
                 args.ts,
                 args.prewarp,
                 cli.out.as_deref(),
+                &run,
             )?;
             emit(out, &console)
         }
@@ -532,6 +555,7 @@ pub fn run(cli: Cli) -> Result<(), AppError> {
                 json: args.json,
                 plots: !cli.no_plots,
                 progress: !cli.no_progress && !cli.quiet,
+                deadline,
             };
             crate::app::musyn::musyn_command(&a, &console)
         }
@@ -553,20 +577,11 @@ pub fn run(cli: Cli) -> Result<(), AppError> {
                 .out
                 .clone()
                 .unwrap_or_else(|| default_out_dir(args.config.as_deref()));
-            if let Some(t) = args.time_limit {
-                if !(t.is_finite() && t > 0.0) {
-                    return Err(AppError::BadInput(format!(
-                        "--time-limit: expected a positive number of seconds, found {t}"
-                    )));
-                }
-            }
             let opts = crate::app::design::DesignOptions {
                 out_dir: out,
                 strict: args.strict,
                 progress: !cli.no_progress && !cli.quiet,
-                deadline: args
-                    .time_limit
-                    .map(|t| std::time::Instant::now() + std::time::Duration::from_secs_f64(t)),
+                deadline,
                 plots: !cli.no_plots,
                 wait: cli.wait,
             };
@@ -595,7 +610,7 @@ pub fn run(cli: Cli) -> Result<(), AppError> {
                 &args.vary,
                 combine,
                 &out,
-                args.time_limit,
+                cli.time_limit,
             )?;
             plan.plots = !cli.no_plots;
             let program = match &args.exe {
@@ -636,7 +651,7 @@ pub fn run(cli: Cli) -> Result<(), AppError> {
                     out_dir: from.clone(),
                     strict: false,
                     progress: !cli.no_progress && !cli.quiet,
-                    deadline: None,
+                    deadline,
                     plots: !cli.no_plots,
                     wait: cli.wait,
                 };
@@ -650,13 +665,14 @@ pub fn run(cli: Cli) -> Result<(), AppError> {
             let created = !out.exists();
             io_ensure(&out)?;
             let lock = crate::app::lock::lock_output(&out, cli.wait)?;
-            let mut result =
-                crate::app::simulate::run_simulation(&spec, &from, &out, args.full, &console);
+            let mut result = crate::app::simulate::run_simulation(
+                &spec, &from, &out, args.full, &console, deadline,
+            );
             if let (Some(road), true) = (
                 &road,
                 result.as_ref().err().is_none_or(AppError::is_failure),
             ) {
-                let ride = crate::app::ride::run_ride(&spec, road, &from, &out, &console);
+                let ride = crate::app::ride::run_ride(&spec, road, &from, &out, &console, deadline);
                 if ride.is_err() || result.is_ok() {
                     result = ride.and(result);
                 }

@@ -113,7 +113,11 @@ fn complex_design_keeps_robust_performance_below_the_target() {
     // and the reported figure reproduced.
     let cl = p.plant.sys().lft_lower(&c.controller).unwrap();
     assert!(cl.spectral_abscissa() < 0.0);
-    let again = full_mu(p, &c.controller, &omegas);
+    // The verification runs on the final analysis' frequencies: the grid, ω = 0 and the
+    // closed loop's pole frequencies.
+    let w = suspmu::analysis::robust::analysis_omegas(&omegas, &cl);
+    assert!(w.len() > omegas.len() && w[0] == 0.0);
+    let again = full_mu(p, &c.controller, &w);
     assert!(again < 1.0);
     assert!((again - c.verification.mu_rp).abs() <= 1e-9 * again);
     assert!(c.verification.mu_np <= c.verification.mu_rp * (1.0 + 1e-6));

@@ -68,6 +68,15 @@ impl RobustError {
     pub fn is_internal(&self) -> bool {
         matches!(self, Self::Blocks(_) | Self::Partition(_))
     }
+
+    /// True when a sweep stopped at its deadline ([`MuError::TimeLimit`]).
+    pub fn is_time_limit(&self) -> bool {
+        matches!(
+            self,
+            Self::Performance(MuError::TimeLimit { .. })
+                | Self::Stability(MuError::TimeLimit { .. })
+        )
+    }
 }
 
 /// Index ranges of `M = F_l(P, K)` under a structure with the performance block last,
@@ -232,10 +241,27 @@ pub fn robust_analysis(
     k: &StateSpace,
     grid: &[f64],
 ) -> Result<RobustAnalysis, RobustError> {
+    robust_analysis_until(plant, blocks, k, grid, None)
+}
+
+/// [`robust_analysis`] whose sweeps start no frequency after `deadline`.
+///
+/// # Errors
+/// As [`robust_analysis`]; a sweep stopped by the deadline is
+/// [`RobustError::Performance`] or [`RobustError::Stability`] holding
+/// [`MuError::TimeLimit`] (see [`RobustError::is_time_limit`]).
+pub fn robust_analysis_until(
+    plant: &StateSpace,
+    blocks: &BlockStructure,
+    k: &StateSpace,
+    grid: &[f64],
+    deadline: Option<std::time::Instant>,
+) -> Result<RobustAnalysis, RobustError> {
     let cl = plant.lft_lower(k).map_err(RobustError::ClosedLoop)?;
     let omegas = analysis_omegas(grid, &cl);
-    let sweep = mu_sweep(&cl, blocks, &omegas, &SweepOptions::default())
-        .map_err(RobustError::Performance)?;
+    let mut opts = SweepOptions::default();
+    opts.mu.deadline = deadline;
+    let sweep = mu_sweep(&cl, blocks, &omegas, &opts).map_err(RobustError::Performance)?;
     let (mu_peak_omega, mu_peak) = sweep.peak_upper();
     let (_, mu_lower_peak) = sweep.peak_lower();
     let certified = sweep.certified.iter().all(|&c| c);
@@ -254,7 +280,7 @@ pub fn robust_analysis(
         .map_err(RobustError::Partition)?;
     let rs_opts = SweepOptions {
         lower: false,
-        ..SweepOptions::default()
+        ..opts
     };
     let rs =
         mu_sweep(&rs_sys, parts.rs_blocks(), &omegas, &rs_opts).map_err(RobustError::Stability)?;

@@ -327,6 +327,10 @@ fn run_mu_design(
     settings.max_fit_order = spec.synthesis.max_fit_order;
     settings.gamma_tolerance = spec.synthesis.gamma_tolerance;
     settings.deadline = opts.deadline;
+    settings.after_sweeps = crate::app::floors::final_analysis_sweeps(
+        spec,
+        if method == DesignMethod::Mixed { 1 } else { 2 },
+    );
     let (p, p_mixed, mut dk, alpha, fl) = match spec.synthesis.objective {
         Objective::Fixed => {
             let p = match method {
@@ -416,7 +420,7 @@ fn run_mu_design(
                 deadline: opts.deadline,
                 ..Default::default()
             },
-            &|k| sampled_flexible_check(spec, k),
+            &|k| sampled_flexible_check(spec, k, opts.deadline),
         ) {
             Ok(r) => {
                 match &r.chosen {

@@ -40,6 +40,15 @@ pub fn analysis_grid(spec: &Spec) -> crate::app::verdict::AnalysisGrid {
     crate::app::verdict::analysis_grid(&spec.synthesis.grid.omegas(), "synthesis.omega_points")
 }
 
+/// [`crate::app::verdict::final_analysis_sweeps`] of a half-car design.
+pub fn final_analysis_sweeps(spec: &Spec, structures: usize) -> f64 {
+    crate::app::verdict::final_analysis_sweeps(
+        spec.synthesis.grid.omegas().len(),
+        analysis_grid(spec).omegas.len(),
+        structures,
+    )
+}
+
 /// Largest ratio between the floor's frequency and a tyre-hop invariant point for the
 /// floor line to attribute the floor to it (a quarter of the way to the next octave).
 const INVARIANT_POINT_RATIO: f64 = 1.25;

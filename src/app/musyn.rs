@@ -30,7 +30,7 @@ use crate::io::{self, SystemJson, Table};
 use crate::lti::{Block, BlockKind, BlockStructure, Partitioned, StateSpace, StructuredPlant};
 use crate::plant::{GeneralizedPlant, Structure};
 use crate::reduce::order_search::ReductionSpec;
-use crate::reduce::order_search::{order_search, ReductionOutcome};
+use crate::reduce::order_search::{order_search_with, OrderSearchSettings, ReductionOutcome};
 use crate::reduce::Method;
 use crate::synth::dk::{dk_iteration, DkObserver, DkResult, DkRow, DkSettings, DkStatus};
 use crate::synth::floor::{self, Floor};
@@ -258,13 +258,17 @@ pub fn run_musyn(
                 plant: plant.clone(),
                 structure,
             };
-            match order_search(
+            match order_search_with(
                 &gp,
                 &dk.controller,
                 analysis.mu_peak,
                 &spec,
                 analysis_grid,
                 target,
+                &OrderSearchSettings {
+                    deadline: req.settings.deadline,
+                    ..OrderSearchSettings::default()
+                },
             ) {
                 Ok(r) => {
                     match &r.chosen {
@@ -342,6 +346,8 @@ pub struct MusynArgs {
     pub plots: bool,
     /// Show a progress bar.
     pub progress: bool,
+    /// The time limit (`--time-limit`), see [`DkSettings::deadline`].
+    pub deadline: Option<Instant>,
 }
 
 /// `summary.json` of `musyn`.
@@ -441,6 +447,7 @@ pub fn musyn_command(args: &MusynArgs, console: &Console) -> Result<(), AppError
     let grid = logspace(w_min, w_max, points);
     let mut settings = DkSettings::new(grid.clone());
     settings.use_g = args.method == MusynMethod::Mixed;
+    settings.deadline = args.deadline;
     if let Some(n) = args.max_iterations {
         if n == 0 {
             return Err(AppError::BadInput(
@@ -510,6 +517,14 @@ pub fn musyn_command(args: &MusynArgs, console: &Console) -> Result<(), AppError
         floor_ray_cap: FLOOR_RAY_CAP,
     };
     let analysis = crate::app::verdict::analysis_grid(&grid, "--points");
+    let structures = if args.method == MusynMethod::Complex && blocks.has_real() {
+        2
+    } else {
+        1
+    };
+    let mut req = req;
+    req.settings.after_sweeps =
+        crate::app::verdict::final_analysis_sweeps(grid.len(), analysis.omegas.len(), structures);
     io::ensure_dir(&args.out)?;
     if let Some(w) = &analysis.warning {
         console.line(w);

@@ -59,10 +59,16 @@ pub fn actuated_flexible(spec: &Spec, car: &HalfCar) -> Result<StateSpace, Simul
 pub fn sampled_vehicles(
     spec: &Spec,
     controllers: &[(String, StateSpace)],
+    deadline: Option<std::time::Instant>,
 ) -> Result<Robustness, SimulateError> {
     let car = spec.vehicle;
     let unc = spec.uncertainty;
-    let model = |delta: &[f64; 5]| actuated_flexible(spec, &car.perturbed(&unc, delta));
+    let model = |delta: &[f64; 5]| {
+        if deadline.is_some_and(|d| std::time::Instant::now() >= d) {
+            return Err(SimulateError::TimeLimit);
+        }
+        actuated_flexible(spec, &car.perturbed(&unc, delta))
+    };
     sim::sampled::sampled_vehicles(
         model,
         spec.simulation.samples,

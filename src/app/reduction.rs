@@ -12,9 +12,17 @@ use std::fmt::Write as _;
 /// vehicle of `suspmu simulate` (`[simulation] samples` random draws and the 32 vertices
 /// of the uncertainty box, [`crate::app::simulate::sampled_vehicles`]): the order search
 /// certifies robust stability on the rigid plant only.
-pub(crate) fn sampled_flexible_check(spec: &Spec, k: &StateSpace) -> Result<(), String> {
-    let r = crate::app::plants::sampled_vehicles(spec, &[("candidate".to_string(), k.clone())])
-        .map_err(|e| format!("sampled flexible vehicles: {e}"))?;
+pub(crate) fn sampled_flexible_check(
+    spec: &Spec,
+    k: &StateSpace,
+    deadline: Option<std::time::Instant>,
+) -> Result<(), String> {
+    let r = crate::app::plants::sampled_vehicles(
+        spec,
+        &[("candidate".to_string(), k.clone())],
+        deadline,
+    )
+    .map_err(|e| format!("sampled flexible vehicles: {e}"))?;
     let d = r
         .designs
         .get("candidate")

@@ -193,7 +193,9 @@ fn sampled(
     spec: &Spec,
     road: &RoadSpec,
     loops: &[(String, Option<&StateSpace>)],
+    deadline: Option<std::time::Instant>,
 ) -> Result<(usize, Vec<Vec<RideMetrics>>), AppError> {
+    let late = std::sync::atomic::AtomicBool::new(false);
     let deltas = sample_deltas(spec.simulation.samples, spec.simulation.seed);
     let settings = SpectralSettings {
         rtol: SAMPLED_RTOL,
@@ -202,6 +204,10 @@ fn sampled(
     let per_vehicle: Vec<Option<Vec<Option<RideMetrics>>>> = deltas
         .par_iter()
         .map(|delta| {
+            if deadline.is_some_and(|d| std::time::Instant::now() >= d) {
+                late.store(true, std::sync::atomic::Ordering::Relaxed);
+                return Ok(None);
+            }
             let car = spec.vehicle.perturbed(&spec.uncertainty, delta);
             let Ok(g) = vehicle::flexible(&car, &spec.flexible) else {
                 return Ok(None);
@@ -215,6 +221,11 @@ fn sampled(
         })
         .collect::<Result<_, RideError>>()
         .map_err(|e| failed("sampled vehicles", e))?;
+    if late.into_inner() {
+        return Err(AppError::Failed(
+            "ride: time limit reached before every sampled vehicle was evaluated; no ride files written".into(),
+        ));
+    }
     let built: Vec<&Vec<Option<RideMetrics>>> = per_vehicle.iter().flatten().collect();
     let per_design = (0..loops.len())
         .map(|j| built.iter().filter_map(|v| v[j]).collect())
@@ -272,6 +283,7 @@ pub fn ride_run(
     spec: &Spec,
     road: &RoadSpec,
     controllers: &[(String, StateSpace)],
+    deadline: Option<std::time::Instant>,
 ) -> Result<RideSummary, AppError> {
     let car = spec.vehicle;
     let bad = |e: RideError| AppError::BadInput(format!("ride model: {e}"));
@@ -328,7 +340,7 @@ pub fn ride_run(
         .collect();
     let nominal: Vec<_> = nominal.into_iter().flatten().collect();
     let loops = stable_loops;
-    let (count, per_design) = sampled(spec, road, &loops)?;
+    let (count, per_design) = sampled(spec, road, &loops, deadline)?;
     let summaries: Vec<SampledJson> = per_design
         .iter()
         .zip(&loops)
@@ -500,9 +512,10 @@ pub fn run_ride(
     from: &Path,
     out: &Path,
     console: &Console,
+    deadline: Option<std::time::Instant>,
 ) -> Result<(), AppError> {
     let controllers = load_ride_controllers(from)?;
-    let summary = ride_run(spec, road, &controllers)?;
+    let summary = ride_run(spec, road, &controllers, deadline)?;
     crate::io::ensure_dir(out)?;
     write_ride(out, &summary)?;
     for line in console_lines(&summary) {

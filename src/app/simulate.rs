@@ -180,6 +180,7 @@ pub fn run_simulation(
     out: &Path,
     full: bool,
     console: &crate::app::Console,
+    deadline: Option<std::time::Instant>,
 ) -> Result<(), crate::app::AppError> {
     use crate::app::AppError;
     let choice = if full {
@@ -200,7 +201,7 @@ pub fn run_simulation(
         ));
     }
     let run = bump_run(spec, &ctrls)?;
-    let robustness = sampled_vehicles(spec, &ctrls)?;
+    let robustness = sampled_vehicles(spec, &ctrls, deadline)?;
     crate::io::ensure_dir(out)?;
     bump_table(&run).write(out, "bump.csv")?;
     crate::io::write_json(out, "bump_summary.json", &run.summary())?;

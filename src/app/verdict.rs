@@ -48,6 +48,23 @@ fn points_per_decade(grid: &[f64]) -> f64 {
     }
 }
 
+/// Cost of one structure's final analysis per frequency, in D–K μ sweeps per frequency:
+/// the robust-performance sweep with lower bounds and refinement, and the robust-stability
+/// sweep (measured on the paper's plants: 2.5–3.5).
+const ANALYSIS_SWEEP_COST: f64 = 3.5;
+
+/// The final analyses after a D–K iteration on `design_points` frequencies, in units of
+/// one of its μ sweeps ([`crate::synth::dk::DkSettings::after_sweeps`]):
+/// [`ANALYSIS_SWEEP_COST`] times the analysis grid's size over the design grid's, once per
+/// structure analysed.
+pub fn final_analysis_sweeps(
+    design_points: usize,
+    analysis_points: usize,
+    structures: usize,
+) -> f64 {
+    ANALYSIS_SWEEP_COST * analysis_points as f64 / design_points.max(1) as f64 * structures as f64
+}
+
 /// The analysis grid of the design grid `design` (ascending, positive); `key` names the
 /// setting of the design grid's size in the warning (`synthesis.omega_points`,
 /// `--points`).

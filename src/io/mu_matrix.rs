@@ -88,6 +88,9 @@ pub struct MuReport {
     pub lower_residual: f64,
     /// Real parameters of the real blocks scaled to `[−1, 1]` (worst-case values).
     pub real_params: Vec<f64>,
+    /// `true` if the time limit passed during the computation: both bounds are still
+    /// proven (certificate and check as usual) but may be looser than without the limit.
+    pub time_limit_reached: bool,
 }
 
 /// A complex matrix with a block structure, as read by [`parse_mu_matrix`].

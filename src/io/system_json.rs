@@ -263,8 +263,14 @@ pub const MAX_FILE_BYTES: u64 = 256 * 1024 * 1024;
 pub const MAX_STATES: usize = 2000;
 /// Largest number of inputs or outputs of a system.
 pub const MAX_SIGNALS: usize = 2000;
-/// Largest number of rows or columns of a μ matrix.
-pub const MAX_MU_DIM: usize = 1000;
+/// Largest number of rows or columns of a μ matrix. The upper bound's cost grows with
+/// the eigenvalue problems of that size (`O(n³)` each, hundreds per bound): at 500 rows a
+/// bound takes minutes.
+pub const MAX_MU_DIM: usize = 500;
+/// Largest number of blocks of a structure: each scalar block adds a scaling variable to
+/// the upper bound's optimisation and a coordinate to the lower bound's search (200 scalar
+/// blocks take about a minute per bound).
+pub const MAX_MU_BLOCKS: usize = 200;
 /// Largest magnitude of a matrix entry. The kernels form products and squares of entries
 /// (closed loops, Gramians, Riccati and LMI matrices, `M* D M`); with every entry at most
 /// 10¹⁵⁰ a product of two stays below 10³⁰⁰, inside the `f64` range (≈ 1.8·10³⁰⁸), so an
@@ -587,11 +593,11 @@ pub(crate) fn blocks_of(v: &Value, src: &str, field: &str) -> Result<BlockStruct
             format!("expected an array of blocks, found {}", kind_of(v)),
         )
     })?;
-    if items.len() > MAX_MU_DIM {
+    if items.len() > MAX_MU_BLOCKS {
         return Err(field_err(
             src,
             field,
-            format!("{} blocks exceed the limit of {MAX_MU_DIM}", items.len()),
+            format!("{} blocks exceed the limit of {MAX_MU_BLOCKS}", items.len()),
         ));
     }
     let mut blocks = Vec::with_capacity(items.len());

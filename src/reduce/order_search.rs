@@ -576,13 +576,32 @@ pub fn order_search_admissible(
             if verifications >= settings.max_verifications {
                 break;
             }
+            if settings
+                .deadline
+                .is_some_and(|d| std::time::Instant::now() >= d)
+            {
+                out_of_time = true;
+                break;
+            }
             if let Err(why) = admissible(&c.reduced.sys) {
+                if settings
+                    .deadline
+                    .is_some_and(|d| std::time::Instant::now() >= d)
+                {
+                    // The check may have stopped at the limit: no verdict.
+                    out_of_time = true;
+                    break;
+                }
                 rows[index].verdict = Verdict::Inadmissible(why);
                 continue;
             }
             verifications += 1;
             let v = match verify(plant, &parts, &c.reduced.sys, omegas, settings) {
                 Ok(v) => v,
+                Err(ReductionError::Mu(MuError::TimeLimit { .. })) => {
+                    out_of_time = true;
+                    break;
+                }
                 Err(e) => {
                     rows[index].verdict = Verdict::Failed(e.to_string());
                     continue;
@@ -612,7 +631,7 @@ pub fn order_search_admissible(
                 fallback = Some(controller);
             }
         }
-        if chosen.is_some() || verifications >= settings.max_verifications {
+        if chosen.is_some() || out_of_time || verifications >= settings.max_verifications {
             break;
         }
     }
@@ -887,10 +906,16 @@ fn verify(
 ) -> Result<Verification, ReductionError> {
     let cl = plant.plant.sys().lft_lower(kr)?;
     let opts = SweepOptions {
-        mu: settings.mu.clone(),
+        mu: MuOptions {
+            deadline: settings.deadline,
+            ..settings.mu.clone()
+        },
         ..settings.verify_sweep.clone()
     };
-    let rp = mu_sweep(&cl, plant.plant.blocks(), omegas, &opts)?;
+    // The frequencies of the final analysis: the grid, ω = 0 and the closed loop's pole
+    // frequencies, so that the reduced and the full controller are judged alike.
+    let omegas = crate::analysis::robust::analysis_omegas(omegas, &cl);
+    let rp = mu_sweep(&cl, plant.plant.blocks(), &omegas, &opts)?;
     let ev = FrequencyEvaluator::new(&cl);
     let figures: Vec<Result<(f64, f64), ReductionError>> = rp
         .omega

@@ -64,6 +64,9 @@ pub enum SimulateError {
     /// Two controllers share a name (or one is called `passive`).
     #[error("design name '{0}' is used twice (or is the reserved name 'passive')")]
     DuplicateName(String),
+    /// The time limit passed before every vehicle was checked.
+    #[error("time limit reached before every sampled vehicle was checked")]
+    TimeLimit,
 }
 
 /// How a design's bump simulation ended.

@@ -39,7 +39,7 @@
 use super::fit::{fit_g, fit_magnitude, FitOptions, GFitOptions};
 use super::hinf::{hinfsyn, HinfOptions, HinfSolution};
 use super::scale::scaled_plant;
-use crate::analysis::mu::{mu_sweep, MuSweep, SweepOptions};
+use crate::analysis::mu::{mu_sweep, MuOptions, MuSweep, SweepOptions};
 use crate::linalg::sigma_max_to;
 use crate::lti::{BlockKind, BlockStructure};
 use crate::lti::{
@@ -68,8 +68,16 @@ pub struct DkSettings {
     pub use_g: bool,
     /// Settings of the μ sweeps.
     pub sweep: SweepOptions,
-    /// Stop (status `TimeLimit`) when an iteration would start after this instant.
+    /// The time limit (status `TimeLimit`). An iteration after the first starts only if
+    /// it is predicted to end, with the caller's final work ([`DkSettings::after_sweeps`]),
+    /// by this instant: the prediction is the previous iteration's duration plus
+    /// `after_sweeps` times its μ sweep's. Its μ sweeps start no frequency after it (the
+    /// unfinished iteration is dropped, the best iterate kept). The first iteration always
+    /// runs to the end: without it there is no controller.
     pub deadline: Option<Instant>,
+    /// The work the caller does after the iteration (final analyses), in units of one
+    /// iteration's μ sweep; reserved before the deadline (default `0`).
+    pub after_sweeps: f64,
     /// The G-scales are fitted at `β = (1 + beta_margin)·μ̄_peak`
     /// ([`DEFAULT_BETA_MARGIN`]).
     pub beta_margin: f64,
@@ -157,6 +165,7 @@ impl DkSettings {
             use_g: true,
             sweep,
             deadline: None,
+            after_sweeps: 0.0,
             beta_margin: DEFAULT_BETA_MARGIN,
             refit_rounds: DEFAULT_REFIT_ROUNDS,
             refit_tolerance: DEFAULT_REFIT_TOLERANCE,
@@ -764,14 +773,36 @@ pub fn dk_iteration(
     let mut scalings: Option<Scalings> = None;
     let mut status = DkStatus::IterationLimit;
     let mut reason = format!("iteration limit ({}) reached", settings.max_iterations);
+    // Iteration 1 always completes (its sweeps ignore the deadline); the later ones stop
+    // their sweeps at it.
+    let first_settings = DkSettings {
+        sweep: SweepOptions {
+            mu: MuOptions {
+                deadline: None,
+                ..settings.sweep.mu.clone()
+            },
+            ..settings.sweep.clone()
+        },
+        ..settings.clone()
+    };
+    let mut late = settings.clone();
+    late.sweep.mu.deadline = settings.deadline;
+    // Duration of the last iteration and of its μ sweep [s].
+    let mut last_times: Option<(f64, f64)> = None;
     for it in 1..=settings.max_iterations {
-        if let Some(deadline) = settings.deadline {
-            if it > 1 && Instant::now() >= deadline {
+        let settings = if it == 1 { &first_settings } else { &late };
+        if let (Some(deadline), Some((iteration, sweep))) = (settings.deadline, last_times) {
+            let need = iteration + settings.after_sweeps * sweep;
+            if Instant::now() + std::time::Duration::from_secs_f64(need) > deadline {
                 status = DkStatus::TimeLimit;
-                reason = format!("time limit reached before iteration {it}");
+                reason = format!(
+                    "time limit: iteration {it} and the final analyses (predicted {need:.1} s) would end after it"
+                );
                 break;
             }
         }
+        let t_iteration = Instant::now();
+        let mut t_sweep = 0.0;
         observer.iteration_started(it);
         let t_stage = Instant::now();
         let step = match &scalings {
@@ -797,6 +828,13 @@ pub fn dk_iteration(
         let ((controller, gamma, d_order, g_order, note), (cl, sweep)) = match analysed {
             Ok(a) => (step, a),
             Err(e) if it == 1 => return Err(DkError::FirstAnalysis(e)),
+            Err(_) if crate::analysis::mu::expired(settings.deadline) => {
+                status = DkStatus::TimeLimit;
+                reason = format!(
+                    "time limit reached during iteration {it} (its mu sweep stopped); best iterate kept"
+                );
+                break;
+            }
             Err(e) => {
                 // A K-step whose controller does not stabilise the unscaled plant (seen
                 // with G-scales on mixed plants) is rejected; the D-scales alone are tried
@@ -832,6 +870,7 @@ pub fn dk_iteration(
                 }
             }
         };
+        t_sweep += t_stage.elapsed().as_secs_f64();
         observer.stage(it, DkStage::MuSweep, t_stage.elapsed().as_secs_f64());
         let best_mu = best.as_ref().map(|(i, _, _)| rows[*i].mu_peak);
         let (mut controller, mut gamma, mut d_order, mut g_order, mut note) =
@@ -963,6 +1002,7 @@ pub fn dk_iteration(
             reason = why;
             break;
         }
+        last_times = Some((t_iteration.elapsed().as_secs_f64(), t_sweep));
     }
     let (best, controller, sweep) = best.ok_or_else(|| {
         DkError::Settings("no iteration completed (deadline before the first iteration)".into())

@@ -39,7 +39,7 @@ mod tests;
 pub mod upper;
 
 pub use lower::{mu_lower, MuLower};
-pub use sweep::{mu_sweep, MuSweep, SweepOptions};
+pub use sweep::{mu_sweep, mu_sweep_observed, MuSweep, SweepOptions};
 pub use upper::{
     gamma_condition, mu_upper, mu_upper_warm, CertificateCheck, MuCertificate, MuScaling, MuUpper,
     UpperStatus,
@@ -104,6 +104,18 @@ pub struct MuOptions {
     /// real parameters, and of purely real structures also by seeded random parameter
     /// starts (default `true`).
     pub lower_local_search: bool,
+    /// Wall-clock limit (default none). A bound of one matrix stops improving at it: the
+    /// upper bound's BFGS stages end and the best scalings so far are certified as usual,
+    /// the lower bound keeps the candidates evaluated so far (each checked as usual), so
+    /// both stay proven bounds, only looser. A sweep
+    /// ([`sweep::mu_sweep`]) starts no frequency after it and fails with
+    /// [`MuError::TimeLimit`].
+    pub deadline: Option<std::time::Instant>,
+}
+
+/// `true` once `deadline` has passed.
+pub(crate) fn expired(deadline: Option<std::time::Instant>) -> bool {
+    deadline.is_some_and(|d| std::time::Instant::now() >= d)
 }
 
 impl Default for MuOptions {
@@ -119,6 +131,7 @@ impl Default for MuOptions {
             lower_check_tol: DEFAULT_LOWER_CHECK_TOL,
             lower_local_search: true,
             g_max: f64::INFINITY,
+            deadline: None,
         }
     }
 }
@@ -185,6 +198,14 @@ pub enum MuError {
     /// A warm start does not match the structure.
     #[error("warm-start scaling does not match the block structure: {0}")]
     WarmStart(String),
+    /// The time limit ([`MuOptions::deadline`]) passed before a sweep had every frequency.
+    #[error("time limit reached after {done} of {total} frequencies")]
+    TimeLimit {
+        /// Frequencies finished.
+        done: usize,
+        /// Frequencies of the grid.
+        total: usize,
+    },
 }
 
 /// Both bounds `lower.value ≤ μ_Δ(M) ≤ upper.value`.

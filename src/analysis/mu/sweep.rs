@@ -35,6 +35,7 @@ use super::{lower, MuBounds, MuError, MuOptions};
 use crate::lti::BlockStructure;
 use crate::lti::{FrequencyEvaluator, StateSpace};
 use rayon::prelude::*;
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 /// Default number of consecutive frequencies per warm-started chunk.
 pub const DEFAULT_CHUNK: usize = 8;
@@ -146,6 +147,9 @@ fn point(
     opts: &SweepOptions,
     warm: Option<&super::MuScaling>,
 ) -> Result<MuBounds, MuError> {
+    if super::expired(opts.mu.deadline) {
+        return Err(MuError::TimeLimit { done: 0, total: 0 });
+    }
     let m = ev.eval(omega)?;
     if !opts.lower {
         let upper = mu_upper_warm(&m, s, &opts.mu, warm)?;
@@ -195,6 +199,25 @@ pub fn mu_sweep(
     omegas: &[f64],
     opts: &SweepOptions,
 ) -> Result<MuSweep, MuError> {
+    mu_sweep_observed(sys, s, omegas, opts, &|| {})
+}
+
+/// [`mu_sweep`] calling `tick` after each grid frequency (from the worker threads, in no
+/// particular order), e.g. to drive a progress bar.
+///
+/// With [`MuOptions::deadline`] set, no frequency (grid or refinement) starts after it:
+/// the sweep then fails with [`MuError::TimeLimit`] (a sweep with missing frequencies
+/// proves nothing about the peak).
+///
+/// # Errors
+/// As [`mu_sweep`], and [`MuError::TimeLimit`].
+pub fn mu_sweep_observed(
+    sys: &StateSpace,
+    s: &BlockStructure,
+    omegas: &[f64],
+    opts: &SweepOptions,
+    tick: &(dyn Fn() + Sync),
+) -> Result<MuSweep, MuError> {
     opts.mu.validate()?;
     if opts.chunk == 0 || !(opts.jump_ratio > 1.0) || !(opts.stability_tol.is_finite()) {
         return Err(MuError::InvalidOptions(
@@ -213,13 +236,24 @@ pub fn mu_sweep(
         return Err(MuError::Unstable { abscissa });
     }
     let ev = FrequencyEvaluator::new(sys);
+    let done = AtomicUsize::new(0);
+    let total = omegas.len();
+    let late = || MuError::TimeLimit {
+        done: done.load(Ordering::Relaxed),
+        total,
+    };
     let chunks: Vec<Result<Vec<MuBounds>, MuError>> = omegas
         .par_chunks(opts.chunk)
         .map(|ws| {
             let mut out: Vec<MuBounds> = Vec::with_capacity(ws.len());
             for &w in ws {
+                if super::expired(opts.mu.deadline) {
+                    return Err(late());
+                }
                 let warm = out.last().map(|r| &r.upper.scaling);
                 out.push(point(&ev, s, w, opts, warm)?);
+                done.fetch_add(1, Ordering::Relaxed);
+                tick();
             }
             Ok(out)
         })
@@ -231,10 +265,23 @@ pub fn mu_sweep(
         }
     }
     pts.sort_by(|a, b| a.0.total_cmp(&b.0));
-    refine_peak(&ev, s, opts, &mut pts)?;
-    refine_jumps(&ev, s, opts, &mut pts)?;
+    // The refinements: each evaluation checks the deadline in `point`.
+    refine_peak(&ev, s, opts, &mut pts).map_err(|e| at_total(e, total))?;
+    refine_jumps(&ev, s, opts, &mut pts).map_err(|e| at_total(e, total))?;
+    if super::expired(opts.mu.deadline) {
+        return Err(late());
+    }
     continue_lower(&ev, s, opts, &mut pts)?;
     Ok(assemble(pts))
+}
+
+/// A [`MuError::TimeLimit`] of a refinement point, counted against the whole grid (every
+/// grid frequency was done).
+fn at_total(e: MuError, total: usize) -> MuError {
+    match e {
+        MuError::TimeLimit { .. } => MuError::TimeLimit { done: total, total },
+        other => other,
+    }
 }
 
 /// Golden-section search for the maximum of the upper bound around the grid maximum.

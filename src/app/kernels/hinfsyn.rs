@@ -117,8 +117,12 @@ pub fn hinfsyn_command(
     tol: Option<f64>,
     backoff: Option<f64>,
     out: Option<&Path>,
+    run: &KernelRun,
 ) -> Result<KernelOutput, KernelError> {
-    let mut opts = HinfOptions::default();
+    let mut opts = HinfOptions {
+        deadline: run.deadline,
+        ..HinfOptions::default()
+    };
     if let Some(t) = tol {
         opts.tol = t;
         opts.validate()
@@ -142,7 +146,10 @@ pub fn hinfsyn_command(
         )
         .into());
     }
-    let report = hinfsyn_report(&file.sys, n_meas, n_ctrl, &opts)?;
+    let bar = run.spinner("hinfsyn: gamma bisection");
+    let report = hinfsyn_report(&file.sys, n_meas, n_ctrl, &opts);
+    bar.finish_and_clear();
+    let report = report?;
     let summary = format!(
         "hinfsyn: gamma = {:.6e} (bracket [{:.6e}, {:.6e}], {} tests), controller order {}, closed-loop norm {:.6e}",
         report.gamma,

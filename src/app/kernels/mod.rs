@@ -37,7 +37,9 @@
 //! fail on valid input (exit code 3: violated H∞ assumptions, infeasibility, an unstable
 //! closed loop in a sweep, an uncertifiable bound).
 
-use crate::analysis::mu::{mu_bounds, mu_sweep, MuError, MuOptions, SweepOptions, UpperStatus};
+use crate::analysis::mu::{
+    mu_bounds, mu_sweep_observed, MuError, MuOptions, SweepOptions, UpperStatus,
+};
 use crate::io::mu_matrix::{
     parse_blocks_arg, parse_mu_matrix, ComplexJson, DScalingsJson, MuReport,
 };
@@ -159,6 +161,48 @@ impl KernelError {
     /// `true` for errors that reveal a bug (exit code 1).
     pub fn is_internal(&self) -> bool {
         matches!(self, Self::Output(e) if !matches!(e, OutputError::Io { .. }))
+    }
+}
+
+/// How a kernel runs: its time limit and whether it shows progress on a terminal.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct KernelRun {
+    /// Wall-clock limit (`--time-limit`); `None`: none.
+    pub deadline: Option<std::time::Instant>,
+    /// Show a progress bar or spinner (hidden anyway when stderr is not a terminal).
+    pub progress: bool,
+}
+
+impl KernelRun {
+    /// A spinner with the elapsed time for a kernel without countable steps.
+    pub fn spinner(&self, what: &str) -> indicatif::ProgressBar {
+        let bar = crate::app::console::progress_bar(self.progress, 0);
+        if self.progress {
+            if let Ok(style) =
+                indicatif::ProgressStyle::with_template("{spinner} [{elapsed_precise}] {msg}")
+            {
+                bar.set_style(style);
+            }
+            bar.set_message(what.to_string());
+            bar.enable_steady_tick(std::time::Duration::from_millis(200));
+        }
+        bar
+    }
+
+    /// [`KernelError::Failed`] if the deadline has passed after the stage `stage`.
+    ///
+    /// # Errors
+    /// [`KernelError::Failed`] naming the stage.
+    pub fn check(&self, stage: &str) -> Result<(), KernelError> {
+        if self
+            .deadline
+            .is_some_and(|d| std::time::Instant::now() >= d)
+        {
+            return Err(KernelError::Failed(format!(
+                "time limit reached ({stage}); nothing written"
+            )));
+        }
+        Ok(())
     }
 }
 

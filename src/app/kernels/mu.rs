@@ -1,6 +1,7 @@
 //! `suspmu mu`: bounds of one matrix, or a frequency sweep of a stable system.
 
 use super::*;
+use std::time::Instant;
 
 /// μ bounds of one matrix; see [`crate::analysis::mu::mu_bounds`].
 ///
@@ -9,7 +10,25 @@ use super::*;
 /// [`KernelError::Failed`] if no upper bound could be certified,
 /// [`KernelError::NonFinite`].
 pub fn mu_report(m: &CMatrix, blocks: &BlockStructure) -> Result<MuReport, KernelError> {
-    let b = mu_bounds(m, blocks, &MuOptions::default())?;
+    mu_report_until(m, blocks, None)
+}
+
+/// [`mu_report`] that stops improving the bounds at `deadline` (see
+/// [`MuOptions::deadline`]; `time_limit_reached` says so).
+///
+/// # Errors
+/// As [`mu_report`].
+pub fn mu_report_until(
+    m: &CMatrix,
+    blocks: &BlockStructure,
+    deadline: Option<Instant>,
+) -> Result<MuReport, KernelError> {
+    let opts = MuOptions {
+        deadline,
+        ..MuOptions::default()
+    };
+    let b = mu_bounds(m, blocks, &opts)?;
+    let time_limit_reached = deadline.is_some_and(|d| Instant::now() >= d);
     if b.upper.status == UpperStatus::NotCertified {
         return Err(KernelError::Failed(format!(
             "mu: no upper bound passed its certificate check (sigma_max(M) = {:.6e}); the matrix entries may be too badly scaled",
@@ -36,6 +55,7 @@ pub fn mu_report(m: &CMatrix, blocks: &BlockStructure) -> Result<MuReport, Kerne
         lower_checked: b.lower.checked,
         lower_residual: fin("lower_residual", b.lower.residual)?,
         real_params: fin_vec("real_params", &b.lower.real_params)?,
+        time_limit_reached,
     })
 }
 
@@ -48,6 +68,7 @@ pub fn mu_matrix_command(
     matrix_path: &Path,
     blocks_arg: Option<&str>,
     out: Option<&Path>,
+    run: &KernelRun,
 ) -> Result<KernelOutput, KernelError> {
     check_out(out)?;
     let src = matrix_path.display().to_string();
@@ -61,10 +82,21 @@ pub fn mu_matrix_command(
     blocks
         .check_matrix(mm.m.nrows(), mm.m.ncols())
         .map_err(|e| blocks_err(&src, "blocks", e))?;
-    let report = mu_report(&mm.m, &blocks)?;
+    let bar = run.spinner("mu bounds");
+    let report = mu_report_until(&mm.m, &blocks, run.deadline);
+    bar.finish_and_clear();
+    let report = report?;
     let summary = format!(
-        "mu: {:.9} <= mu <= {:.9} ({}), sigma_max {:.6}",
-        report.lower, report.upper, report.status, report.sigma_max
+        "mu: {:.9} <= mu <= {:.9} ({}), sigma_max {:.6}{}",
+        report.lower,
+        report.upper,
+        report.status,
+        report.sigma_max,
+        if report.time_limit_reached {
+            " (time limit reached: the bounds are proven but may be loose)"
+        } else {
+            ""
+        }
     );
     let text = to_json(&report, "stdout")?;
     Ok(KernelOutput::to(out, text, summary))
@@ -197,8 +229,28 @@ pub fn mu_sweep_table(
     blocks: &BlockStructure,
     grid: &SweepGrid,
 ) -> Result<(Table, f64, f64), KernelError> {
+    mu_sweep_table_run(sys, blocks, grid, &KernelRun::default())
+}
+
+/// [`mu_sweep_table`] with a progress bar over the grid and a time limit
+/// ([`MuError::TimeLimit`], exit code 3).
+///
+/// # Errors
+/// As [`mu_sweep_table`].
+pub fn mu_sweep_table_run(
+    sys: &StateSpace,
+    blocks: &BlockStructure,
+    grid: &SweepGrid,
+    run: &KernelRun,
+) -> Result<(Table, f64, f64), KernelError> {
     let omegas = grid.omegas()?;
-    let sw = mu_sweep(sys, blocks, &omegas, &SweepOptions::default())?;
+    let mut opts = SweepOptions::default();
+    opts.mu.deadline = run.deadline;
+    let bar = crate::app::console::progress_bar(run.progress, omegas.len() as u64);
+    bar.set_message("mu sweep");
+    let sw = mu_sweep_observed(sys, blocks, &omegas, &opts, &|| bar.inc(1));
+    bar.finish_and_clear();
+    let sw = sw?;
     if let Some(k) = sw.certified.iter().position(|c| !c) {
         return Err(KernelError::Failed(format!(
             "mu sweep: the upper bound at omega = {:.6e} rad/s could not be certified",
@@ -224,6 +276,7 @@ pub fn mu_sweep_command(
     blocks_arg: Option<&str>,
     grid: &SweepGrid,
     out: Option<&Path>,
+    run: &KernelRun,
 ) -> Result<KernelOutput, KernelError> {
     check_out(out)?;
     grid.omegas()?;
@@ -239,7 +292,7 @@ pub fn mu_sweep_command(
         controller.as_ref().map(|(k, s)| (k, s.as_str())),
     )?;
     let blocks = sweep_blocks(blocks_arg, &file, &src, &sys)?;
-    let (table, w, peak) = mu_sweep_table(&sys, &blocks, grid)?;
+    let (table, w, peak) = mu_sweep_table_run(&sys, &blocks, grid, run)?;
     let text = table.to_csv("stdout").map_err(|e| match e {
         OutputError::NonFinite { column, .. } => KernelError::NonFinite { field: column },
         other => KernelError::Output(other),

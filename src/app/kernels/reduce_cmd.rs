@@ -100,10 +100,15 @@ pub fn reduce_command(
     order: usize,
     method: Method,
     out: Option<&Path>,
+    run: &KernelRun,
 ) -> Result<KernelOutput, KernelError> {
     check_out(out)?;
     let file = read_system(sys_path)?;
-    let report = reduce_report(&file.sys, order, method)?;
+    let bar = run.spinner("reduce");
+    let report = reduce_report(&file.sys, order, method);
+    bar.finish_and_clear();
+    let report = report?;
+    run.check("reduce")?;
     let summary = format!(
         "reduce ({method}): order {} -> {}, hinf error {:.6e} (a-priori bound {:.6e})",
         file.sys.nstates(),

@@ -131,6 +131,9 @@ pub struct HinfOptions {
     pub max_iter: usize,
     /// Slack of the closed-loop norm verification.
     pub verify_slack: f64,
+    /// Wall-clock limit of the bisection (`None`: none): once a feasible γ is known, no
+    /// further γ test starts after it (status [`HinfStatus::TimeLimit`]).
+    pub deadline: Option<std::time::Instant>,
 }
 
 impl Default for HinfOptions {
@@ -141,6 +144,7 @@ impl Default for HinfOptions {
             gamma_max: HINF_GAMMA_MAX,
             max_iter: HINF_MAX_ITER,
             verify_slack: HINF_VERIFY_SLACK,
+            deadline: None,
         }
     }
 }
@@ -232,6 +236,9 @@ pub enum HinfStatus {
     /// failed numerically): `gamma` is a valid upper bound, but only `gamma_low` is proven
     /// and the gap between them exceeds `tol`.
     Inconclusive,
+    /// The time limit ([`HinfOptions::deadline`]) stopped the bisection: the controller
+    /// is valid (built and verified as usual), `γ` less accurate.
+    TimeLimit,
 }
 
 crate::names::display_by_serde!(HinfStatus);
@@ -667,12 +674,18 @@ pub fn hinfsyn(partitioned: &Partitioned, opts: &HinfOptions) -> Result<HinfSolu
         it.record(g, np.test(g, &care_opts));
         g *= 4.0;
     }
-    while !it.converged() && it.history.len() < opts.max_iter {
+    let late = || {
+        opts.deadline
+            .is_some_and(|d| std::time::Instant::now() >= d)
+    };
+    while !it.converged() && it.history.len() < opts.max_iter && !late() {
         let c = it.next_candidate();
         it.record(c, np.test(c, &care_opts));
     }
     let proven_gap = it.hi / it.proven.max(f64::MIN_POSITIVE) - 1.0;
-    let mut status = if !it.converged() {
+    let mut status = if !it.converged() && it.history.len() < opts.max_iter {
+        HinfStatus::TimeLimit
+    } else if !it.converged() {
         HinfStatus::MaxIterations
     } else if proven_gap > opts.tol {
         HinfStatus::Inconclusive

@@ -201,12 +201,15 @@ pub(crate) fn mu_lower_with_hint(
     if ctx.nreal > 0 {
         runs.truncate(POLISHED_RUNS);
     }
-    for (_, delta) in runs {
+    // Past the deadline only the first run is evaluated and the searches are skipped.
+    let late = super::expired(opts.deadline);
+    for (_, delta) in runs.into_iter().take(if late { 1 } else { usize::MAX }) {
         if let Some(cand) = ctx.evaluate(delta)? {
             cands.push(cand);
         }
     }
-    if opts.lower_local_search && !ctx.has_complex {
+    let local_search = opts.lower_local_search && !super::expired(opts.deadline);
+    if local_search && !ctx.has_complex {
         // Purely real structures: the sign choice of the power iteration is often poor, so
         // seeded random parameter vectors in the box are polished as well.
         for _ in 0..opts.lower_restarts {
@@ -217,7 +220,7 @@ pub(crate) fn mu_lower_with_hint(
             }
         }
     }
-    if opts.lower_local_search && ctx.wants_crossing_search() {
+    if local_search && ctx.wants_crossing_search() {
         cands.sort_by(|x, y| y.value.total_cmp(&x.value));
         let meets = hint
             .filter(|u| u.certified)
@@ -235,6 +238,7 @@ pub(crate) fn mu_lower_with_hint(
                 &mut rng,
                 opts.lower_restarts,
                 opts.lower_iterations,
+                opts.deadline,
             )?;
             cands.extend(more);
         }
@@ -448,7 +452,7 @@ impl<'a> Ctx<'a> {
         opts: &MuOptions,
     ) -> Result<MuLower, MuError> {
         cands.sort_by(|x, y| y.value.total_cmp(&x.value));
-        if opts.lower_local_search && self.nreal > 0 {
+        if opts.lower_local_search && self.nreal > 0 && !super::expired(opts.deadline) {
             if let Some(bst) = cands.first().cloned() {
                 if let Some(better) = self.ascend_from(bst.delta, bst.lambda, 0.2, ASCENT_STEPS)? {
                     if better.value > cands[0].value {

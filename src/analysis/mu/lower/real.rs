@@ -57,6 +57,22 @@ const CROSSING_STARTS: usize = 3;
 const ALTERNATIONS: usize = 3;
 /// Projected ascent steps after the sweeps.
 const CROSSING_ASCENT_STEPS: usize = 20;
+/// Most scans of one crossing search (all starts and sweeps together) on matrices of up
+/// to [`SCAN_BUDGET_DIM`] rows. Each scan solves [`SCAN_POINTS`] eigenvalue problems; the
+/// structures of the campaigns need at most about a thousand, while a purely real
+/// structure of 50 scalars would ask for ~10⁴ (tens of minutes).
+const MAX_CROSSING_SCANS: usize = 2000;
+/// Above this size the scan budget shrinks as `(SCAN_BUDGET_DIM / n)³`, the cost of one
+/// eigenvalue problem, so that the search's work stays that of [`MAX_CROSSING_SCANS`]
+/// scans at this size (about a minute; 50 real scalars: 128 scans).
+const SCAN_BUDGET_DIM: f64 = 20.0;
+
+/// The scan budget of a crossing search on a `p×q` matrix (at least one scan).
+fn scan_budget(p: usize, q: usize) -> usize {
+    let n = p.max(q) as f64;
+    let shrink = (SCAN_BUDGET_DIM / n).min(1.0).powi(3);
+    ((MAX_CROSSING_SCANS as f64 * shrink).floor() as usize).max(1)
+}
 /// Eigenvalues smaller than this times the largest on the scan are not tracked for
 /// crossings (the zero eigenvalues of a rank-deficient `Δ N` cross `Im λ = 0` by rounding).
 const NEGLIGIBLE_EIGENVALUE: f64 = 1e-8;
@@ -84,6 +100,7 @@ impl Ctx<'_> {
         rng: &mut SplitMix64,
         restarts: usize,
         iters: usize,
+        deadline: Option<std::time::Instant>,
     ) -> Result<Vec<Candidate>, MuError> {
         let mut bases: Vec<CMatrix> = cands
             .iter()
@@ -103,8 +120,12 @@ impl Ctx<'_> {
             bases.push(self.with_params(complex_part, 0.0, &reals));
         }
         let mut out = Vec::new();
+        let mut budget = scan_budget(self.p, self.q);
         for base in bases {
-            let Some(mut best) = self.sweeps(base, rng)? else {
+            if budget == 0 || crate::analysis::mu::expired(deadline) {
+                break;
+            }
+            let Some(mut best) = self.sweeps(base, rng, deadline, &mut budget)? else {
                 continue;
             };
             // Alternate: the complex blocks re-aligned by the power iteration at the real
@@ -112,7 +133,7 @@ impl Ctx<'_> {
             // blocks by a common phase).
             if self.has_complex {
                 for _ in 0..ALTERNATIONS {
-                    let Some(next) = self.realign(&best, iters, rng)? else {
+                    let Some(next) = self.realign(&best, iters, rng, deadline, &mut budget)? else {
                         break;
                     };
                     if !(next.value > best.value * (1.0 + SWEEP_GAIN)) {
@@ -136,6 +157,8 @@ impl Ctx<'_> {
         cand: &Candidate,
         iters: usize,
         rng: &mut SplitMix64,
+        deadline: Option<std::time::Instant>,
+        budget: &mut usize,
     ) -> Result<Option<Candidate>, MuError> {
         let Some((_, x, _)) = self.eigpair(&cand.delta, cand.lambda)? else {
             return Ok(None);
@@ -143,11 +166,18 @@ impl Ctx<'_> {
         let reals = self.reals(&cand.delta);
         let (a, b) = self.power_with_reals(x, iters, Some(&reals));
         let delta = self.with_params(&self.aligned_delta(&a, &b), 0.0, &reals);
-        self.sweeps(delta, rng)
+        self.sweeps(delta, rng, deadline, budget)
     }
 
-    /// Cyclic coordinate scans from `base` (module documentation); the best candidate.
-    fn sweeps(&self, base: CMatrix, rng: &mut SplitMix64) -> Result<Option<Candidate>, MuError> {
+    /// Cyclic coordinate scans from `base` (module documentation); the best candidate. No
+    /// scan starts after `deadline` or once the `budget` of scans is spent.
+    fn sweeps(
+        &self,
+        base: CMatrix,
+        rng: &mut SplitMix64,
+        deadline: Option<std::time::Instant>,
+        budget: &mut usize,
+    ) -> Result<Option<Candidate>, MuError> {
         let ncoord = self.nreal + usize::from(self.has_complex);
         let mut best: Option<Candidate> = None;
         let mut cur = base;
@@ -164,6 +194,10 @@ impl Ctx<'_> {
                 }
             }
             for line in &lines {
+                if *budget == 0 || crate::analysis::mu::expired(deadline) {
+                    return Ok(best);
+                }
+                *budget -= 1;
                 for cand in self.scan(&cur, line)? {
                     if best.as_ref().is_none_or(|b| cand.value > b.value) {
                         cur = cand.delta.clone();

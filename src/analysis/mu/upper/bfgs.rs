@@ -62,6 +62,8 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
 /// tracked [`Eval::value`] met, that value (`∞` if `f` is undefined at `x0`) and the number
 /// of evaluations.
 ///
+/// No iteration starts after `deadline` (the best point so far is returned).
+///
 /// # Errors
 /// Whatever `eval` returns.
 pub(super) fn bfgs<E>(
@@ -69,6 +71,7 @@ pub(super) fn bfgs<E>(
     x0: Vec<f64>,
     iters: usize,
     rtol: f64,
+    deadline: Option<std::time::Instant>,
 ) -> Result<(Vec<f64>, f64, usize), E> {
     let n = x0.len();
     let mut evals = 1;
@@ -84,7 +87,7 @@ pub(super) fn bfgs<E>(
     let mut first = true;
     let mut stall = 0;
     for _ in 0..iters {
-        if cur.value <= 0.0 {
+        if cur.value <= 0.0 || crate::analysis::mu::expired(deadline) {
             break;
         }
         let g = nalgebra::DVector::from_column_slice(&cur.g);

@@ -542,7 +542,7 @@ pub(super) fn smoothing_stages(
 ) -> Result<(Vec<f64>, f64, usize), MuError> {
     let mut evals = 0;
     for &trel in stages {
-        if lmax <= 0.0 || !lmax.is_finite() {
+        if lmax <= 0.0 || !lmax.is_finite() || crate::analysis::mu::expired(opts.deadline) {
             break;
         }
         let t = trel * lmax.max(floor);
@@ -551,6 +551,7 @@ pub(super) fn smoothing_stages(
             x.clone(),
             opts.upper_iterations,
             opts.upper_rtol,
+            opts.deadline,
         )?;
         evals += ne;
         if ln <= lmax {
