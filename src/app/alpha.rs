@@ -202,11 +202,15 @@ pub fn ride_effect_lines(
         .map_err(|e| format!("passive: {e}"))?
         .metrics;
     let mut effects = Vec::new();
+    let mut unstable = Vec::new();
     for (name, k) in controllers {
-        let m = spectral_metrics(&model, Some(k), road, &settings)
-            .map_err(|e| format!("{name}: {e}"))?
-            .metrics;
-        effects.push((name.as_str(), RideEffect::of(&m, &passive)));
+        match spectral_metrics(&model, Some(k), road, &settings) {
+            Ok(r) => effects.push((name.as_str(), RideEffect::of(&r.metrics, &passive))),
+            Err(crate::ride::RideError::Unstable { abscissa }) => unstable.push(format!(
+                "  {name}: unstable on the nominal flexible vehicle (spectral abscissa {abscissa:.3e} 1/s)"
+            )),
+            Err(e) => return Err(format!("{name}: {e}")),
+        }
     }
     let lqg = effects
         .iter()
@@ -229,5 +233,6 @@ pub fn ride_effect_lines(
         }
         lines.push(line);
     }
+    lines.extend(unstable);
     Ok(lines)
 }

@@ -4,7 +4,7 @@
 use crate::analysis::robust::{robust_analysis, RobustAnalysis};
 use crate::app::alpha;
 use crate::app::{AppError, Console};
-use crate::config::{DesignMethod, Objective, RawConfig, Spec};
+use crate::config::{DesignMethod, LqgCost, Objective, RawConfig, Spec};
 use crate::io::summary::{AlphaSummary, DesignSummary, Summary};
 use crate::io::{self, atomic_write, response_table, SystemJson, Table};
 use crate::lti::StateSpace;
@@ -13,7 +13,7 @@ use crate::reduce::order_search::ReductionStatus;
 use crate::report;
 use crate::synth::dk::{dk_iteration, DkObserver, DkResult, DkRow, DkSettings, DkStage, DkStatus};
 use crate::synth::floor::Floor;
-use crate::synth::lqg::{lqg_design, LqgDesign};
+use crate::synth::lqg::{lqg_design, lqg_for_cost, LqgDesign};
 use crate::vehicle;
 use nalgebra::DMatrix;
 use rayon::prelude::*;
@@ -559,8 +559,9 @@ pub fn write_plots(dir: &std::path::Path, console: &Console) -> Result<(), AppEr
     }
 }
 
-/// The LQG design on the complex plant and its analyses on the complex and the mixed
-/// structure: `(K, closed-loop H2 norm, own analysis, mixed analysis)`.
+/// The LQG design (on the complex plant, or on the ride cost of `[lqg] cost = "ride"`)
+/// and its analyses on the complex and the mixed structure: `(K, closed-loop H2 norm, own
+/// analysis, mixed analysis)`.
 ///
 /// # Errors
 /// [`AppError`] if the design or an analysis fails.
@@ -572,14 +573,21 @@ fn lqg_and_analyses(
     let LqgDesign {
         controller: k,
         h2_norm: h2,
-    } = lqg_design(
-        pc.plant.sys(),
-        pc.plant.n_delta_inputs(),
-        pc.plant.n_delta_outputs(),
-        pc.plant.n_meas(),
-        pc.plant.n_ctrl(),
-        &spec.lqg,
-    )?;
+        ..
+    } = match spec.lqg.cost {
+        LqgCost::Paper => lqg_design(
+            pc.plant.sys(),
+            pc.plant.n_delta_inputs(),
+            pc.plant.n_delta_outputs(),
+            pc.plant.n_meas(),
+            pc.plant.n_ctrl(),
+            &spec.lqg,
+        )?,
+        LqgCost::Ride(cost) => {
+            let p = crate::app::plants::ride_cost_plant(spec, &models.rigid, &cost)?;
+            lqg_for_cost(&p.sys, p.n_meas, p.n_ctrl)?
+        }
+    };
     let grid = analysis_grid(spec).omegas;
     let own = analyse(&models.plant_complex, &k, &grid)?;
     let mixed = analyse(&models.plant_mixed, &k, &grid)?;
@@ -859,7 +867,15 @@ pub fn run_design(
                 "lqg".to_string(),
                 DesignSummary {
                     status: "ok".into(),
-                    reason: format!("H2-optimal output feedback, closed-loop H2 norm {h2:.4}"),
+                    reason: match spec.lqg.cost {
+                        LqgCost::Paper => {
+                            format!("H2-optimal output feedback, closed-loop H2 norm {h2:.4}")
+                        }
+                        LqgCost::Ride(_) => format!(
+                            "H2-optimal ride controller of the nominal rigid car, ride cost J = {:.4} (passive ≈ 1 + pitch + 2 travel + 2 tyre weights)",
+                            h2 * h2
+                        ),
+                    },
                     robust_performance: own.mu_peak <= target,
                     mu_target: target,
                     mu_floor: None,

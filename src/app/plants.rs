@@ -2,6 +2,7 @@
 //! the generalized-plant data per structure, the actuated flexible vehicle, and the
 //! sampled flexible vehicles of the robustness check.
 
+use crate::app::AppError;
 use crate::config::{DesignMethod, Spec};
 use crate::lti::StateSpace;
 use crate::plant::{self, PlantSpec, Structure};
@@ -69,4 +70,27 @@ pub fn sampled_vehicles(
         spec.simulation.seed,
         controllers,
     )
+}
+
+/// The ride-cost plant of `[lqg] cost = "ride"` ([`crate::ride::cost::ride_h2_plant`]):
+/// the nominal rigid vehicle `rigid` with the spec's actuators on the `[ride]` road, with
+/// the μ designs' measurements and sensor noise `W_n`.
+///
+/// # Errors
+/// [`AppError::BadInput`] if the road is missing or the model or the plant cannot be
+/// built from the data.
+pub fn ride_cost_plant(
+    spec: &Spec,
+    rigid: &StateSpace,
+    cost: &crate::ride::RideCost,
+) -> Result<crate::ride::RideH2Plant, AppError> {
+    let bad = |e: &dyn std::fmt::Display| AppError::BadInput(format!("lqg: ride cost: {e}"));
+    let level = spec
+        .ride
+        .level
+        .ok_or_else(|| bad(&"no road in [ride] (set ride.class or ride.gd_n0)"))?;
+    let road = spec.ride.road(level).map_err(|e| bad(&e))?;
+    let model =
+        crate::ride::ride_model(&spec.vehicle, rigid, &spec.actuator).map_err(|e| bad(&e))?;
+    crate::ride::ride_h2_plant(&model, &road, &spec.weights.w_n, cost).map_err(|e| bad(&e))
 }

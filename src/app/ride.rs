@@ -18,7 +18,12 @@
 //! * the ratio of each metric to the passive car's (nominal flexible; worst sampled over
 //!   passive's worst sampled), and the verdict *idle* when every comfort, travel and
 //!   tyre-load ratio on the nominal flexible car lies within [`IDLE_TOLERANCE`] of 1 — a
-//!   controller that does not change the ride (DESIGN.md §3b).
+//!   controller that does not change the ride (DESIGN.md §3b);
+//! * with an `lqg` controller, the LQG reference ([`LqgReferenceJson`]): the share
+//!   `(a_p − a_d)/(a_p − a_lqg)` of LQG's W_k heave gain on the nominal rigid car (where
+//!   the ride LQG is optimal) that each design keeps, and LQG's stable share, median and
+//!   worst comfort ratio (per vehicle, to the passive car) over the sampled flexible
+//!   vehicles — followed there even when its nominal flexible loop is unstable.
 //!
 //! The road realization is checked against its target PSD by Welch's method
 //! ([`ride::psd_check`]); the verdict goes into `ride_summary.json`. Sampled vehicles are
@@ -29,8 +34,9 @@ use crate::app::{AppError, Console};
 use crate::config::{RoadLevel, Spec};
 use crate::io::contract::PASSIVE;
 use crate::io::ride::{
-    display_order, ride_ratios, write_ride, DesignRideJson, PsdBandJson, RatiosJson, RideSummary,
-    RoadJson, SampledJson, SamplesJson, SelfCheckJson, TimeRunJson, IDLE_TOLERANCE,
+    display_order, ride_ratios, write_ride, DesignRideJson, LqgReferenceJson, LqgSampledJson,
+    PsdBandJson, RatiosJson, RideSummary, RoadJson, SampledJson, SamplesJson, SelfCheckJson,
+    TimeRunJson, IDLE_TOLERANCE,
 };
 use crate::io::system_json::parse_system;
 use crate::lti::StateSpace;
@@ -48,6 +54,8 @@ use std::path::Path;
 /// Relative quadrature tolerance on the sampled vehicles' mean squares: the statistics
 /// (median, worst) need three digits, not seven, and there are a thousand vehicles.
 pub const SAMPLED_RTOL: f64 = 1e-5;
+/// The LQG design's name, the nominal reference of `lqg_reference`.
+const LQG: &str = "lqg";
 /// Log-spaced bins per decade of the Welch estimate kept in `ride_summary.json`.
 const WELCH_BINS_PER_DECADE: f64 = 40.0;
 
@@ -188,12 +196,12 @@ fn spectral_or_unstable(
 }
 
 /// The sampled flexible vehicles' metrics per design (`loops` order), over the vehicles
-/// whose model could be built: `(count, per design the stable vehicles' metrics)`.
+/// whose model could be built: per design, per vehicle, the metrics (`None`: unstable).
 fn sampled(
     spec: &Spec,
     road: &RoadSpec,
     loops: &[(String, Option<&StateSpace>)],
-) -> Result<(usize, Vec<Vec<RideMetrics>>), AppError> {
+) -> Result<Vec<Vec<Option<RideMetrics>>>, AppError> {
     let deltas = sample_deltas(spec.simulation.samples, spec.simulation.seed);
     let settings = SpectralSettings {
         rtol: SAMPLED_RTOL,
@@ -216,10 +224,66 @@ fn sampled(
         .collect::<Result<_, RideError>>()
         .map_err(|e| failed("sampled vehicles", e))?;
     let built: Vec<&Vec<Option<RideMetrics>>> = per_vehicle.iter().flatten().collect();
-    let per_design = (0..loops.len())
-        .map(|j| built.iter().filter_map(|v| v[j]).collect())
+    Ok((0..loops.len())
+        .map(|j| built.iter().map(|v| v[j]).collect())
+        .collect())
+}
+
+/// [`LqgReferenceJson`] from the passive car's and LQG's metrics on the nominal rigid car
+/// and per sampled vehicle (`None`: unstable), and the designs' nominal rigid metrics.
+fn lqg_reference(
+    passive_rigid: &RideMetrics,
+    lqg_rigid: Option<&RideMetrics>,
+    nominal_flexible_stable: bool,
+    passive_sampled: &[Option<RideMetrics>],
+    lqg_sampled: &[Option<RideMetrics>],
+    designs: &BTreeMap<String, DesignRideJson>,
+) -> LqgReferenceJson {
+    let a_p = passive_rigid.heave_acc_wk_rms;
+    let a_lqg = lqg_rigid.map(|m| m.heave_acc_wk_rms);
+    let share_of_lqg_gain = designs
+        .iter()
+        .filter(|(name, _)| name.as_str() != PASSIVE && name.as_str() != LQG)
+        .map(|(name, d)| {
+            let share = a_lqg
+                .filter(|&l| l < a_p)
+                .map(|l| (a_p - d.nominal_rigid.heave_acc_wk_rms) / (a_p - l));
+            (name.clone(), share)
+        })
         .collect();
-    Ok((built.len(), per_design))
+    let mut ratios: Vec<f64> = passive_sampled
+        .iter()
+        .zip(lqg_sampled)
+        .filter_map(|(p, l)| Some(l.as_ref()?.heave_acc_wk_rms / p.as_ref()?.heave_acc_wk_rms))
+        .collect();
+    ratios.sort_by(f64::total_cmp);
+    let n = ratios.len();
+    let median = (n > 0).then(|| {
+        if n % 2 == 1 {
+            ratios[n / 2]
+        } else {
+            0.5 * (ratios[n / 2 - 1] + ratios[n / 2])
+        }
+    });
+    let count = lqg_sampled.len();
+    let stable = lqg_sampled.iter().filter(|m| m.is_some()).count();
+    LqgReferenceJson {
+        passive_heave_acc_wk_rms: a_p,
+        lqg_heave_acc_wk_rms: a_lqg,
+        share_of_lqg_gain,
+        nominal_flexible_stable,
+        sampled: LqgSampledJson {
+            count,
+            stable,
+            stable_share: if count > 0 {
+                stable as f64 / count as f64
+            } else {
+                0.0
+            },
+            median_comfort_ratio: median,
+            worst_comfort_ratio: ratios.last().copied(),
+        },
+    }
 }
 
 /// The Welch self-check of the time run's front road.
@@ -327,18 +391,28 @@ pub fn ride_run(
         .map(|(l, _)| l.clone())
         .collect();
     let nominal: Vec<_> = nominal.into_iter().flatten().collect();
+    // LQG, the nominal reference, is also followed over the sampled vehicles when its
+    // nominal loop is unstable (the fragility the reference shows).
+    let lqg_loop = loops.iter().find(|(n, _)| n == LQG).cloned();
+    let lqg_unstable = unstable.iter().any(|n| n == LQG);
+    let mut sampled_loops = stable_loops.clone();
+    if let (Some(l), true) = (&lqg_loop, lqg_unstable) {
+        sampled_loops.push(l.clone());
+    }
     let loops = stable_loops;
-    let (count, per_design) = sampled(spec, road, &loops)?;
-    let summaries: Vec<SampledJson> = per_design
+    let per_vehicle = sampled(spec, road, &sampled_loops)?;
+    let count = per_vehicle.first().map_or(0, Vec::len);
+    let summaries: Vec<SampledJson> = per_vehicle
         .iter()
         .zip(&loops)
         .map(|(v, (name, _))| {
+            let v: Vec<RideMetrics> = v.iter().flatten().copied().collect();
             if v.is_empty() {
                 return Err(AppError::Failed(format!(
                     "ride: {name}: no sampled vehicle has a stable closed loop"
                 )));
             }
-            let (median, worst) = median_worst(v);
+            let (median, worst) = median_worst(&v);
             Ok(SampledJson {
                 count,
                 stable: v.len(),
@@ -368,6 +442,33 @@ pub fn ride_run(
             },
         );
     }
+    let lqg_reference = match &lqg_loop {
+        None => None,
+        Some((_, k)) => {
+            let j = sampled_loops
+                .iter()
+                .position(|(n, _)| n == LQG)
+                .ok_or_else(|| AppError::Internal("ride: lqg loop missing".into()))?;
+            let rigid_lqg = match designs.get(LQG) {
+                Some(d) => Some(d.nominal_rigid),
+                None => spectral_or_unstable(&rigid, *k, road, &exact)
+                    .map_err(|e| failed("lqg, nominal rigid car", e))?,
+            };
+            let flexible_stable = !lqg_unstable
+                || ride::closed_loop(&flexible, *k)
+                    .map_err(|e| failed("lqg, nominal flexible car", e))?
+                    .spectral_abscissa()
+                    < 0.0;
+            Some(lqg_reference(
+                &nominal[0].1,
+                rigid_lqg.as_ref(),
+                flexible_stable,
+                &per_vehicle[0],
+                &per_vehicle[j],
+                &designs,
+            ))
+        }
+    };
     let wheelbase = car.l_f + car.l_r;
     Ok(RideSummary {
         road: RoadJson {
@@ -397,6 +498,7 @@ pub fn ride_run(
         },
         designs,
         unstable,
+        lqg_reference,
     })
 }
 
@@ -481,11 +583,53 @@ pub fn console_lines(s: &RideSummary) -> Vec<String> {
             ));
         }
     }
+    if let Some(r) = &s.lqg_reference {
+        lines.extend(lqg_reference_lines(r));
+    }
     if idle.len() + 1 == s.designs.len() && !idle.is_empty() {
         lines.push(
             "ride: every design is idle — it leaves the ride of the passive car unchanged (see DESIGN.md §3b)".into(),
         );
     }
+    lines
+}
+
+/// The console lines of [`LqgReferenceJson`]: LQG's nominal gain, each design's share of
+/// it, and LQG on the sampled vehicles.
+fn lqg_reference_lines(r: &LqgReferenceJson) -> Vec<String> {
+    let mut lines = Vec::new();
+    match r.lqg_heave_acc_wk_rms {
+        Some(l) => {
+            let shares: Vec<String> = r
+                .share_of_lqg_gain
+                .iter()
+                .map(|(name, v)| {
+                    v.map_or_else(
+                        || format!("{name} —"),
+                        // `+ 0.0` turns a share that rounds to −0 into 0.
+                        |v| format!("{name} {:.0} %", (100.0 * v).round() + 0.0).replace('-', "−"),
+                    )
+                })
+                .collect();
+            lines.push(format!(
+                "lqg reference: W_k heave {:.3} x passive on the nominal rigid car; share of that gain kept: {}",
+                l / r.passive_heave_acc_wk_rms,
+                if shares.is_empty() { "no other design".to_string() } else { shares.join(", ") }
+            ));
+        }
+        None => lines.push("lqg reference: unstable on the nominal rigid car".into()),
+    }
+    let q = &r.sampled;
+    let ratio = |v: Option<f64>| v.map_or_else(|| "—".to_string(), |v| format!("{v:.3}"));
+    lines.push(format!(
+        "lqg reference: {} on the nominal flexible car; stable on {} of {} sampled flexible vehicles ({:.1} %), comfort vs passive median {}, worst {}",
+        if r.nominal_flexible_stable { "stable" } else { "UNSTABLE" },
+        q.stable,
+        q.count,
+        100.0 * q.stable_share,
+        ratio(q.median_comfort_ratio),
+        ratio(q.worst_comfort_ratio)
+    ));
     lines
 }
 

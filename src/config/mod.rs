@@ -6,6 +6,7 @@
 //! Each error names the TOML path, what was expected and what was found; parse errors
 //! carry line and column from the TOML parser.
 
+pub mod lqg;
 pub mod ride;
 pub mod schema;
 
@@ -309,14 +310,7 @@ pub const DEFAULT_ALPHA_TOLERANCE: f64 = 0.05;
 /// Default number of D–K runs of the α bisection.
 pub const DEFAULT_ALPHA_STEPS: usize = 7;
 
-/// LQG (H2) comparison design weights.
-#[derive(Debug, Clone, PartialEq)]
-pub struct LqgSpec {
-    /// Multiplies the non-control performance outputs.
-    pub state_weight: f64,
-    /// Multiplies the control-force outputs.
-    pub control_weight: f64,
-}
+pub use lqg::{LqgCost, LqgSpec};
 
 /// Reduction settings (the `[reduction]` section), defined with the order search that
 /// takes them.
@@ -752,10 +746,6 @@ impl Spec {
             gamma_tolerance,
             objective: objective(s)?,
         };
-        let lqg = LqgSpec {
-            state_weight: positive("lqg.state_weight", raw.lqg.state_weight)?,
-            control_weight: positive("lqg.control_weight", raw.lqg.control_weight)?,
-        };
         let r = &raw.reduction;
         if r.methods.is_empty() {
             return Err(invalid(
@@ -806,6 +796,7 @@ impl Spec {
         )?;
         let sample_time = sample_time("output.sample_time", o.sample_time)?;
         let ride = ride::ride_spec(&raw.ride)?;
+        let lqg = lqg::lqg_spec(&raw.lqg, &ride)?;
         Ok(Spec {
             vehicle,
             uncertainty,

@@ -293,23 +293,8 @@ impl Default for RawSynthesis {
     }
 }
 
-/// `[lqg]`: H2 comparison design.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-#[allow(missing_docs)]
-pub struct RawLqg {
-    pub state_weight: f64,
-    pub control_weight: f64,
-}
-
-impl Default for RawLqg {
-    fn default() -> Self {
-        Self {
-            state_weight: 1.0,
-            control_weight: 1.0,
-        }
-    }
-}
+/// `[lqg]`: H2 comparison design ([`super::lqg`]).
+pub use super::lqg::RawLqg;
 
 /// `[reduction]`: controller reduction.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -5,6 +5,9 @@
 //! realization), `time_run` (the time-run settings), and per design `designs.<name>`:
 //! `status`, `idle`, `nominal_flexible`, `nominal_rigid`, `sampled` (`count`, `stable`,
 //! `median`, `worst`), `time`, `ratio_to_passive` (`nominal_flexible`, `sampled_worst`).
+//! With an `lqg` controller in the folder, `lqg_reference` ([`LqgReferenceJson`]) holds the
+//! share of LQG's nominal comfort gain that each design keeps and LQG's fate on the
+//! sampled flexible vehicles.
 //! Every metric block has the keys [`RIDE_KEYS`]; ratios of the actuator forces are `null`
 //! (the passive car has none). `ride.csv` has one row per design and case ([`RIDE_CASES`])
 //! with the columns `design, case`, [`RIDE_KEYS`], then [`TIME_KEYS`] (empty except in the
@@ -225,6 +228,49 @@ pub struct RideSummary {
     pub designs: BTreeMap<String, DesignRideJson>,
     /// Designs whose nominal rigid or flexible closed loop is unstable: not evaluated.
     pub unstable: Vec<String>,
+    /// The LQG design as the nominal reference (only with an `lqg` controller).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub lqg_reference: Option<LqgReferenceJson>,
+}
+
+/// `lqg_reference` of `ride_summary.json`: how much of the LQG design's nominal comfort
+/// gain each design keeps, and how LQG fares on the sampled flexible vehicles. With
+/// `[lqg] cost = "ride"` LQG is the H2-optimal controller of the ride cost on the nominal
+/// rigid car, so the shares are taken there: for design `d`,
+///
+/// ```text
+///   share_d = (a_p − a_d)/(a_p − a_lqg),   a = W_k-weighted RMS heave acceleration,
+/// ```
+///
+/// on the nominal rigid car (1: all of LQG's gain, 0: none, < 0: worse than passive).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct LqgReferenceJson {
+    /// `a_p`, passive, nominal rigid car, m/s².
+    pub passive_heave_acc_wk_rms: f64,
+    /// `a_lqg`, nominal rigid car, m/s² (`null` if LQG is unstable there).
+    pub lqg_heave_acc_wk_rms: Option<f64>,
+    /// `share_d` per design evaluated (`null` where `a_lqg` is missing or `a_lqg ≥ a_p`).
+    pub share_of_lqg_gain: BTreeMap<String, Option<f64>>,
+    /// LQG's closed loop with the nominal flexible car is stable.
+    pub nominal_flexible_stable: bool,
+    /// LQG on the sampled flexible vehicles.
+    pub sampled: LqgSampledJson,
+}
+
+/// `lqg_reference.sampled`: LQG on the sampled flexible vehicles.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct LqgSampledJson {
+    /// Vehicles evaluated.
+    pub count: usize,
+    /// Vehicles whose closed loop with LQG is stable.
+    pub stable: usize,
+    /// `stable / count`.
+    pub stable_share: f64,
+    /// Median over the stable vehicles of LQG's W_k heave RMS over the passive car's on the
+    /// same vehicle (`null` if none is stable).
+    pub median_comfort_ratio: Option<f64>,
+    /// Largest such ratio (`null` if none is stable).
+    pub worst_comfort_ratio: Option<f64>,
 }
 
 /// `samples` of `ride_summary.json`.

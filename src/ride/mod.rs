@@ -22,6 +22,8 @@
 //! - [`road`]: [`RoadSpec`] (class or `G_d(n₀)`, waviness, speed), seeded realizations by
 //!   harmonic superposition, and the Welch self-check of a realization against its PSD;
 //! - [`weighting`]: the ISO 2631-1 / ISO 8041 W_k filter as a state-space system;
+//! - [`cost`]: the quadratic ride cost (shaped road, W_k, travel, tyre-load and force
+//!   penalties) as the generalized plant of an H2 (LQG) design ([`ride_h2_plant`]);
 //! - [`model`]: the open-loop ride model of a vehicle with actuators ([`RideModel`]) and its
 //!   closed loops;
 //! - [`spectral`]: every RMS metric by adaptive Gauss–Kronrod quadrature of the integral
@@ -38,6 +40,7 @@
 //! P. D. Welch, "The use of fast Fourier transform for the estimation of power spectra",
 //! IEEE Trans. Audio Electroacoust. 15(2), 1967.
 
+pub mod cost;
 mod fft;
 pub mod model;
 pub mod road;
@@ -45,6 +48,7 @@ pub mod spectral;
 pub mod time;
 pub mod weighting;
 
+pub use cost::{ride_h2_plant, RideCost, RideH2Plant};
 pub use model::{closed_loop, ride_model, RideModel, RIDE_INPUTS, RIDE_OUTPUTS};
 pub use road::{psd_check, realize, welch, PsdCheck, RoadClass, RoadSpec, Welch};
 pub use spectral::{spectral_metrics, SpectralResult, SpectralSettings};

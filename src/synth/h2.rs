@@ -19,6 +19,16 @@
 //! loop must be stable, and its H2 norm from the closed-loop Gramian must agree with the
 //! Riccati formula.
 //!
+//! The Gramian is computed on the state-balanced closed loop
+//! ([`StateSpace::balance_states`], an exact powers-of-two diagonal similarity, so the
+//! same transfer function). Weights of higher order realized in companion form (e.g. a
+//! comfort weight notched at the tyre hop, denominator coefficients up to 10⁷) give a
+//! plant, and an optimal controller, whose state matrices span ten decades; the Lyapunov
+//! solution of such a closed loop loses about `eps·κ` of relative accuracy in the
+//! unbalanced coordinates (measured: controllability and observability Gramians of the
+//! same closed loop disagreeing by 3·10⁻³, against 10⁻¹⁰ once balanced), which failed
+//! the verification of a controller that was in fact optimal.
+//!
 //! References: J. C. Doyle, K. Glover, P. P. Khargonekar & B. A. Francis, "State-space
 //! solutions to standard H2 and H∞ control problems", IEEE TAC 34(8), 1989; K. Zhou,
 //! J. C. Doyle & K. Glover, *Robust and Optimal Control*, 1996, ch. 14.
@@ -110,7 +120,7 @@ pub fn h2syn(plant: &StateSpace, n_meas: usize, n_ctrl: usize) -> Result<H2Solut
             "closed loop unstable (spectral abscissa {abscissa:.3e})"
         )));
     }
-    let norm = h2_norm(&cl)?;
+    let norm = h2_norm(&cl.balance_states())?;
     if (norm - formula).abs() > H2_AGREEMENT_TOL * formula.max(f64::MIN_POSITIVE) {
         return Err(H2Error::Verification(format!(
             "closed-loop H2 norm {norm:.9e} disagrees with the Riccati value {formula:.9e}"
