@@ -60,7 +60,8 @@ pub struct CareOptions {
     /// Most Newton steps when `refine` is set; each is kept only if it lowers the residual,
     /// and the refinement stops at the first that does not.
     pub newton_steps: usize,
-    /// Verify stability of `A − R X` by an explicit eigenvalue computation. When false,
+    /// Verify stability of `A − R X` by an explicit eigenvalue computation (of the balanced
+    /// matrix, [`super::eigenvalues`]). When false,
     /// [`CareSolution::closed_loop_abscissa`] is the largest real part of the stable
     /// Hamiltonian eigenvalues (equal in exact arithmetic).
     pub check_stability: bool,
@@ -300,10 +301,15 @@ pub fn care_with(
             tol: opts.residual_tol,
         });
     }
+    // The closed loop `A − R X` of a plant whose states span many decades has a norm far
+    // above its spectrum's (10¹¹ against 10³ for an H2 ride problem with a road filter,
+    // a Padé delay and a force weight of 10⁻⁵ per newton), and an unbalanced QR puts its
+    // eigenvalues off by `κ(λ)·ε·‖A − R X‖`: measured, +16.4 1/s for a closed loop whose
+    // abscissa is −1.38 1/s (the uncontrollable road mode), decided by the last bits of the
+    // data. [`super::eigenvalues`] balances first (a diagonal similarity, same spectrum).
     let closed_loop_abscissa = if opts.check_stability {
         let ac = a - &r * &x;
-        super::schur::RealSchur::new(&ac)?
-            .eigenvalues()
+        super::eigenvalues(&ac)?
             .iter()
             .map(|l| l.re)
             .fold(f64::NEG_INFINITY, f64::max)

@@ -237,7 +237,13 @@ pub(super) fn proves_no_solution(e: &LinalgError) -> bool {
 
 /// [`care_with`], retried after an inconclusive failure ([`proves_no_solution`] false)
 /// with Newton refinement and an explicit stability check, then once more with the
-/// symplectic balancing switched; the last error is returned when every attempt fails.
+/// symplectic balancing switched. When every attempt fails, the error of the last attempt
+/// *with* balancing is returned: the balanced Hamiltonian's eigenvalues are the accurate
+/// ones (errors `κ(λ)·ε·‖H‖` with the smaller `‖H‖`), so an unbalanced attempt's claim of
+/// eigenvalues within `axis_tol·‖H‖` of the axis, which the balanced spectrum refutes, is
+/// not reported as a proof. (Measured on an H2 ride problem: balanced `‖H‖ = 2.2·10⁴`, the
+/// nearest eigenvalue at `|Re λ| = 1.38`, relative distance `6·10⁻⁵`; unbalanced
+/// `‖H‖ = 2.6·10¹⁰`, the same eigenvalue "on the axis" at `5·10⁻¹¹ < 10⁻¹⁰`.)
 fn care_conclusive(
     a: &DMatrix<f64>,
     r: &DMatrix<f64>,
@@ -257,16 +263,20 @@ fn care_conclusive(
         check_stability: true,
         ..*opts
     };
-    care_with(a, r, q, &refined).or_else(|_| {
-        care_with(
-            a,
-            r,
-            q,
-            &CareOptions {
-                balance: !opts.balance,
-                ..refined
-            },
-        )
+    let second = care_with(a, r, q, &refined);
+    let Err(e_second) = second else {
+        return second;
+    };
+    let switched = CareOptions {
+        balance: !opts.balance,
+        ..refined
+    };
+    care_with(a, r, q, &switched).map_err(|e_third| {
+        if opts.balance {
+            e_second
+        } else {
+            e_third
+        }
     })
 }
 
