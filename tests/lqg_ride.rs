@@ -17,6 +17,8 @@ use suspmu::lti::StateSpace;
 use suspmu::ride::{ride_model, spectral_metrics, RideH2Plant, SpectralSettings};
 use suspmu::synth::lqg::{lqg_for_cost, LqgDesign};
 
+mod oracle;
+
 /// Largest relative residual accepted for the two Riccati equations: the solver's own
 /// residual check (relative to the equation's scale) on a 31-state problem.
 const RICCATI_RESIDUAL_TOL: f64 = 1e-10;
@@ -109,26 +111,9 @@ fn ride_lqg_certificates_and_nominal_gain() {
     );
 }
 
-/// `Err(reason)` unless python3 runs and imports scipy.
-fn scipy_ready() -> bool {
-    let ok = std::process::Command::new("python3")
-        .args(["-c", "import numpy, scipy"])
-        .output()
-        .map(|o| o.status.success())
-        .unwrap_or(false);
-    if !ok {
-        assert!(
-            std::env::var("SUSPMU_REQUIRE_PYTHON").as_deref() != Ok("1"),
-            "SUSPMU_REQUIRE_PYTHON=1 but python3 with numpy and scipy is not available"
-        );
-        println!("skipped: python3 with numpy and scipy not available (set SUSPMU_REQUIRE_PYTHON=1 to make this a failure)");
-    }
-    ok
-}
-
 #[test]
 fn ride_lqg_is_h2_optimal_for_the_exported_plant() {
-    if !scipy_ready() {
+    if !oracle::python_ready(&["numpy", "scipy"]) {
         return;
     }
     let spec = ride_spec();

@@ -11,6 +11,8 @@ use assert_cmd::Command;
 use serde_json::Value;
 use std::path::Path;
 
+mod oracle;
+
 /// Overrides that make the design light (as `tests/interrupt.rs`), one μ design.
 const LIGHT: [&str; 5] = [
     "synthesis.max_iterations=2",
@@ -44,23 +46,6 @@ fn suspmu(dir: &Path, sets: &[&str], args: &[&str]) -> assert_cmd::assert::Asser
 
 fn read_json(path: &Path) -> Value {
     serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
-}
-
-/// `Err(reason)` unless python3 runs and imports numpy.
-fn numpy_ready() -> bool {
-    let ok = std::process::Command::new("python3")
-        .args(["-c", "import numpy"])
-        .output()
-        .map(|o| o.status.success())
-        .unwrap_or(false);
-    if !ok {
-        assert!(
-            std::env::var("SUSPMU_REQUIRE_PYTHON").as_deref() != Ok("1"),
-            "SUSPMU_REQUIRE_PYTHON=1 but python3 with numpy is not available"
-        );
-        println!("skipped: python3 with numpy not available (set SUSPMU_REQUIRE_PYTHON=1 to make this a failure)");
-    }
-    ok
 }
 
 #[test]
@@ -191,7 +176,7 @@ fn design_then_simulate_road_writes_the_ride_contract_and_agrees_with_numpy() {
     assert!(html.contains("id=\"ride\""));
     assert!(html.contains("plot-ride"));
 
-    if numpy_ready() {
+    if oracle::python_ready(&["numpy"]) {
         let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/ride_check.py");
         let out = std::process::Command::new("python3")
             .arg(&script)

@@ -1,28 +1,46 @@
-//! The SLICOT re-verification of a μ design from its exported files, shared by the
-//! integration tests: `tests/oracles/musyn_check.py` builds `F_l(P, K)` with NumPy and
-//! bounds μ with AB13MD on a grid denser than the tool's. It needs python3 with NumPy and
-//! slycot; without them [`ready`] prints `skipped: …`, and fails instead when
-//! `SUSPMU_REQUIRE_ORACLES=1` (as in CI).
+//! The Python oracles shared by the integration tests: whether python3 has the modules a
+//! test needs ([`ready`] for the SLICOT oracles, [`python_ready`] for NumPy/SciPy checks),
+//! and the SLICOT re-verification of a μ design from its exported files
+//! ([`ab13md_peak`]: `tests/oracles/musyn_check.py` builds `F_l(P, K)` with NumPy and
+//! bounds μ with AB13MD on a grid denser than the tool's). Without the modules a test
+//! prints `skipped: …`, and fails instead when `SUSPMU_REQUIRE_ORACLES=1` (SLICOT) or
+//! `SUSPMU_REQUIRE_PYTHON=1` (NumPy/SciPy), as in CI (`.ci/run`).
+
+// Each integration test compiles this module on its own and uses part of it.
+#![allow(dead_code)]
 
 use serde_json::Value;
 use std::path::Path;
 use std::process::Command;
 
-/// `true` if python3 imports numpy and slycot; otherwise prints why and returns `false`,
-/// or fails when `SUSPMU_REQUIRE_ORACLES=1`.
-pub fn ready() -> bool {
+/// `true` if python3 imports every module of `modules`; otherwise prints why and returns
+/// `false`, or fails when the environment variable `require` is `1`.
+fn python_with(modules: &[&str], require: &str) -> bool {
+    let list = modules.join(", ");
     let ok = Command::new("python3")
-        .args(["-c", "import numpy, slycot"])
+        .args(["-c", &format!("import {list}")])
         .output()
         .is_ok_and(|o| o.status.success());
     if !ok {
         assert!(
-            std::env::var("SUSPMU_REQUIRE_ORACLES").as_deref() != Ok("1"),
-            "SUSPMU_REQUIRE_ORACLES=1 but python3 cannot import numpy and slycot"
+            std::env::var(require).as_deref() != Ok("1"),
+            "{require}=1 but python3 cannot import {list}"
         );
-        println!("skipped: python3 with numpy and slycot is not available");
+        println!("skipped: python3 with {list} is not available (set {require}=1 to make this a failure)");
     }
     ok
+}
+
+/// `true` if python3 imports numpy and slycot (the SLICOT oracles); otherwise prints why
+/// and returns `false`, or fails when `SUSPMU_REQUIRE_ORACLES=1`.
+pub fn ready() -> bool {
+    python_with(&["numpy", "slycot"], "SUSPMU_REQUIRE_ORACLES")
+}
+
+/// `true` if python3 imports every module of `modules` (NumPy and SciPy checks); otherwise
+/// prints why and returns `false`, or fails when `SUSPMU_REQUIRE_PYTHON=1`.
+pub fn python_ready(modules: &[&str]) -> bool {
+    python_with(modules, "SUSPMU_REQUIRE_PYTHON")
 }
 
 /// AB13MD's peak μ upper bound of `F_l(P, K)` on 2001 log-spaced points and ω = 0, and

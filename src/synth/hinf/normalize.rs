@@ -271,13 +271,7 @@ fn care_conclusive(
         balance: !opts.balance,
         ..refined
     };
-    care_with(a, r, q, &switched).map_err(|e_third| {
-        if opts.balance {
-            e_second
-        } else {
-            e_third
-        }
-    })
+    care_with(a, r, q, &switched).map_err(|e_third| if opts.balance { e_second } else { e_third })
 }
 
 pub(super) fn fast_care() -> CareOptions {
