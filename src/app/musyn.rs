@@ -26,7 +26,7 @@ use crate::app::console::{progress_bar, table_line, TABLE_HEADER};
 use crate::app::{AppError, Console};
 use crate::io::summary::DesignSummary;
 use crate::io::system_json::{read_system, InputError};
-use crate::io::{self, SystemJson, Table};
+use crate::io::{self, SystemJson};
 use crate::lti::{Block, BlockKind, BlockStructure, Partitioned, StateSpace, StructuredPlant};
 use crate::plant::{GeneralizedPlant, Structure};
 use crate::reduce::order_search::ReductionSpec;
@@ -586,31 +586,6 @@ fn record(out: &MusynOutcome, req: &MusynRequest) -> DesignSummary {
     }
 }
 
-/// The iteration table as CSV columns.
-pub fn iterations_table(rows: &[DkRow]) -> Table {
-    let mut it = Table::new(&[
-        "iteration",
-        "controller_order",
-        "d_scale_order",
-        "g_scale_order",
-        "gamma",
-        "mu_peak",
-        "mu_peak_omega_rad_s",
-    ]);
-    for r in rows {
-        it.rows.push(vec![
-            r.iteration as f64,
-            r.controller_order as f64,
-            r.d_scale_order as f64,
-            r.g_scale_order as f64,
-            r.gamma,
-            r.mu_peak,
-            r.mu_peak_omega,
-        ]);
-    }
-    it
-}
-
 fn write_outputs(
     args: &MusynArgs,
     out: &MusynOutcome,
@@ -626,7 +601,7 @@ fn write_outputs(
     if let Some(r) = &out.reduction {
         io::atomic_write(
             &dir.join("reduction.csv"),
-            crate::app::design::reduction_csv(r).as_bytes(),
+            crate::app::reduction::reduction_csv(r).as_bytes(),
         )?;
     }
     if let Some(c) = out.reduction.as_ref().and_then(|r| r.chosen.as_ref()) {
@@ -636,8 +611,8 @@ fn write_outputs(
             &SystemJson::from_system(&c.controller),
         )?;
     }
-    iterations_table(&out.dk.rows).write(dir, "iterations.csv")?;
-    crate::app::design::mu_table(&out.analysis).write(dir, "mu.csv")?;
+    crate::io::tables::iterations_table(&out.dk.rows).write(dir, "iterations.csv")?;
+    crate::io::tables::mu_table(&out.analysis).write(dir, "mu.csv")?;
     let summary = MusynSummary {
         suspmu_version: env!("CARGO_PKG_VERSION").to_string(),
         plant: args.plant.display().to_string(),

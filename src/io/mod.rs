@@ -13,6 +13,7 @@ pub mod ride;
 pub mod run_id;
 pub mod summary;
 pub mod system_json;
+pub mod tables;
 
 pub use run_id::{manifest_run_id, run_id, run_id_line};
 pub use system_json::{discrete_system_json, DiscreteSystemJson, SystemJson, SystemJsonError};
