@@ -284,9 +284,13 @@ fn property_case(seed: u64, quick: bool) {
     let r = design(&out, &config, &["--time-limit", &limit]);
     let what = format!("seed {seed}: {config:?}\n{}", r.stderr);
     assert!(r.code == 0 || r.code == 3, "exit {}: {what}", r.code);
-    // A hang would run far past the limit; the stages after the last iteration are
-    // bounded by the grid sizes of the documented ranges.
-    assert!(r.seconds < 3.0 * CASE_TIME_LIMIT, "{} s: {what}", r.seconds);
+    // The limit holds to 10 % (plus the process start): the iteration stops in time for
+    // the final analyses, which the documented ranges keep far below the limit.
+    assert!(
+        r.seconds <= 1.1 * CASE_TIME_LIMIT + 1.0,
+        "{} s: {what}",
+        r.seconds
+    );
     let s = summary(&out);
     for (name, d) in s["designs"].as_object().unwrap() {
         assert!(d["status"].is_string(), "{name}: {what}");
@@ -302,10 +306,27 @@ fn random_valid_configs_quick() {
     }
 }
 
+/// Cases of the fuzz suite.
+const FUZZ_CASES: u64 = 200;
+
+/// The fuzz cases to run: `SUSPMU_FUZZ_CASES=a..b` (1-based, end exclusive) runs a part
+/// of them, e.g. to split the suite over machines; default all.
+fn fuzz_cases() -> std::ops::Range<u64> {
+    let all = 1..FUZZ_CASES + 1;
+    let Ok(v) = std::env::var("SUSPMU_FUZZ_CASES") else {
+        return all;
+    };
+    let (a, b) = v
+        .split_once("..")
+        .and_then(|(a, b)| Some((a.parse::<u64>().ok()?, b.parse::<u64>().ok()?)))
+        .unwrap_or_else(|| panic!("SUSPMU_FUZZ_CASES={v}: expected a..b"));
+    a.max(1)..b.min(FUZZ_CASES + 1)
+}
+
 #[test]
-#[ignore = "fuzz suite: 200 random configs, tens of minutes"]
+#[ignore = "fuzz suite: 200 random configs, about an hour on 2 cores"]
 fn random_valid_configs_fuzz() {
-    for seed in 1..=200 {
+    for seed in fuzz_cases() {
         property_case(1000 + seed, false);
     }
 }
