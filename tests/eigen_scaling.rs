@@ -53,3 +53,36 @@ fn the_bending_mode_of_a_badly_scaled_closed_loop_keeps_its_sign() {
     .expect("a system");
     assert!(sys.is_stable(1e-9), "the closed loop is stable");
 }
+
+#[test]
+fn the_gramians_of_the_badly_scaled_closed_loop_are_computed_with_small_residuals() {
+    // The unbalanced Schur form of this loop shows a spurious unstable pair; the stability
+    // verdict of the Gramians comes from the balanced spectrum, and the Lyapunov residual
+    // judges the solution.
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/data/eig/flexible_closed_loop.json"
+    ))
+    .expect("reading tests/data/eig/flexible_closed_loop.json");
+    let case: Case = serde_json::from_str(&text).expect("parsing the case");
+    let a = nalgebra::DMatrix::from_row_slice(case.n, case.n, &case.a);
+    let b = nalgebra::DMatrix::from_fn(case.n, 2, |i, j| if (i + j) % 3 == 0 { 1.0 } else { 0.0 });
+    let w = suspmu::linalg::controllability_gramian(&a, &b).expect("the Gramian of a stable loop");
+    let r = &a * &w + &w * a.transpose() + &b * b.transpose();
+    let scale = 2.0 * a.norm() * w.norm() + (&b * b.transpose()).norm();
+    assert!(
+        r.norm() <= 1e-8 * scale,
+        "residual {:e} of {scale:e}",
+        r.norm()
+    );
+    // Positive semidefinite: its smallest eigenvalue is rounding-level against the largest.
+    let ev = w.clone().symmetric_eigen().eigenvalues;
+    let (lo, hi) = (ev.min(), ev.max());
+    assert!(hi > 0.0 && lo >= -1e-8 * hi, "eigenvalues {lo:e} .. {hi:e}");
+    let c = b.transpose();
+    let wo = suspmu::linalg::observability_gramian(&a.transpose(), &c).expect("observability");
+    assert!(
+        (&wo - &w).norm() <= 1e-12 * w.norm(),
+        "Wo(Aᵀ, Bᵀ) = Wc(A, B)"
+    );
+}

@@ -222,8 +222,43 @@ pub fn controllability_gramian(
     a: &DMatrix<f64>,
     b: &DMatrix<f64>,
 ) -> Result<DMatrix<f64>, LinalgError> {
-    let s = stable_schur(a)?;
-    lyapunov_with_schur(a, &s, &(b * b.transpose()))
+    let q = b * b.transpose();
+    match stable_schur(a) {
+        Err(LinalgError::Unstable { .. }) if balanced_abscissa(a)? < 0.0 => {
+            balanced_controllability_gramian(a, b, &q)
+        }
+        s => lyapunov_with_schur(a, &s?, &q),
+    }
+}
+
+/// Largest real part of the spectrum of `a` after diagonal balancing.
+fn balanced_abscissa(a: &DMatrix<f64>) -> Result<f64, LinalgError> {
+    Ok(super::schur::eigenvalues(a)?
+        .iter()
+        .map(|l| l.re)
+        .fold(f64::NEG_INFINITY, f64::max))
+}
+
+/// The controllability Gramian of a badly scaled stable `(A, B)` whose unbalanced Schur
+/// form shows a spurious eigenvalue with `Re λ ≥ 0` (rounding of order `κ(λ) ε ‖A‖`): the
+/// Lyapunov equation is solved for the balanced `A_b = D⁻¹ A D`, `B_b = D⁻¹ B` (`D` the
+/// diagonal of [`super::balance_scaling`], powers of 2), and `W = D W_b D`, since
+/// `A W + W Aᵀ = D (A_b W_b + W_b A_bᵀ) D`. The residual is checked again on `(A, B)`.
+fn balanced_controllability_gramian(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+) -> Result<DMatrix<f64>, LinalgError> {
+    let mut ab = a.clone();
+    let d = super::balance_scaling(&mut ab);
+    let bb = DMatrix::from_fn(b.nrows(), b.ncols(), |i, j| b[(i, j)] / d[i]);
+    let s = stable_schur(&ab)?;
+    let wb = lyapunov_with_schur(&ab, &s, &(&bb * bb.transpose()))?;
+    let w = super::symmetrize(&DMatrix::from_fn(wb.nrows(), wb.ncols(), |i, j| {
+        d[i] * wb[(i, j)] * d[j]
+    }));
+    check_residual(relative_residual(a, &a.transpose(), &(-q), &w))?;
+    Ok(w)
 }
 
 /// Observability Gramian of `(A, C)`, `Wo = ∫ e^{Aᵀt} Cᵀ C e^{At} dt`, the solution of
@@ -235,9 +270,7 @@ pub fn observability_gramian(
     a: &DMatrix<f64>,
     c: &DMatrix<f64>,
 ) -> Result<DMatrix<f64>, LinalgError> {
-    let at = a.transpose();
-    let s = stable_schur(&at)?;
-    lyapunov_with_schur(&at, &s, &(c.transpose() * c))
+    controllability_gramian(&a.transpose(), &c.transpose())
 }
 
 #[cfg(test)]

@@ -189,11 +189,17 @@ const BALANCE_MAX_SWEEPS: usize = 64;
 /// the iteration is bounded (that one can loop forever on matrices with entries near the
 /// over- and underflow limits), and scaling factors are confined to `2^±512`.
 pub fn balance(m: &mut nalgebra::DMatrix<f64>) {
+    balance_scaling(m);
+}
+
+/// [`balance`], returning the diagonal `d` of `D` (powers of 2, so `D⁻¹ M D` is exact):
+/// on return `m` holds `D⁻¹ M D` of the matrix given.
+pub fn balance_scaling(m: &mut nalgebra::DMatrix<f64>) -> Vec<f64> {
     let n = m.nrows();
-    if n != m.ncols() || n < 2 || !m.iter().all(|x| x.is_finite()) {
-        return;
-    }
     let mut total = vec![0i32; n];
+    if n != m.ncols() || n < 2 || !m.iter().all(|x| x.is_finite()) {
+        return vec![1.0; n];
+    }
     for _ in 0..BALANCE_MAX_SWEEPS {
         let mut changed = false;
         for i in 0..n {
@@ -230,6 +236,7 @@ pub fn balance(m: &mut nalgebra::DMatrix<f64>) {
             break;
         }
     }
+    total.iter().map(|&e| 2f64.powi(e)).collect()
 }
 
 #[cfg(test)]
