@@ -83,7 +83,14 @@ fn bench_config(path: Option<&Path>) -> Result<f64, Box<dyn std::error::Error>> 
     }
     let design = t.elapsed().as_secs_f64();
     let t_sim = Instant::now();
-    if let Err(e) = run_simulation(&spec, dir.path(), dir.path(), false, &console, None) {
+    if let Err(e) = run_simulation(
+        &spec,
+        dir.path(),
+        dir.path(),
+        false,
+        &console,
+        &Default::default(),
+    ) {
         println!("simulate ended with: {e}");
     }
     let simulate = t_sim.elapsed().as_secs_f64();

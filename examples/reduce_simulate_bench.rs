@@ -62,7 +62,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .iter()
         .map(|(n, _, k, _)| (n.to_string(), k.clone()))
         .collect();
-    let r = suspmu::app::simulate::sampled_vehicles(&spec, &ctrls, None)?;
+    let r = suspmu::app::simulate::sampled_vehicles(&spec, &ctrls, None, &|| {})?;
     println!(
         "sampled vehicles: {} checked, {} model failures, {:.2?}",
         r.samples,

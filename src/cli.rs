@@ -665,14 +665,13 @@ pub fn run(cli: Cli) -> Result<(), AppError> {
             let created = !out.exists();
             io_ensure(&out)?;
             let lock = crate::app::lock::lock_output(&out, cli.wait)?;
-            let mut result = crate::app::simulate::run_simulation(
-                &spec, &from, &out, args.full, &console, deadline,
-            );
+            let mut result =
+                crate::app::simulate::run_simulation(&spec, &from, &out, args.full, &console, &run);
             if let (Some(road), true) = (
                 &road,
                 result.as_ref().err().is_none_or(AppError::is_failure),
             ) {
-                let ride = crate::app::ride::run_ride(&spec, road, &from, &out, &console, deadline);
+                let ride = crate::app::ride::run_ride(&spec, road, &from, &out, &console, &run);
                 if ride.is_err() || result.is_ok() {
                     result = ride.and(result);
                 }

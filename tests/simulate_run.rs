@@ -161,8 +161,8 @@ fn sampled_vehicles_are_deterministic_and_include_the_vertices() {
         ("gain".to_string(), small_gain()),
         ("bad".to_string(), destabilizing()),
     ];
-    let a = sampled_vehicles(&s, &ctrls, None).unwrap();
-    let b = sampled_vehicles(&s, &ctrls, None).unwrap();
+    let a = sampled_vehicles(&s, &ctrls, None, &|| {}).unwrap();
+    let b = sampled_vehicles(&s, &ctrls, None, &|| {}).unwrap();
     assert_eq!(a, b);
     assert_eq!(a.random_samples, 24);
     assert_eq!(a.vertices, VERTICES);
@@ -199,12 +199,12 @@ fn sampled_vehicles_do_not_depend_on_the_thread_count() {
         .num_threads(1)
         .build()
         .unwrap()
-        .install(|| sampled_vehicles(&s, &ctrls, None).unwrap());
+        .install(|| sampled_vehicles(&s, &ctrls, None, &|| {}).unwrap());
     let two = rayon::ThreadPoolBuilder::new()
         .num_threads(2)
         .build()
         .unwrap()
-        .install(|| sampled_vehicles(&s, &ctrls, None).unwrap());
+        .install(|| sampled_vehicles(&s, &ctrls, None, &|| {}).unwrap());
     assert_eq!(one, two);
 }
 

@@ -55,12 +55,16 @@ pub fn actuated_flexible(spec: &Spec, car: &HalfCar) -> Result<StateSpace, Simul
 /// `spec.simulation.seed`), each [`HalfCar::perturbed`] with the spec's ranges, made
 /// flexible and actuated ([`actuated_flexible`]).
 ///
+/// No vehicle's model is built after `deadline` ([`SimulateError::TimeLimit`]); `tick` is
+/// called once per vehicle (a progress bar).
+///
 /// # Errors
 /// As [`sim::sampled::sampled_vehicles`].
 pub fn sampled_vehicles(
     spec: &Spec,
     controllers: &[(String, StateSpace)],
     deadline: Option<std::time::Instant>,
+    tick: &(dyn Fn() + Sync),
 ) -> Result<Robustness, SimulateError> {
     let car = spec.vehicle;
     let unc = spec.uncertainty;
@@ -68,6 +72,7 @@ pub fn sampled_vehicles(
         if deadline.is_some_and(|d| std::time::Instant::now() >= d) {
             return Err(SimulateError::TimeLimit);
         }
+        tick();
         actuated_flexible(spec, &car.perturbed(&unc, delta))
     };
     sim::sampled::sampled_vehicles(

@@ -21,6 +21,7 @@ pub(crate) fn sampled_flexible_check(
         spec,
         &[("candidate".to_string(), k.clone())],
         deadline,
+        &|| {},
     )
     .map_err(|e| format!("sampled flexible vehicles: {e}"))?;
     let d = r

@@ -30,6 +30,7 @@
 //! evaluated in parallel (rayon) and collected in draw order, so the files are the same
 //! bytes for any number of threads.
 
+use crate::app::kernels::KernelRun;
 use crate::app::{AppError, Console};
 use crate::config::{RoadLevel, Spec};
 use crate::io::contract::PASSIVE;
@@ -201,21 +202,27 @@ fn sampled(
     spec: &Spec,
     road: &RoadSpec,
     loops: &[(String, Option<&StateSpace>)],
-    deadline: Option<std::time::Instant>,
+    run: &KernelRun,
 ) -> Result<Vec<Vec<Option<RideMetrics>>>, AppError> {
     let late = std::sync::atomic::AtomicBool::new(false);
+    let bar = crate::app::console::progress_bar(
+        run.progress,
+        (spec.simulation.samples + crate::sim::sampled::VERTICES) as u64,
+    );
+    bar.set_message("ride on the sampled flexible vehicles");
     let deltas = sample_deltas(spec.simulation.samples, spec.simulation.seed);
     let settings = SpectralSettings {
         rtol: SAMPLED_RTOL,
         ..SpectralSettings::default()
     };
-    let per_vehicle: Vec<Option<Vec<Option<RideMetrics>>>> = deltas
+    let per_vehicle: Result<Vec<Option<Vec<Option<RideMetrics>>>>, AppError> = deltas
         .par_iter()
         .map(|delta| {
-            if deadline.is_some_and(|d| std::time::Instant::now() >= d) {
+            if run.deadline.is_some_and(|d| std::time::Instant::now() >= d) {
                 late.store(true, std::sync::atomic::Ordering::Relaxed);
                 return Ok(None);
             }
+            bar.inc(1);
             let car = spec.vehicle.perturbed(&spec.uncertainty, delta);
             let Ok(g) = vehicle::flexible(&car, &spec.flexible) else {
                 return Ok(None);
@@ -228,7 +235,9 @@ fn sampled(
                 .map(Some)
         })
         .collect::<Result<_, RideError>>()
-        .map_err(|e| failed("sampled vehicles", e))?;
+        .map_err(|e| failed("sampled vehicles", e));
+    bar.finish_and_clear();
+    let per_vehicle = per_vehicle?;
     if late.into_inner() {
         return Err(AppError::Failed(
             "ride: time limit reached before every sampled vehicle was evaluated; no ride files written".into(),
@@ -347,7 +356,7 @@ pub fn ride_run(
     spec: &Spec,
     road: &RoadSpec,
     controllers: &[(String, StateSpace)],
-    deadline: Option<std::time::Instant>,
+    run: &KernelRun,
 ) -> Result<RideSummary, AppError> {
     let car = spec.vehicle;
     let bad = |e: RideError| AppError::BadInput(format!("ride model: {e}"));
@@ -412,7 +421,7 @@ pub fn ride_run(
         sampled_loops.push(l.clone());
     }
     let loops = stable_loops;
-    let per_vehicle = sampled(spec, road, &sampled_loops, deadline)?;
+    let per_vehicle = sampled(spec, road, &sampled_loops, run)?;
     let count = per_vehicle.first().map_or(0, Vec::len);
     let summaries: Vec<SampledJson> = per_vehicle
         .iter()
@@ -656,10 +665,10 @@ pub fn run_ride(
     from: &Path,
     out: &Path,
     console: &Console,
-    deadline: Option<std::time::Instant>,
+    run: &KernelRun,
 ) -> Result<(), AppError> {
     let controllers = load_ride_controllers(from)?;
-    let summary = ride_run(spec, road, &controllers, deadline)?;
+    let summary = ride_run(spec, road, &controllers, run)?;
     crate::io::ensure_dir(out)?;
     write_ride(out, &summary)?;
     for line in console_lines(&summary) {

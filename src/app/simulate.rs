@@ -180,7 +180,7 @@ pub fn run_simulation(
     out: &Path,
     full: bool,
     console: &crate::app::Console,
-    deadline: Option<std::time::Instant>,
+    control: &crate::app::kernels::KernelRun,
 ) -> Result<(), crate::app::AppError> {
     use crate::app::AppError;
     let choice = if full {
@@ -201,7 +201,14 @@ pub fn run_simulation(
         ));
     }
     let run = bump_run(spec, &ctrls)?;
-    let robustness = sampled_vehicles(spec, &ctrls, deadline)?;
+    let bar = crate::app::console::progress_bar(
+        control.progress,
+        (sim.samples + crate::sim::sampled::VERTICES) as u64,
+    );
+    bar.set_message("sampled flexible vehicles");
+    let robustness = sampled_vehicles(spec, &ctrls, control.deadline, &|| bar.inc(1));
+    bar.finish_and_clear();
+    let robustness = robustness?;
     crate::io::ensure_dir(out)?;
     bump_table(&run).write(out, "bump.csv")?;
     crate::io::write_json(out, "bump_summary.json", &run.summary())?;

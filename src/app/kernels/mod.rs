@@ -164,7 +164,8 @@ impl KernelError {
     }
 }
 
-/// How a kernel runs: its time limit and whether it shows progress on a terminal.
+/// How a command runs: its time limit and whether it shows progress on a terminal (the
+/// kernels, `simulate`).
 #[derive(Debug, Clone, Copy, Default)]
 pub struct KernelRun {
     /// Wall-clock limit (`--time-limit`); `None`: none.
