@@ -86,3 +86,28 @@ fn the_gramians_of_the_badly_scaled_closed_loop_are_computed_with_small_residual
         "Wo(Aᵀ, Bᵀ) = Wc(A, B)"
     );
 }
+
+#[test]
+fn a_cluster_of_nearly_equal_pairs_does_not_stop_the_qr_iteration() {
+    // The paper's plant with the acceleration weights notched at the tyre hop, closed by
+    // its H∞ controller (both written by suspmu, see tests/data/REFERENCE_PROVENANCE.md):
+    // two complex pairs 10⁻⁵ apart kept the Francis iteration from deflating, and the
+    // closed loop was reported "not stable: spectral abscissa inf".
+    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/eig/");
+    let read = |f: &str| {
+        let path = format!("{dir}{f}");
+        let text = std::fs::read_to_string(&path).expect("reading the case");
+        suspmu::io::system_json::parse_system(&text, &path).expect("parsing the case")
+    };
+    let (p, k) = (read("notched_plant.json"), read("notched_controller.json"));
+    let (n_meas, n_ctrl) = (p.json.n_meas.unwrap(), p.json.n_ctrl.unwrap());
+    let cl = p.sys.lft_lower(&k.sys).expect("closing the loop");
+    assert_eq!((k.sys.ninputs(), k.sys.noutputs()), (n_meas, n_ctrl));
+    // LAPACK dgeev (NumPy 2.4) on the same closed loop: −0.12906558265568738 1/s.
+    let reference = -0.129_065_582_655_687_38;
+    let abscissa = cl.spectral_abscissa();
+    assert!(
+        (abscissa - reference).abs() <= 1e-6 * reference.abs(),
+        "spectral abscissa {abscissa:e}, reference {reference:e}"
+    );
+}

@@ -94,6 +94,11 @@ const SCHUR_RESTARTS: usize = 4;
 ///
 /// # Errors
 /// [`LinalgError::SchurNoConvergence`] after [`SCHUR_RESTARTS`] failed restarts.
+/// Deflation tolerance of the last attempt of [`francis_with_restarts`], in units of ε.
+const SCHUR_FALLBACK_EPS: f64 = 256.0;
+/// Iteration budget of that attempt, in units of the first attempts' budget.
+const SCHUR_FALLBACK_ITER_FACTOR: usize = 4;
+
 fn francis_with_restarts(m: &DMatrix<f64>) -> Result<(DMatrix<f64>, DMatrix<f64>), LinalgError> {
     let n = m.nrows();
     let max_iter = SCHUR_MAX_ITER_PER_DIM * n.max(10);
@@ -116,6 +121,18 @@ fn francis_with_restarts(m: &DMatrix<f64>) -> Result<(DMatrix<f64>, DMatrix<f64>
             let (q, t) = s.unpack();
             return Ok((w * q, t));
         }
+    }
+    // Clusters of nearly equal complex pairs (seen on closed loops with notched weights:
+    // two pairs 10⁻⁵ apart) can keep the Francis iteration from deflating at 4ε: the
+    // relaxed deflation test below sets to zero a subdiagonal entry that is a few hundred
+    // roundings of its neighbours, which moves the eigenvalues by that much — well within
+    // the κ(λ) ε ‖M‖ that the cluster's conditioning already allows.
+    if let Some(s) = nalgebra::linalg::Schur::try_new(
+        m.clone(),
+        SCHUR_FALLBACK_EPS * f64::EPSILON,
+        SCHUR_FALLBACK_ITER_FACTOR * max_iter,
+    ) {
+        return Ok(s.unpack());
     }
     Err(LinalgError::SchurNoConvergence { n })
 }
