@@ -353,3 +353,72 @@ fn a_time_step_that_resolves_the_bump_coarsely_is_warned_about() {
         "{stderr}"
     );
 }
+
+#[test]
+fn a_failed_lqg_keeps_its_record_and_its_reason_is_printed_once() {
+    // A 10⁶ rad/s actuator: the H2 closed loop of the LQG design breaks down numerically.
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let r = design(
+        &out,
+        &sets(&[
+            "actuator.den=[1,1e6]",
+            "synthesis.designs=[\"complex\"]",
+            "synthesis.max_iterations=1",
+        ]),
+        &[],
+    );
+    assert_eq!(r.code, 3, "{}", r.stderr);
+    let s = summary(&out);
+    let lqg = &s["failed"]["lqg"];
+    assert_eq!(lqg["status"], "failed", "{s}");
+    let reason = lqg["reason"].as_str().unwrap();
+    assert!(reason.contains("numerical breakdown"), "{reason}");
+    assert_eq!(
+        r.stderr
+            .matches("H2 controller verification failed")
+            .count(),
+        1,
+        "{}",
+        r.stderr
+    );
+    assert_eq!(s["designs"]["complex"]["status"], "target_reached");
+    assert_consistent(&s);
+    assert_outputs_finite(&out);
+}
+
+#[test]
+fn the_floor_line_names_what_binds_away_from_the_invariant_point() {
+    // Acceleration weights notched at the tyre hop move the floor to ≈ 9.8 rad/s; the
+    // design there runs (its closed loop has two nearly equal pole pairs).
+    let notch = "{num=[0.2,42.8,1540,196000],den=[1,162,10500,245000]}";
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let w1 = format!("weights.w_p1={notch}");
+    let w2 = format!("weights.w_p2={notch}");
+    let r = design(
+        &out,
+        &sets(&[
+            &w1,
+            &w2,
+            "synthesis.designs=[\"complex\"]",
+            "synthesis.max_iterations=1",
+        ]),
+        &[],
+    );
+    assert!(r.code == 0 || r.code == 3, "{}", r.stderr);
+    let line = r
+        .stderr
+        .lines()
+        .find(|l| l.starts_with("complex: controller-independent floor"))
+        .unwrap_or_else(|| panic!("no floor line:\n{}", r.stderr));
+    assert!(
+        line.contains("at 9.8 rad/s") && line.contains("away from the tyre-hop invariant points"),
+        "{line}"
+    );
+    let s = summary(&out);
+    let c = &s["designs"]["complex"];
+    assert!(c["mu_peak"].as_f64().unwrap() < 1.0, "{c}");
+    assert!(c["mu_peak"].as_f64().unwrap() >= c["mu_floor"].as_f64().unwrap() * (1.0 - ROUNDING));
+    assert_consistent(&s);
+}

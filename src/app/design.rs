@@ -369,7 +369,12 @@ fn run_mu_design(
     };
     let p = &p;
     let t = Instant::now();
-    let grid = analysis_grid(spec).omegas;
+    // The floor's frequency joins the analysis: there the certified bound is at least the
+    // floor, so the peak (and a reduced controller's, verified on the same frequencies)
+    // can never fall below the floor between grid points.
+    let mut grid = analysis_grid(spec).omegas;
+    grid.push(fl.omega);
+    grid.sort_by(f64::total_cmp);
     let own = analyse(p, &dk.controller, &grid).map_err(|e| e.context(name))?;
     let (status, reason) = crate::app::verdict::reconcile(
         dk.status,

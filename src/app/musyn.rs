@@ -220,6 +220,12 @@ pub fn run_musyn(
         dk.mu_peak()
     ));
     let t = Instant::now();
+    // The floor's frequency joins the analysis (as in `design`): the certified peak is then
+    // never below the floor.
+    let mut grid = analysis_grid.to_vec();
+    grid.extend(fl.as_ref().map(|f| f.omega));
+    grid.sort_by(f64::total_cmp);
+    let analysis_grid = &grid[..];
     let analysis = robust_analysis(plant.sys(), plant.blocks(), &dk.controller, analysis_grid)
         .map_err(|e| AppError::from(e).context(name))?;
     let analysis_mixed = match mixed_blocks.filter(|b| *b != plant.blocks()) {
