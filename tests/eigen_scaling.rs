@@ -19,8 +19,8 @@ struct Case {
     max_real_part_imag: f64,
 }
 
-#[test]
-fn the_bending_mode_of_a_badly_scaled_closed_loop_keeps_its_sign() {
+/// The stored closed loop and its matrix `A`.
+fn flexible_closed_loop() -> (Case, nalgebra::DMatrix<f64>) {
     let text = std::fs::read_to_string(concat!(
         env!("CARGO_MANIFEST_DIR"),
         "/tests/data/eig/flexible_closed_loop.json"
@@ -28,6 +28,12 @@ fn the_bending_mode_of_a_badly_scaled_closed_loop_keeps_its_sign() {
     .expect("reading tests/data/eig/flexible_closed_loop.json");
     let case: Case = serde_json::from_str(&text).expect("parsing the case");
     let a = nalgebra::DMatrix::from_row_slice(case.n, case.n, &case.a);
+    (case, a)
+}
+
+#[test]
+fn the_bending_mode_of_a_badly_scaled_closed_loop_keeps_its_sign() {
+    let (case, a) = flexible_closed_loop();
     assert!(a.norm() > 1e11, "the case must be badly scaled");
     let eig = suspmu::linalg::schur::eigenvalues(&a).expect("eigenvalues");
     let top = eig
@@ -59,13 +65,7 @@ fn the_gramians_of_the_badly_scaled_closed_loop_are_computed_with_small_residual
     // The unbalanced Schur form of this loop shows a spurious unstable pair; the stability
     // verdict of the Gramians comes from the balanced spectrum, and the Lyapunov residual
     // judges the solution.
-    let text = std::fs::read_to_string(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/tests/data/eig/flexible_closed_loop.json"
-    ))
-    .expect("reading tests/data/eig/flexible_closed_loop.json");
-    let case: Case = serde_json::from_str(&text).expect("parsing the case");
-    let a = nalgebra::DMatrix::from_row_slice(case.n, case.n, &case.a);
+    let (case, a) = flexible_closed_loop();
     let b = nalgebra::DMatrix::from_fn(case.n, 2, |i, j| if (i + j) % 3 == 0 { 1.0 } else { 0.0 });
     let w = suspmu::linalg::controllability_gramian(&a, &b).expect("the Gramian of a stable loop");
     let r = &a * &w + &w * a.transpose() + &b * b.transpose();
