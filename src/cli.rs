@@ -33,9 +33,10 @@ pub struct Cli {
     pub wait: bool,
     /// Wall-time budget of the command in seconds (sweep: of each point's design). design
     /// and musyn stop iterating in time for their final analyses and write the best result
-    /// so far with status `time_limit`; the other commands stop at the limit with exit code
-    /// 3 (mu on one matrix: the bounds found so far, still proven, with
-    /// `"time_limit_reached": true`).
+    /// so far with status `time_limit`; mu sweeps and simulate stop at the limit with exit
+    /// code 3, mu on one matrix prints the bounds found so far (still proven, with
+    /// `"time_limit_reached": true`), hinfsyn ends its bisection (status `time_limit`);
+    /// reduce and c2d always finish their one dense computation.
     #[arg(long, global = true, value_name = "SECONDS")]
     pub time_limit: Option<f64>,
     /// The command.
@@ -502,7 +503,6 @@ pub fn run(cli: Cli) -> Result<(), AppError> {
                 args.ts,
                 args.prewarp,
                 cli.out.as_deref(),
-                &run,
             )?;
             emit(out, &console)
         }

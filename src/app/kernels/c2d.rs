@@ -15,7 +15,6 @@ pub fn c2d_command(
     ts: f64,
     prewarp: Option<f64>,
     out: Option<&Path>,
-    run: &KernelRun,
 ) -> Result<KernelOutput, KernelError> {
     crate::lti::discrete::tustin_constant(ts, prewarp).map_err(|e| {
         let arg = match e {
@@ -27,7 +26,6 @@ pub fn c2d_command(
     check_out(out)?;
     let file = read_system(sys_path)?;
     let kd = crate::lti::tustin(&file.sys, ts, prewarp)?;
-    run.check("c2d")?;
     let mut json = discrete_system_json(&kd, prewarp);
     json.system.n_meas = file.json.n_meas;
     json.system.n_ctrl = file.json.n_ctrl;

@@ -189,22 +189,6 @@ impl KernelRun {
         }
         bar
     }
-
-    /// [`KernelError::Failed`] if the deadline has passed after the stage `stage`.
-    ///
-    /// # Errors
-    /// [`KernelError::Failed`] naming the stage.
-    pub fn check(&self, stage: &str) -> Result<(), KernelError> {
-        if self
-            .deadline
-            .is_some_and(|d| std::time::Instant::now() >= d)
-        {
-            return Err(KernelError::Failed(format!(
-                "time limit reached ({stage}); nothing written"
-            )));
-        }
-        Ok(())
-    }
 }
 
 /// What a kernel produced: text for stdout and at most one file to write.

@@ -108,7 +108,6 @@ pub fn reduce_command(
     let report = reduce_report(&file.sys, order, method);
     bar.finish_and_clear();
     let report = report?;
-    run.check("reduce")?;
     let summary = format!(
         "reduce ({method}): order {} -> {}, hinf error {:.6e} (a-priori bound {:.6e})",
         file.sys.nstates(),
