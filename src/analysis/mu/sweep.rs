@@ -251,7 +251,12 @@ pub fn mu_sweep_observed(
                     return Err(late());
                 }
                 let warm = out.last().map(|r| &r.upper.scaling);
-                out.push(point(&ev, s, w, opts, warm)?);
+                // `point` checks the deadline too; its error counts this grid's progress.
+                let b = point(&ev, s, w, opts, warm).map_err(|e| match e {
+                    MuError::TimeLimit { .. } => late(),
+                    other => other,
+                })?;
+                out.push(b);
                 done.fetch_add(1, Ordering::Relaxed);
                 tick();
             }
