@@ -18,6 +18,25 @@ pub(crate) fn herm_eig(a: &CMatrix) -> Result<(DVector<f64>, CMatrix), MuError> 
     Ok((e.eigenvalues, e.eigenvectors))
 }
 
+/// The Gram matrix `N* N` (exactly Hermitian: each entry below the diagonal is the
+/// conjugate of the one above, the diagonal real), from the column inner products.
+pub(crate) fn gram(n: &CMatrix) -> CMatrix {
+    let (p, q) = n.shape();
+    let cols = n.as_slice();
+    let mut a = CMatrix::zeros(q, q);
+    for j in 0..q {
+        let cj = &cols[j * p..(j + 1) * p];
+        for i in 0..j {
+            let ci = &cols[i * p..(i + 1) * p];
+            let s: Complex64 = ci.iter().zip(cj).map(|(x, y)| x.conj() * y).sum();
+            a[(i, j)] = s;
+            a[(j, i)] = s.conj();
+        }
+        a[(j, j)] = Complex64::new(cj.iter().map(|z| z.norm_sqr()).sum(), 0.0);
+    }
+    a
+}
+
 /// Largest eigenvalue of the Hermitian part of `a`.
 ///
 /// # Errors

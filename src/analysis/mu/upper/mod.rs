@@ -79,7 +79,7 @@ mod objective;
 pub(crate) use certificate::balanced;
 pub use certificate::{gamma_condition, CertificateCheck, MuCertificate, MuScaling};
 
-use super::linalg::{c, herm_eig, herm_max_eig, sigma_max, J};
+use super::linalg::{c, gram, herm_eig, herm_max_eig, sigma_max, J};
 use super::{check_input, MuError, MuOptions};
 use crate::lti::CMatrix;
 use crate::lti::{BlockKind, BlockStructure};

@@ -299,15 +299,31 @@ impl<'a> Problem<'a> {
         let Some(n) = self.scaled(&sc) else {
             return Ok(None);
         };
-        let h = self.hmat(&sc);
-        let k = &n - &h * J;
-        let a = k.adjoint() * &k - h.adjoint() * &h;
+        // A = K* K − H* H with K = N − jH. H is zero outside the real blocks, so K differs
+        // from N in those blocks only and H* H is block diagonal (H_i* H_i at the columns
+        // of block i).
+        let mut k = n.clone();
+        for (i, hi) in sc.h.iter().enumerate() {
+            if hi.nrows() > 0 {
+                let mut v = k.view_mut((self.row_off[i], self.col_off[i]), hi.shape());
+                v -= hi * J;
+            }
+        }
+        let mut a = gram(&k);
+        let q = a.nrows();
+        for (i, hi) in sc.h.iter().enumerate() {
+            if hi.nrows() > 0 {
+                let c0 = self.col_off[i];
+                let hh = hi.adjoint() * hi;
+                let mut v = a.view_mut((c0, c0), hh.shape());
+                v -= hh;
+            }
+        }
         if a.iter().any(|z| !(z.re.is_finite() && z.im.is_finite())) {
             return Ok(None);
         }
         let (lam, v) = herm_eig(&a)?;
         let lmax = lam.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-        let q = a.nrows();
         let mut w = vec![0.0; q];
         let mut sum = 0.0;
         for (wi, &l) in w.iter_mut().zip(lam.iter()) {
@@ -326,8 +342,15 @@ impl<'a> Problem<'a> {
             vs.set_column(col, &v.column(j));
             vw.set_column(col, &(v.column(j) * c(w[j] / sum)));
         }
-        let z = &vw * (&k * &vs).adjoint();
-        let y = &vw * (&n * &vs).adjoint();
+        let nv = &n * &vs;
+        let kv = &k * &vs;
+        let z = &vw * kv.adjoint();
+        // An entry of Y = V_s diag(w_s) (N V_s)* (only the real blocks' entries are used).
+        let y = |row: usize, col: usize| -> Complex64 {
+            (0..keep.len())
+                .map(|j| vw[(row, j)] * nv[(col, j)].conj())
+                .sum()
+        };
         // Diagonal blocks of N Z (rows of block i) and Z N (columns of block i).
         let nz_block = |r0: usize, o: usize| n.rows(r0, o) * z.columns(r0, o);
         let zn_block = |c0: usize, o: usize| z.rows(c0, o) * n.columns(c0, o);
@@ -372,10 +395,10 @@ impl<'a> Problem<'a> {
             match self.hvar[i] {
                 HVar::Zero | HVar::Fixed(..) => {}
                 HVar::Scalar(idx) => {
-                    g[idx] = 2.0 * y[(c0, r0)].im * self.hscale * x[idx].cosh();
+                    g[idx] = 2.0 * y(c0, r0).im * self.hscale * x[idx].cosh();
                 }
                 HVar::Herm(idx, kk) => {
-                    let yi = |u: usize, v: usize| y[(c0 + u, r0 + v)];
+                    let yi = |u: usize, v: usize| y(c0 + u, r0 + v);
                     for aa in 0..kk {
                         g[idx + aa] = 2.0 * yi(aa, aa).im;
                     }
@@ -583,4 +606,54 @@ pub(super) fn certificate_of(
         d_cols,
         g,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::lti::Block;
+    use crate::rng::SplitMix64;
+
+    /// The analytic gradient of the smoothed objective agrees with central differences on
+    /// a structure with every kind of scaling variable (scalar and matrix `D`, scalar and
+    /// Hermitian `H`, a non-square last block).
+    #[test]
+    fn gradient_matches_central_differences() {
+        let blk = |kind, inputs, outputs| Block {
+            kind,
+            inputs,
+            outputs,
+        };
+        let s = BlockStructure::new(vec![
+            blk(BlockKind::Real, 1, 1),
+            blk(BlockKind::Real, 2, 2),
+            blk(BlockKind::Complex, 2, 2),
+            blk(BlockKind::Full, 2, 2),
+            blk(BlockKind::Full, 2, 3),
+        ])
+        .expect("valid structure");
+        let mut rng = SplitMix64::new(17);
+        let (p, q) = (10, 9);
+        let m = CMatrix::from_fn(p, q, |_, _| Complex64::new(rng.normal(), rng.normal()));
+        let pb = Problem::new(&m, &s);
+        let x: Vec<f64> = (0..pb.nvar).map(|_| 0.3 * rng.normal()).collect();
+        for t in [1e-1, 1.0] {
+            let e = pb.eval(&x, t).expect("eval").expect("defined");
+            for i in 0..pb.nvar {
+                let hstep = 1e-6;
+                let mut xp = x.clone();
+                let mut xm = x.clone();
+                xp[i] += hstep;
+                xm[i] -= hstep;
+                let fp = pb.eval(&xp, t).expect("eval").expect("defined").f;
+                let fm = pb.eval(&xm, t).expect("eval").expect("defined").f;
+                let fd = (fp - fm) / (2.0 * hstep);
+                assert!(
+                    (fd - e.g[i]).abs() <= 1e-5 * (1.0 + fd.abs()),
+                    "variable {i} at t = {t}: analytic {} against {fd}",
+                    e.g[i]
+                );
+            }
+        }
+    }
 }
