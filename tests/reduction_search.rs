@@ -8,7 +8,8 @@ use suspmu::config::{load, ReductionSpec, Spec};
 use suspmu::lti::StateSpace;
 use suspmu::plant::GeneralizedPlant;
 use suspmu::reduce::order_search::{
-    order_search, Criterion, ReductionError, ReductionOutcome, ReductionStatus, Verdict,
+    order_search, order_search_admissible, Criterion, OrderSearchSettings, ReductionError,
+    ReductionOutcome, ReductionStatus, Verdict,
 };
 use suspmu::reduce::Method;
 use suspmu::rng::SplitMix64;
@@ -171,6 +172,63 @@ fn mixed_design_stays_within_two_percent_of_the_full_order() {
             !matches!(row.verdict, Verdict::Accepted | Verdict::SearchPassed),
             "{row:?}"
         );
+    }
+}
+
+/// The admissibility check (in `design`: the sampled flexible vehicles) runs on every
+/// stable candidate whose μ_NP passes and before its μ_RP bounds: a rejected candidate has
+/// no μ_RP, is never chosen, and the search goes on to the next order.
+#[test]
+fn inadmissible_candidates_cost_no_mu_bounds_and_are_never_chosen() {
+    let (spec, models) = setup();
+    let p = &models.plant_complex;
+    let omegas = spec.synthesis.grid.omegas();
+    let (_, k) = padded_controller(p);
+    let full = full_mu(p, &k, &omegas);
+    let free = order_search(p, &k, full, &spec.reduction, &omegas, 1.0).unwrap();
+    let r0 = free.chosen.as_ref().unwrap().order;
+    let calls = std::cell::RefCell::new(Vec::new());
+    let admissible = |kr: &StateSpace| {
+        calls.borrow_mut().push(kr.nstates());
+        if kr.nstates() <= r0 {
+            Err(format!("order {} rejected", kr.nstates()))
+        } else {
+            Ok(())
+        }
+    };
+    let out = order_search_admissible(
+        p,
+        &k,
+        full,
+        &spec.reduction,
+        &omegas,
+        1.0,
+        &OrderSearchSettings::default(),
+        &admissible,
+    )
+    .unwrap();
+    check_rows(&out, &k);
+    let rejected: Vec<_> = out
+        .rows
+        .iter()
+        .filter(|r| matches!(r.verdict, Verdict::Inadmissible(_)))
+        .collect();
+    assert!(!rejected.is_empty(), "{:?}", out.rows);
+    for row in &rejected {
+        assert!(row.reduced_order <= r0, "{row:?}");
+        assert!(row.stable && row.mu_np.is_some(), "{row:?}");
+        assert!(row.mu_rp.is_none() && row.mu_rs.is_none(), "{row:?}");
+    }
+    // Called once per stable candidate whose μ_NP passed, and never on another one.
+    let past_np = out
+        .rows
+        .iter()
+        .filter(|r| r.stable && r.verdict != Verdict::NominalPerformance)
+        .filter(|r| !matches!(r.verdict, Verdict::Failed(_)))
+        .count();
+    assert_eq!(calls.borrow().len(), past_np);
+    if let Some(c) = &out.chosen {
+        assert!(c.order > r0, "chose an inadmissible order {}", c.order);
     }
 }
 

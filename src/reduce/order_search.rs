@@ -33,8 +33,9 @@
 //!    μ sweep adds there, so the search sees the full-order peak. The full-order sweep's
 //!    D,G scalings warm-start every candidate's bound at the same frequency.
 //! 3. Per candidate, cheapest test first: closed-loop poles (stability); `μ_NP` on the
-//!    search grid (if `μ_NP` already violates the criterion so does `μ_RP`); then the
-//!    certified `μ_RP` upper bound at the search frequencies in order of decreasing
+//!    search grid (if `μ_NP` already violates the criterion so does `μ_RP`); the
+//!    admissibility check of [`order_search_admissible`], if any; then the certified
+//!    `μ_RP` upper bound at the search frequencies in order of decreasing
 //!    full-order μ, in parallel batches of [`OrderSearchSettings::batch`], stopping as soon
 //!    as the bound exceeds the criterion (the row then reports the partial peak and
 //!    `mu_rp_complete = false`); `μ_RS` at the same frequencies, each point's bound
@@ -501,11 +502,11 @@ pub fn order_search_with(
     )
 }
 
-/// [`order_search_with`] with one more test of every candidate that passed the search,
-/// before its re-verification: `admissible(K_r)` (e.g. closed-loop stability of `K_r` on
-/// models the plant does not contain, such as sampled flexible vehicles). A rejected
-/// candidate gets the verdict [`Verdict::Inadmissible`] with the returned message, is
-/// never chosen nor returned as a fallback, and costs no verification.
+/// [`order_search_with`] with one more test of every candidate whose μ_NP passes, before
+/// its μ_RP bounds: `admissible(K_r)` (e.g. closed-loop stability of `K_r` on models the
+/// plant does not contain, such as sampled flexible vehicles). A rejected candidate gets
+/// the verdict [`Verdict::Inadmissible`] with the returned message (its row has no μ_RP
+/// or μ_RS), is never chosen nor returned as a fallback, and costs no μ bounds.
 ///
 /// # Errors
 /// As [`order_search_with`].
@@ -556,7 +557,14 @@ pub fn order_search_admissible(
         let mut candidates: Vec<(usize, Candidate)> = Vec::new();
         for &method in &methods {
             let (row, candidate) = screen(
-                plant, &parts, &reducer, r, method, &grid, criterion, settings,
+                plant,
+                &parts,
+                &reducer,
+                (r, method),
+                &grid,
+                criterion,
+                settings,
+                admissible,
             );
             if let Some(c) = candidate {
                 candidates.push((rows.len(), c));
@@ -582,18 +590,6 @@ pub fn order_search_admissible(
             {
                 out_of_time = true;
                 break;
-            }
-            if let Err(why) = admissible(&c.reduced.sys) {
-                if settings
-                    .deadline
-                    .is_some_and(|d| std::time::Instant::now() >= d)
-                {
-                    // The check may have stopped at the limit: no verdict.
-                    out_of_time = true;
-                    break;
-                }
-                rows[index].verdict = Verdict::Inadmissible(why);
-                continue;
             }
             verifications += 1;
             let v = match verify(plant, &parts, &c.reduced.sys, omegas, settings) {
@@ -767,17 +763,17 @@ struct Candidate {
 }
 
 /// Reduces and tests one candidate on the search grid. Returns the row and, for a stable
-/// closed loop, the candidate.
+/// closed loop that `admissible` does not reject, the candidate.
 #[allow(clippy::too_many_arguments)]
 fn screen(
     plant: &GeneralizedPlant,
     parts: &RobustPartition,
     reducer: &Reducer,
-    r: usize,
-    method: Method,
+    (r, method): (usize, Method),
     grid: &SearchGrid,
     criterion: Criterion,
     settings: &OrderSearchSettings,
+    admissible: &dyn Fn(&StateSpace) -> Result<(), String>,
 ) -> (ReductionRow, Option<Candidate>) {
     let mut row = ReductionRow {
         order: r,
@@ -803,7 +799,11 @@ fn screen(
     row.reduced_order = reduced.order;
     row.error_bound = reduced.error_bound;
     row.hinf_error = reducer.hinf_error(&reduced).ok();
-    match test_candidate(plant, parts, &reduced, grid, criterion, settings, &mut row) {
+    let tested = test_candidate(
+        plant, parts, &reduced, grid, criterion, settings, admissible, &mut row,
+    );
+    match tested {
+        Ok(_) if matches!(row.verdict, Verdict::Inadmissible(_)) => (row, None),
         Ok(passed) if row.stable => {
             let search_mu = row.mu_rp.or(row.mu_np).unwrap_or(f64::INFINITY);
             (
@@ -823,7 +823,12 @@ fn screen(
     }
 }
 
-/// Stability, μ_NP and μ_RP/μ_RS on the search grid; `Ok(true)` if the candidate passes.
+/// Stability, μ_NP, admissibility and μ_RP/μ_RS on the search grid; `Ok(true)` if the
+/// candidate passes. The admissibility check (a few hundred closed-loop eigenvalue
+/// problems for the sampled flexible vehicles) costs far less than the μ_RP bounds, so it
+/// runs first; a check that fails after the deadline is a [`MuError::TimeLimit`] (it may
+/// have stopped there: no verdict).
+#[allow(clippy::too_many_arguments)]
 fn test_candidate(
     plant: &GeneralizedPlant,
     parts: &RobustPartition,
@@ -831,6 +836,7 @@ fn test_candidate(
     grid: &SearchGrid,
     criterion: Criterion,
     settings: &OrderSearchSettings,
+    admissible: &dyn Fn(&StateSpace) -> Result<(), String>,
     row: &mut ReductionRow,
 ) -> Result<bool, ReductionError> {
     let cl = plant.plant.sys().lft_lower(&reduced.sys)?;
@@ -853,6 +859,16 @@ fn test_candidate(
     row.mu_np = Some(np);
     if !criterion.accepts(np) {
         row.verdict = Verdict::NominalPerformance;
+        return Ok(false);
+    }
+    if let Err(why) = admissible(&reduced.sys) {
+        if settings
+            .deadline
+            .is_some_and(|d| std::time::Instant::now() >= d)
+        {
+            return Err(ReductionError::Mu(MuError::TimeLimit { done: 0, total: 0 }));
+        }
+        row.verdict = Verdict::Inadmissible(why);
         return Ok(false);
     }
     let mut rp = 0.0f64;
