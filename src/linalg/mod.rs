@@ -10,6 +10,7 @@
 //! - [`svd`]: the largest singular value `σ̄` with a non-finite guard.
 
 pub mod care;
+pub mod ceig;
 pub mod eig;
 pub mod hammarling;
 pub mod lyap;

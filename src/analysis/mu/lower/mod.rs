@@ -384,13 +384,21 @@ impl<'a> Ctx<'a> {
     /// Eigenvalues of `Δ M` (`q×q`).
     fn eigs(&self, delta: &CMatrix) -> Result<Vec<Complex64>, MuError> {
         let dm = delta * self.e;
-        let n = dm.nrows();
-        let schur = nalgebra::linalg::Schur::try_new(dm, f64::EPSILON, 1000 * n.max(1))
-            .ok_or(MuError::NoConvergence("complex Schur iteration"))?;
-        let ev = schur
-            .eigenvalues()
-            .ok_or(MuError::NoConvergence("complex Schur iteration"))?;
-        Ok(ev.iter().copied().collect())
+        match crate::linalg::ceig::complex_eigenvalues(&dm) {
+            Ok(ev) => Ok(ev),
+            Err(crate::linalg::LinalgError::NonFinite) => Err(MuError::NonFinite),
+            // The complex Schur form (another iteration, with its own shifts) when the
+            // eigenvalue-only QR does not converge.
+            Err(_) => {
+                let n = dm.nrows();
+                let schur = nalgebra::linalg::Schur::try_new(dm, f64::EPSILON, 1000 * n.max(1))
+                    .ok_or(MuError::NoConvergence("complex Schur iteration"))?;
+                let ev = schur
+                    .eigenvalues()
+                    .ok_or(MuError::NoConvergence("complex Schur iteration"))?;
+                Ok(ev.iter().copied().collect())
+            }
+        }
     }
 
     /// Real parameters (in block order) of a structured `Δ`.
