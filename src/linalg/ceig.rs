@@ -6,9 +6,9 @@
 //! touches only the active (undeflated) window of the Hessenberg matrix, whose eigenvalues
 //! do not depend on the entries outside it.
 //!
-//! Method: scaling by a power of two near the largest entry modulus, unitary (Householder) reduction to upper
-//! Hessenberg form, then the single-shift complex QR iteration with an explicit Wilkinson
-//! shift (the eigenvalue of the trailing `2×2` of the window nearer its last diagonal
+//! Method: scaling by a power of two near the largest entry modulus (exact), unitary
+//! (Householder) reduction to upper Hessenberg form, then the single-shift complex QR
+//! iteration with an explicit Wilkinson shift (the eigenvalue of the trailing `2×2` of the window nearer its last diagonal
 //! entry) applied by Givens rotations, deflation on negligible subdiagonal entries
 //! (`|h_{k,k−1}| ≤ ε (|h_{k−1,k−1}| + |h_{kk}|)`, moduli in the `|re| + |im|` norm),
 //! exceptional shifts after every 10 stagnant steps, and a hard limit of
