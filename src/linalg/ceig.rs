@@ -8,8 +8,9 @@
 //!
 //! Method: scaling by a power of two near the largest entry modulus (exact), unitary
 //! (Householder) reduction to upper Hessenberg form, then the single-shift complex QR
-//! iteration with an explicit Wilkinson shift (the eigenvalue of the trailing `2×2` of the window nearer its last diagonal
-//! entry) applied by Givens rotations, deflation on negligible subdiagonal entries
+//! iteration with an explicit Wilkinson shift (the eigenvalue of the trailing `2×2` of
+//! the window nearer its last diagonal entry) applied by Givens rotations, deflation on
+//! negligible subdiagonal entries
 //! (`|h_{k,k−1}| ≤ ε (|h_{k−1,k−1}| + |h_{kk}|)`, moduli in the `|re| + |im|` norm),
 //! exceptional shifts after every 10 stagnant steps, and a hard limit of
 //! [`CEIG_MAX_STEPS_PER_EIGENVALUE`] steps per eigenvalue (an error, never a hang).
