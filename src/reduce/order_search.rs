@@ -571,6 +571,15 @@ pub fn order_search_admissible(
             }
             rows.push(row);
         }
+        // A screen stopped by the limit (a μ bound or the admissibility check) leaves the
+        // order undecided, the last order included.
+        if settings
+            .deadline
+            .is_some_and(|d| std::time::Instant::now() >= d)
+        {
+            out_of_time = true;
+            break;
+        }
         // Verify the search winners in order of their search μ_RP; with a fixed order
         // every stable candidate is verified so that a fallback exists.
         candidates.retain(|(_, c)| fixed || c.passed);
@@ -803,7 +812,9 @@ fn screen(
         plant, parts, &reduced, grid, criterion, settings, admissible, &mut row,
     );
     match tested {
-        Ok(_) if matches!(row.verdict, Verdict::Inadmissible(_)) => (row, None),
+        Ok(_) if matches!(row.verdict, Verdict::Inadmissible(_) | Verdict::Failed(_)) => {
+            (row, None)
+        }
         Ok(passed) if row.stable => {
             let search_mu = row.mu_rp.or(row.mu_np).unwrap_or(f64::INFINITY);
             (
@@ -826,8 +837,8 @@ fn screen(
 /// Stability, μ_NP, admissibility and μ_RP/μ_RS on the search grid; `Ok(true)` if the
 /// candidate passes. The admissibility check (a few hundred closed-loop eigenvalue
 /// problems for the sampled flexible vehicles) costs far less than the μ_RP bounds, so it
-/// runs first; a check that fails after the deadline is a [`MuError::TimeLimit`] (it may
-/// have stopped there: no verdict).
+/// runs first; a check that fails after the deadline gives no verdict on admissibility
+/// (it may have stopped there): the row is [`Verdict::Failed`].
 #[allow(clippy::too_many_arguments)]
 fn test_candidate(
     plant: &GeneralizedPlant,
@@ -862,13 +873,17 @@ fn test_candidate(
         return Ok(false);
     }
     if let Err(why) = admissible(&reduced.sys) {
-        if settings
+        row.verdict = if settings
             .deadline
             .is_some_and(|d| std::time::Instant::now() >= d)
         {
-            return Err(ReductionError::Mu(MuError::TimeLimit { done: 0, total: 0 }));
-        }
-        row.verdict = Verdict::Inadmissible(why);
+            // The check may have stopped at the limit: no verdict on admissibility.
+            Verdict::Failed(format!(
+                "time limit reached during the admissibility check ({why})"
+            ))
+        } else {
+            Verdict::Inadmissible(why)
+        };
         return Ok(false);
     }
     let mut rp = 0.0f64;
