@@ -16,7 +16,7 @@ use nalgebra::DMatrix;
 use std::time::{Duration, Instant};
 use suspmu::lti::{logspace, Partitioned, StateSpace, StructuredPlant};
 use suspmu::lti::{Block, BlockStructure};
-use suspmu::synth::dk::{dk_iteration, DkSettings, DkStatus, Silent};
+use suspmu::synth::dk::{dk_iteration, DkObserver, DkSettings, DkStatus, Silent};
 
 const EPS: f64 = 1e-2;
 
@@ -153,6 +153,69 @@ fn stops_at_the_floor() {
     let low = dk_iteration(&p, &s, &mut Silent).unwrap();
     assert_eq!(low.rows, free.rows);
     assert_eq!(low.status, free.status);
+}
+
+/// Rejects the first `reject` controllers it is asked about and counts the questions.
+struct Rejecting {
+    reject: usize,
+    asked: usize,
+}
+
+impl DkObserver for Rejecting {
+    fn admissible(&mut self, _controller: &StateSpace) -> Result<(), String> {
+        self.asked += 1;
+        if self.asked <= self.reject {
+            Err(format!("rejected {}", self.asked))
+        } else {
+            Ok(())
+        }
+    }
+}
+
+/// An iterate that reaches the target but fails the observer's admissibility test does not
+/// end the iteration and is not kept over a later admissible one, whatever their peak μ;
+/// with every iterate rejected the run ends at its limit and says so.
+#[test]
+fn an_inadmissible_iterate_does_not_end_the_iteration() {
+    let p = plant();
+    let mut s = settings();
+    s.mu_target = 1.0;
+    s.max_iterations = 3;
+    let mut obs = Rejecting {
+        reject: 1,
+        asked: 0,
+    };
+    let r = dk_iteration(&p, &s, &mut obs).unwrap();
+    assert_eq!(r.status, DkStatus::TargetReached, "{}", r.reason);
+    assert_eq!(r.rows.len(), 2, "{:?}", r.rows);
+    assert_eq!(obs.asked, 2);
+    assert_eq!(r.best, 1);
+    assert!(r.rows[0]
+        .note
+        .contains("target reached but not admissible: rejected 1"));
+    // The same run with everything rejected: the best peak μ is kept, the reason names
+    // the rejection, and no stall test stops it early.
+    let mut obs = Rejecting {
+        reject: usize::MAX,
+        asked: 0,
+    };
+    let r = dk_iteration(&p, &s, &mut obs).unwrap();
+    assert_eq!(r.status, DkStatus::IterationLimit, "{}", r.reason);
+    assert_eq!(r.rows.len(), 3);
+    assert_eq!(obs.asked, 3);
+    assert!(
+        r.reason.contains(
+            "no iterate that reached the target was admissible (last: iteration 3, rejected 3)"
+        ),
+        "{}",
+        r.reason
+    );
+    let min = r
+        .rows
+        .iter()
+        .map(|x| x.mu_peak)
+        .fold(f64::INFINITY, f64::min);
+    assert_eq!(r.mu_peak(), min);
 }
 
 #[test]

@@ -262,6 +262,9 @@ struct TableObserver<'a> {
     name: String,
     /// Wall time of each stage of each iteration (`timings_s` of `summary.json`).
     stages: Vec<(usize, DkStage, f64)>,
+    /// The admissibility test of an iterate that reaches the target (the sampled flexible
+    /// vehicles, as for a reduced controller).
+    check: &'a dyn Fn(&StateSpace) -> Result<(), String>,
 }
 
 impl DkObserver for TableObserver<'_> {
@@ -276,6 +279,9 @@ impl DkObserver for TableObserver<'_> {
     }
     fn stage(&mut self, iteration: usize, stage: DkStage, seconds: f64) {
         self.stages.push((iteration, stage, seconds));
+    }
+    fn admissible(&mut self, controller: &StateSpace) -> Result<(), String> {
+        (self.check)(controller)
     }
 }
 
@@ -505,11 +511,13 @@ fn fixed_level_dk(
         },
         crate::app::console::TABLE_HEADER
     ));
+    let check = |k: &StateSpace| sampled_flexible_check(spec, k, opts.deadline);
     let mut obs = TableObserver {
         console,
         bar: progress_bar(opts, settings.max_iterations as u64),
         name: name.to_string(),
         stages: Vec::new(),
+        check: &check,
     };
     let t = Instant::now();
     let dk = dk_iteration(&p.plant, &settings, &mut obs).map_err(|source| AppError::Dk {

@@ -313,6 +313,13 @@ pub trait DkObserver {
     fn row(&mut self, _row: &DkRow) {}
     /// A stage of an iteration took `seconds` of wall time.
     fn stage(&mut self, _iteration: usize, _stage: DkStage, _seconds: f64) {}
+    /// Tests a controller whose peak μ reached the target on models the plant does not
+    /// contain (the design's sampled flexible vehicles); `Err` says why it fails. Such an
+    /// iterate does not end the iteration, and it is kept as the best only while no
+    /// admissible iterate reaches the target. The default admits every controller.
+    fn admissible(&mut self, _controller: &StateSpace) -> Result<(), String> {
+        Ok(())
+    }
 }
 
 /// An observer that ignores everything.
@@ -1031,6 +1038,10 @@ pub fn dk_iteration(
     };
     let mut rows: Vec<DkRow> = Vec::new();
     let mut best: Option<(usize, StateSpace, MuSweep)> = None;
+    // Whether the best iterate reached the target and passed `observer.admissible`.
+    let mut best_accepted = false;
+    // The last iterate that reached the target but was not admissible, and why.
+    let mut rejected: Option<(usize, String)> = None;
     let mut scalings: Option<Scalings> = None;
     let mut status = DkStatus::IterationLimit;
     let mut reason = format!("iteration limit ({}) reached", settings.max_iterations);
@@ -1182,6 +1193,18 @@ pub fn dk_iteration(
             }
         }
         let (omega, mu_peak) = sweep.peak_upper();
+        let accepted = mu_peak <= settings.mu_target
+            && match observer.admissible(&controller) {
+                Ok(()) => true,
+                Err(why) => {
+                    note = format!(
+                        "{note}{}target reached but not admissible: {why}; the iteration goes on",
+                        if note.is_empty() { "" } else { "; " }
+                    );
+                    rejected = Some((it, why));
+                    false
+                }
+            };
         let row = DkRow {
             iteration: it,
             controller_order: controller.nstates(),
@@ -1195,7 +1218,12 @@ pub fn dk_iteration(
         observer.row(&row);
         rows.push(row);
         let prev_best = best.as_ref().map(|(i, _, _)| rows[*i].mu_peak);
-        let stop = if mu_peak <= settings.mu_target {
+        // An iterate replaces the best if it is the first accepted one, or of the same
+        // kind with a smaller peak μ.
+        let improves = best.is_none()
+            || (accepted && !best_accepted)
+            || (accepted == best_accepted && prev_best.is_some_and(|b| mu_peak < b));
+        let stop = if accepted {
             Some((
                 DkStatus::TargetReached,
                 format!(
@@ -1203,6 +1231,10 @@ pub fn dk_iteration(
                     settings.mu_target
                 ),
             ))
+        } else if mu_peak <= settings.mu_target {
+            // Reached but not admissible: a further iterate may be; μ itself need not
+            // improve, so the stall tests do not apply.
+            None
         } else if let Some(fl) = settings
             .mu_floor
             .filter(|&fl| mu_peak - fl < settings.stall_tolerance * mu_peak)
@@ -1248,15 +1280,17 @@ pub fn dk_iteration(
                 Err(e) => {
                     status = DkStatus::Failed;
                     reason = format!("iteration {it}: closed-loop frequency response failed: {e}");
-                    if prev_best.is_none_or(|b| mu_peak < b) {
+                    if improves {
                         best = Some((rows.len() - 1, controller, sweep));
+                        best_accepted = accepted;
                     }
                     break;
                 }
             }
         }
-        if prev_best.is_none_or(|b| mu_peak < b) {
+        if improves {
             best = Some((rows.len() - 1, controller, sweep));
+            best_accepted = accepted;
         }
         if let Some((st, why)) = stop {
             status = st;
@@ -1268,6 +1302,11 @@ pub fn dk_iteration(
     let (best, controller, sweep) = best.ok_or_else(|| {
         DkError::Settings("no iteration completed (deadline before the first iteration)".into())
     })?;
+    if let (false, Some((it, why))) = (best_accepted, rejected) {
+        reason = format!(
+            "{reason}; no iterate that reached the target was admissible (last: iteration {it}, {why})"
+        );
+    }
     Ok(DkResult {
         status,
         reason,
