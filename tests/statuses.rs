@@ -356,13 +356,15 @@ fn a_time_step_that_resolves_the_bump_coarsely_is_warned_about() {
 
 #[test]
 fn a_failed_lqg_keeps_its_record_and_its_reason_is_printed_once() {
-    // A 10⁶ rad/s actuator: the H2 closed loop of the LQG design breaks down numerically.
+    // A control weight of 10⁻⁸ leaves D12 without full column rank: the H2 problem is
+    // singular, whatever the rounding. (A 10⁶ rad/s actuator used to make the H2 closed
+    // loop break down numerically; the Schur kernel with exceptional shifts designs it.)
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("run");
     let r = design(
         &out,
         &sets(&[
-            "actuator.den=[1,1e6]",
+            "lqg.control_weight=1e-8",
             "synthesis.designs=[\"complex\"]",
             "synthesis.max_iterations=1",
         ]),
@@ -373,11 +375,12 @@ fn a_failed_lqg_keeps_its_record_and_its_reason_is_printed_once() {
     let lqg = &s["failed"]["lqg"];
     assert_eq!(lqg["status"], "failed", "{s}");
     let reason = lqg["reason"].as_str().unwrap();
-    assert!(reason.contains("numerical breakdown"), "{reason}");
+    assert!(
+        reason.contains("D12 is not of full column rank"),
+        "{reason}"
+    );
     assert_eq!(
-        r.stderr
-            .matches("H2 controller verification failed")
-            .count(),
+        r.stderr.matches("D12 is not of full column rank").count(),
         1,
         "{}",
         r.stderr

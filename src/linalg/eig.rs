@@ -44,12 +44,8 @@ pub fn eigenvalues(m: &DMatrix<f64>) -> Result<Vec<Complex64>, LinalgError> {
     }
     let mut b = m.clone();
     crate::linalg::balance(&mut b);
-    let mut h = if n > 2 {
-        nalgebra::linalg::Hessenberg::new(b).unpack_h()
-    } else {
-        b
-    };
-    hessenberg_eigenvalues(&mut h)
+    super::francis::reduce_hessenberg(&mut b, false);
+    hessenberg_eigenvalues(&mut b)
 }
 
 /// Francis double-shift QR on an upper Hessenberg matrix, destroying it.

@@ -6,7 +6,8 @@ The plant P (inputs [w, u], outputs [z, y], last N_CTRL inputs u, last N_MEAS ou
 D11 = 0, D22 = 0) is state-balanced first (scipy.linalg.matrix_balance, an exact
 powers-of-two similarity), then:
 
-* the optimal cost from SciPy's CARE solver, without normalizing D12 and D21
+* the optimal cost from SciPy's CARE solver (each solution checked by its residual and
+  its closed loop, see care()), without normalizing D12 and D21
   (Zhou, Doyle & Glover 1996, ch. 14):
       X: A'X + XA - (XB2 + C1'D12) R^-1 (B2'X + D12'C1) + C1'C1 = 0,   R = D12'D12,
       Y: AY + YA' - (YC2' + B1D21') S^-1 (C2Y + D21B1') + B1B1' = 0,   S = D21D21',
@@ -63,6 +64,30 @@ def h2(acl, bcl, ccl):
     return float(np.sqrt(np.trace(ccl @ wc @ ccl.T))), float(np.sqrt(np.trace(bcl.T @ wo @ bcl)))
 
 
+def care(a, b, q, r, s):
+    """Stabilizing solution of A'X + XA - (XB + S) R^-1 (B'X + S') + Q = 0 by SciPy, with its
+    own balancing first and without it when that fails (the generalized Schur reordering
+    of the balanced pencil can refuse a swap on these plants, whose states span many
+    decades, depending on the last bits of the data). Either way the solution is accepted
+    only with a relative residual below 1e-8 and a stable closed loop A - B R^-1 (B'X + S')."""
+    err = None
+    for bal in (True, False):
+        try:
+            x = sl.solve_continuous_are(a, b, q, r, s=s, balanced=bal)
+        except (ValueError, np.linalg.LinAlgError) as e:
+            err = e
+            continue
+        g = np.linalg.solve(r, b.T @ x + s.T)
+        res = a.T @ x + x @ a - (x @ b + s) @ g + q
+        scale = 2 * np.linalg.norm(a) * np.linalg.norm(x) + np.linalg.norm(q) \
+            + np.linalg.norm((x @ b + s) @ g)
+        stable = np.linalg.eigvals(a - b @ g).real.max() < 0
+        if np.linalg.norm(res) <= 1e-8 * scale and stable:
+            return x
+        err = ValueError(f"CARE solution (balanced={bal}) fails its residual/stability check")
+    raise SystemExit(f"no certified CARE solution: {err}")
+
+
 def main():
     plant_path, k_path, nm, nc = sys.argv[1], sys.argv[2], int(sys.argv[3]), int(sys.argv[4])
     a, b, c, d = load(plant_path)
@@ -75,8 +100,8 @@ def main():
     d12, d21 = d[:-nm, -nc:], d[-nm:, :-nc]
     r = d12.T @ d12
     s = d21 @ d21.T
-    x = sl.solve_continuous_are(a, b2, c1.T @ c1, r, s=c1.T @ d12)
-    y = sl.solve_continuous_are(a.T, c2.T, b1 @ b1.T, s, s=b1 @ d21.T)
+    x = care(a, b2, c1.T @ c1, r, c1.T @ d12)
+    y = care(a.T, c2.T, b1 @ b1.T, s, b1 @ d21.T)
     f = -np.linalg.solve(r, b2.T @ x + d12.T @ c1)
     optimal = float(np.sqrt(np.trace(b1.T @ x @ b1) + np.trace(r @ f @ y @ f.T)))
     # The exported controller on the (unbalanced) plant: the loop is balanced in h2().
