@@ -590,6 +590,24 @@ pub fn dk_iteration(
             })
         };
         let last = it == settings.max_iterations;
+        // The next iteration cannot start (see its prediction above) if even this one's
+        // K-step and sweep, without the fit, would not end in time: its scalings are not
+        // fitted (a polished fit can cost more than the rest of the iteration).
+        let stop = match (stop, settings.deadline) {
+            (None, Some(deadline)) if !last => {
+                let need = t_iteration.elapsed().as_secs_f64() + settings.after_sweeps * t_sweep;
+                (Instant::now() + std::time::Duration::from_secs_f64(need) > deadline).then(|| {
+                    (
+                        DkStatus::TimeLimit,
+                        format!(
+                            "time limit: iteration {} and the final analyses (predicted {need:.1} s or more) would end after it; its scalings were not fitted",
+                            it + 1
+                        ),
+                    )
+                })
+            }
+            (stop, _) => stop,
+        };
         if stop.is_none() && !last {
             let t_stage = Instant::now();
             let fitted = FrequencyEvaluator::new(&cl).eval_grid(&sweep.omega);
