@@ -50,6 +50,16 @@ fn settings() -> DkSettings {
 
 const MU_STAR: f64 = std::f64::consts::FRAC_1_SQRT_2;
 
+/// The returned iterate is the row with the smallest peak μ.
+fn assert_best_is_smallest_peak(r: &suspmu::synth::dk::DkResult) {
+    let min = r
+        .rows
+        .iter()
+        .map(|x| x.mu_peak)
+        .fold(f64::INFINITY, f64::min);
+    assert_eq!(r.mu_peak(), min);
+}
+
 #[test]
 fn d_scaling_brings_the_k_step_down_to_mu() {
     let p = plant();
@@ -120,13 +130,7 @@ fn statuses() {
     let r = dk_iteration(&p, &s, &mut Silent).unwrap();
     assert_eq!(r.status, DkStatus::Stalled, "{}", r.reason);
     assert_eq!(r.rows.len(), 3);
-    // The best iterate is the smallest peak.
-    let min = r
-        .rows
-        .iter()
-        .map(|x| x.mu_peak)
-        .fold(f64::INFINITY, f64::min);
-    assert_eq!(r.mu_peak(), min);
+    assert_best_is_smallest_peak(&r);
 }
 
 /// `μ* = 1/√2` bounds the peak of every controller from below (the loop `αβ` does not
@@ -210,12 +214,7 @@ fn an_inadmissible_iterate_does_not_end_the_iteration() {
         "{}",
         r.reason
     );
-    let min = r
-        .rows
-        .iter()
-        .map(|x| x.mu_peak)
-        .fold(f64::INFINITY, f64::min);
-    assert_eq!(r.mu_peak(), min);
+    assert_best_is_smallest_peak(&r);
 }
 
 #[test]
