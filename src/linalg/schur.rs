@@ -2,9 +2,9 @@
 //!
 //! For a real square `M` the real Schur form is `M = Q T Qᵀ` with `Q` orthogonal and `T`
 //! upper quasi-triangular: 1×1 diagonal blocks carry real eigenvalues, 2×2 blocks carry
-//! complex-conjugate pairs. [`RealSchur::new`] takes the Francis QR result of [`super::francis`], splits
-//! any 2×2 block whose eigenvalues are real (so that every 2×2 block holds a complex pair)
-//! and records the block partition. [`RealSchur::reorder`] then moves the blocks whose
+//! complex-conjugate pairs. [`RealSchur::new`] takes the Francis QR result of
+//! `super::francis`, splits any 2×2 block whose eigenvalues are real (so that every 2×2
+//! block holds a complex pair) and records the block partition. [`RealSchur::reorder`] then moves the blocks whose
 //! eigenvalues satisfy a predicate to the top-left by swapping adjacent blocks, which
 //! yields an orthonormal basis `Q[:, ..k]` of the invariant subspace of those eigenvalues.
 //!
@@ -167,7 +167,8 @@ fn francis_with_restarts(m: &DMatrix<f64>) -> Result<(DMatrix<f64>, DMatrix<f64>
 /// (Parlett & Reinsch 1969; LAPACK `dgeev` balances for the same reason).
 ///
 /// The eigenvalues are first computed without Schur vectors ([`super::eig::eigenvalues`],
-/// a balanced Francis iteration on the active window only, about 3× cheaper);
+/// a balanced Francis iteration on the active window only: 1.6× cheaper at n = 256, 3× at
+/// n = 512);
 /// only when that iteration exhausts its sweep budget is the full form with its restarts
 /// computed.
 ///
@@ -454,8 +455,9 @@ mod tests {
     #[test]
     fn cyclic_permutation_needs_restarts() {
         // Francis double shifts stagnate on the cyclic shift (eigenvalues: the n-th roots
-        // of unity; an iteration without exceptional shifts does not converge for n = 6, 8); the
-        // restarts on a random similarity must recover the form and the spectrum.
+        // of unity; an iteration without exceptional shifts does not converge for n = 6,
+        // 8); with them, or with the restarts on a random similarity, the form and the
+        // spectrum must be recovered.
         for n in [4usize, 6, 8] {
             let m = DMatrix::from_fn(n, n, |i, j| if i == (j + 1) % n { 1.0 } else { 0.0 });
             let s = RealSchur::new(&m).unwrap();
