@@ -44,8 +44,12 @@ pub fn eigenvalues(m: &DMatrix<f64>) -> Result<Vec<Complex64>, LinalgError> {
     }
     let mut b = m.clone();
     crate::linalg::balance(&mut b);
-    super::francis::reduce_hessenberg(&mut b, false);
-    hessenberg_eigenvalues(&mut b)
+    let mut h = if n > 2 {
+        nalgebra::linalg::Hessenberg::new(b).unpack_h()
+    } else {
+        b
+    };
+    hessenberg_eigenvalues(&mut h)
 }
 
 /// Francis double-shift QR on an upper Hessenberg matrix, destroying it.

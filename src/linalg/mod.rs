@@ -1,7 +1,6 @@
 //! Dense linear-algebra kernels: ordered Schur forms, Riccati, Lyapunov and Sylvester equations.
 //!
 //! - [`eig`]: eigenvalues only (Hessenberg + Francis double-shift QR, no Schur vectors);
-//! - `francis`: the Francis double-shift QR iteration with Schur vectors;
 //! - [`schur`]: real Schur form with block bookkeeping and reordering by block swaps;
 //! - [`lyap`]: Sylvester `A X + X B = C` and Lyapunov `A X + X Aᵀ + Q = 0` by
 //!   Bartels–Stewart, the Gramians of `(A, B, C)`;
@@ -13,7 +12,6 @@
 pub mod care;
 pub mod ceig;
 pub mod eig;
-mod francis;
 pub mod hammarling;
 pub mod lyap;
 pub mod schur;

@@ -2,9 +2,9 @@
 //!
 //! For a real square `M` the real Schur form is `M = Q T Qᵀ` with `Q` orthogonal and `T`
 //! upper quasi-triangular: 1×1 diagonal blocks carry real eigenvalues, 2×2 blocks carry
-//! complex-conjugate pairs. [`RealSchur::new`] takes the Francis QR result of
-//! `super::francis`, splits any 2×2 block whose eigenvalues are real (so that every 2×2
-//! block holds a complex pair) and records the block partition. [`RealSchur::reorder`] then moves the blocks whose
+//! complex-conjugate pairs. [`RealSchur::new`] takes nalgebra's Francis QR result, splits
+//! any 2×2 block whose eigenvalues are real (so that every 2×2 block holds a complex pair)
+//! and records the block partition. [`RealSchur::reorder`] then moves the blocks whose
 //! eigenvalues satisfy a predicate to the top-left by swapping adjacent blocks, which
 //! yields an orthonormal basis `Q[:, ..k]` of the invariant subspace of those eigenvalues.
 //!
@@ -19,13 +19,11 @@
 //! Linear Algebra Appl. 186 (1993) 73–95; G. H. Golub & C. F. Van Loan, *Matrix
 //! Computations*, 4th ed., §7.6.2 (ordering the Schur form), §7.4.1.
 
-use super::francis::{hessenberg_schur, reduce_hessenberg, SweepLimits};
 use super::LinalgError;
 use nalgebra::DMatrix;
 use num_complex::Complex64;
 
-/// Francis QR sweeps allowed per eigenvalue (without a deflation); the total budget is this
-/// times the dimension.
+/// Maximum Francis QR sweeps per eigenvalue passed to nalgebra.
 const SCHUR_MAX_ITER_PER_DIM: usize = 60;
 
 /// A real Schur decomposition `M = Q T Qᵀ` with its diagonal-block partition.
@@ -84,48 +82,28 @@ fn rotate(t: &mut DMatrix<f64>, q: &mut DMatrix<f64>, i: usize, c: f64, s: f64) 
 
 /// Random orthogonal similarities tried when the Francis iteration stalls.
 const SCHUR_RESTARTS: usize = 4;
+
+/// `M = Q T Qᵀ` by nalgebra's Francis double-shift QR, with a bounded number of sweeps.
+///
+/// nalgebra's iteration has no exceptional shifts, so it can cycle on some matrices
+/// (e.g. with a near-symmetric block structure of Hamiltonians). When it does, the
+/// decomposition is retried on similarities `M' = Wᵀ M W` with
+/// `W = H₁ H₂` a product of two Householder reflections from random vectors (fixed seeds,
+/// [`crate::rng::SplitMix64`]): `M' = Q' T Q'ᵀ` gives `M = (W Q') T (W Q')ᵀ`. This plays
+/// the role of LAPACK's exceptional shifts (Golub & Van Loan §7.5.7).
+///
+/// # Errors
+/// [`LinalgError::SchurNoConvergence`] after [`SCHUR_RESTARTS`] failed restarts.
 /// Deflation tolerance of the last attempt of [`francis_with_restarts`], in units of ε.
 const SCHUR_FALLBACK_EPS: f64 = 256.0;
 /// Iteration budget of that attempt, in units of the first attempts' budget.
 const SCHUR_FALLBACK_ITER_FACTOR: usize = 4;
 
-/// `M = Q T Qᵀ` by Hessenberg reduction and the Francis double-shift QR iteration
-/// ([`super::francis`]) with deflation tolerance `tol` and a budget of `total` sweeps
-/// (`per_eigenvalue` without a deflation); `None` when the budget runs out.
-fn francis(
-    m: &DMatrix<f64>,
-    tol: f64,
-    per_eigenvalue: usize,
-    total: usize,
-) -> Option<(DMatrix<f64>, DMatrix<f64>)> {
-    let mut t = m.clone();
-    let mut q = reduce_hessenberg(&mut t, true)?;
-    let lim = SweepLimits {
-        deflate_tol: tol,
-        per_eigenvalue,
-        total,
-    };
-    hessenberg_schur(&mut t, &mut q, lim).then_some((q, t))
-}
-
-/// `M = Q T Qᵀ` with a bounded number of Francis sweeps, retried when it stalls.
-///
-/// Exceptional shifts break most cycles of the double-shift iteration; when the budget
-/// still runs out (e.g. on the near-symmetric block structure of some Hamiltonians), the
-/// decomposition is retried on similarities `M' = Wᵀ M W` with `W = H₁ H₂` a product of
-/// two Householder reflections from random vectors (fixed seeds,
-/// [`crate::rng::SplitMix64`]): `M' = Q' T Q'ᵀ` gives `M = (W Q') T (W Q')ᵀ`
-/// (Golub & Van Loan §7.5.7). A last attempt relaxes the deflation test.
-///
-/// # Errors
-/// [`LinalgError::SchurNoConvergence`] after [`SCHUR_RESTARTS`] failed restarts and the
-/// relaxed attempt.
 fn francis_with_restarts(m: &DMatrix<f64>) -> Result<(DMatrix<f64>, DMatrix<f64>), LinalgError> {
     let n = m.nrows();
     let max_iter = SCHUR_MAX_ITER_PER_DIM * n.max(10);
-    let tol = 4.0 * f64::EPSILON;
-    if let Some(s) = francis(m, tol, SCHUR_MAX_ITER_PER_DIM, max_iter) {
-        return Ok(s);
+    if let Some(s) = nalgebra::linalg::Schur::try_new(m.clone(), 4.0 * f64::EPSILON, max_iter) {
+        return Ok(s.unpack());
     }
     let mut rng = crate::rng::SplitMix64::new(0x5c4u64);
     for _ in 0..SCHUR_RESTARTS {
@@ -139,7 +117,8 @@ fn francis_with_restarts(m: &DMatrix<f64>) -> Result<(DMatrix<f64>, DMatrix<f64>
             }
         }
         let mp = w.transpose() * m * &w;
-        if let Some((q, t)) = francis(&mp, tol, SCHUR_MAX_ITER_PER_DIM, max_iter) {
+        if let Some(s) = nalgebra::linalg::Schur::try_new(mp, 4.0 * f64::EPSILON, max_iter) {
+            let (q, t) = s.unpack();
             return Ok((w * q, t));
         }
     }
@@ -148,9 +127,12 @@ fn francis_with_restarts(m: &DMatrix<f64>) -> Result<(DMatrix<f64>, DMatrix<f64>
     // relaxed deflation test below sets to zero a subdiagonal entry that is a few hundred
     // roundings of its neighbours, which moves the eigenvalues by that much — well within
     // the κ(λ) ε ‖M‖ that the cluster's conditioning already allows.
-    let budget = SCHUR_FALLBACK_ITER_FACTOR * max_iter;
-    if let Some(s) = francis(m, SCHUR_FALLBACK_EPS * f64::EPSILON, budget, budget) {
-        return Ok(s);
+    if let Some(s) = nalgebra::linalg::Schur::try_new(
+        m.clone(),
+        SCHUR_FALLBACK_EPS * f64::EPSILON,
+        SCHUR_FALLBACK_ITER_FACTOR * max_iter,
+    ) {
+        return Ok(s.unpack());
     }
     Err(LinalgError::SchurNoConvergence { n })
 }
@@ -166,19 +148,9 @@ fn francis_with_restarts(m: &DMatrix<f64>) -> Result<(DMatrix<f64>, DMatrix<f64>
 /// pole from ≈ 1 1/s to ≈ 10⁻¹⁰ 1/s, which decides whether a closed loop is stable
 /// (Parlett & Reinsch 1969; LAPACK `dgeev` balances for the same reason).
 ///
-/// The eigenvalues are first computed without Schur vectors ([`super::eig::eigenvalues`],
-/// a balanced Francis iteration on the active window only: 1.6× cheaper at n = 256, 3× at
-/// n = 512);
-/// only when that iteration exhausts its sweep budget is the full form with its restarts
-/// computed.
-///
 /// # Errors
 /// Those of [`RealSchur::new`].
 pub fn eigenvalues(m: &DMatrix<f64>) -> Result<Vec<Complex64>, LinalgError> {
-    match super::eig::eigenvalues(m) {
-        Err(LinalgError::SchurNoConvergence { .. }) => {}
-        other => return other,
-    }
     let mut b = m.clone();
     super::balance(&mut b);
     Ok(RealSchur::new(&b)?.eigenvalues())
@@ -455,9 +427,8 @@ mod tests {
     #[test]
     fn cyclic_permutation_needs_restarts() {
         // Francis double shifts stagnate on the cyclic shift (eigenvalues: the n-th roots
-        // of unity; an iteration without exceptional shifts does not converge for n = 6,
-        // 8); with them, or with the restarts on a random similarity, the form and the
-        // spectrum must be recovered.
+        // of unity; nalgebra's iteration alone does not converge for n = 6, 8); the
+        // restarts on a random similarity must recover the form and the spectrum.
         for n in [4usize, 6, 8] {
             let m = DMatrix::from_fn(n, n, |i, j| if i == (j + 1) % n { 1.0 } else { 0.0 });
             let s = RealSchur::new(&m).unwrap();
@@ -519,8 +490,7 @@ mod tests {
         check(&m, &s);
         // A nearly decoupled real pair: for the eigenvalue next to a = t11 the textbook
         // eigenvector (b, λ − a) is rounding noise, and rotating by it gave a backward error
-        // of 4·10⁻³ (seen on a symmetric Cauchy-like matrix whose Francis iteration ends on
-        // such a block).
+        // of 4·10⁻³ (seen with a Francis iteration that leaves such blocks to this split).
         for (b, c) in [(1.91e-14, 1.887e-14), (1.887e-14, 1.91e-14), (-3e-9, 2e-9)] {
             let m = DMatrix::from_row_slice(2, 2, &[-1.122, b, c, -1.505]);
             let s = RealSchur::new(&m).unwrap();

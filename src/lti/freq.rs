@@ -64,66 +64,52 @@ impl FrequencyEvaluator {
             return Ok(self.d.clone());
         }
         let m = self.qb.ncols();
+        // Working copies: T = sI − H (upper Hessenberg), X = Qᵀ B.
+        let mut t = CMatrix::from_fn(n, n, |i, j| {
+            if i > j + 1 {
+                Complex64::new(0.0, 0.0)
+            } else {
+                let v = Complex64::new(-self.h[(i, j)], 0.0);
+                if i == j {
+                    v + s
+                } else {
+                    v
+                }
+            }
+        });
+        let mut x = self.qb.clone();
         let scale = self.h.amax().max(s.norm()).max(1.0);
-        // Left-looking LU of T = sI − H with row interchanges between neighbours only:
-        // column j of T is reduced by the eliminations 0..j already found (swap flag and
-        // multiplier of rows k, k+1), then its own elimination is chosen from rows j, j+1.
-        // Everything runs down a column of the column-major storage; U is kept in `u`
-        // (rows 0..=j of column j).
-        let hs = self.h.as_slice();
-        let mut u = vec![Complex64::new(0.0, 0.0); n * n];
-        let mut ops: Vec<(bool, Complex64)> = Vec::with_capacity(n);
-        let mut below = Complex64::new(0.0, 0.0);
-        for j in 0..n {
-            let col = &mut u[j * n..(j + 1) * n];
-            let rows = (j + 2).min(n);
-            for (i, c) in col.iter_mut().enumerate().take(rows) {
-                *c = Complex64::new(-hs[j * n + i], 0.0);
+        for k in 0..n {
+            if k + 1 < n && t[(k + 1, k)].norm() > t[(k, k)].norm() {
+                t.swap_rows(k, k + 1);
+                x.swap_rows(k, k + 1);
             }
-            col[j] += s;
-            if j + 1 < n {
-                below = col[j + 1];
-            }
-            for (k, &(swap, l)) in ops.iter().enumerate() {
-                if swap {
-                    col.swap(k, k + 1);
-                }
-                let v = col[k];
-                col[k + 1] -= l * v;
-            }
-            if j + 1 < n {
-                let swap = below.norm() > col[j].norm();
-                if swap {
-                    std::mem::swap(&mut col[j], &mut below);
-                }
-                let piv = col[j];
-                if piv.norm() <= f64::EPSILON * scale {
-                    return Err(LtiError::SingularFrequency(s.im));
-                }
-                ops.push((swap, below / piv));
-                col[j + 1] = Complex64::new(0.0, 0.0);
-            } else if col[j].norm() <= f64::EPSILON * scale {
+            let piv = t[(k, k)];
+            if piv.norm() <= f64::EPSILON * scale {
                 return Err(LtiError::SingularFrequency(s.im));
             }
-        }
-        // Forward elimination of Qᵀ B, then back substitution by columns of U.
-        let mut x = self.qb.clone();
-        for r in 0..m {
-            let xs = &mut x.as_mut_slice()[r * n..(r + 1) * n];
-            for (k, &(swap, l)) in ops.iter().enumerate() {
-                if swap {
-                    xs.swap(k, k + 1);
+            if k + 1 < n {
+                let l = t[(k + 1, k)] / piv;
+                if l.norm() != 0.0 {
+                    for j in k..n {
+                        let v = t[(k, j)];
+                        t[(k + 1, j)] -= l * v;
+                    }
+                    for j in 0..m {
+                        let v = x[(k, j)];
+                        x[(k + 1, j)] -= l * v;
+                    }
                 }
-                let v = xs[k];
-                xs[k + 1] -= l * v;
             }
+        }
+        // Back substitution with the upper triangular factor.
+        for j in 0..m {
             for i in (0..n).rev() {
-                let col = &u[i * n..i * n + i + 1];
-                let xi = xs[i] / col[i];
-                xs[i] = xi;
-                for (xv, c) in xs[..i].iter_mut().zip(&col[..i]) {
-                    *xv -= xi * c;
+                let mut acc = x[(i, j)];
+                for l in i + 1..n {
+                    acc -= t[(i, l)] * x[(l, j)];
                 }
+                x[(i, j)] = acc / t[(i, i)];
             }
         }
         Ok(&self.cq * x + &self.d)

@@ -633,8 +633,8 @@ impl StateSpace {
         }
     }
 
-    /// Eigenvalues of `A` (the poles of the realization), by the bounded Francis iteration
-    /// of [`crate::linalg::schur::eigenvalues`] (randomized restarts when it stalls).
+    /// Eigenvalues of `A` (the poles of the realization), by the bounded real Schur
+    /// iteration with randomized restarts of [`crate::linalg::schur::eigenvalues`].
     ///
     /// # Errors
     /// [`LtiError::Eigenvalues`] if the QR iteration exceeds its sweep limit.
