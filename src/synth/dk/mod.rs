@@ -50,17 +50,9 @@
 //! Toolbox* (1991); Young, "Controller design with real parametric uncertainty", Int. J.
 //! Control 65(3), 1996; Gáspár, Szászi & Bokor §3.
 
-use super::fit::{fit_g, fit_magnitude, FitOptions, GFitOptions};
-use super::hinf::{hinfsyn, HinfOptions, HinfSolution};
-use super::scale::scaled_plant;
+use super::hinf::{hinfsyn, HinfOptions};
 use crate::analysis::mu::{mu_sweep, MuOptions, MuSweep, SweepOptions};
-use crate::linalg::sigma_max_to;
-use crate::lti::{BlockKind, BlockStructure};
-use crate::lti::{
-    CMatrix, FrequencyEvaluator, Partitioned, StateSpace, StructuredPlant, TransferFunction,
-};
-use num_complex::Complex64;
-use rayon::prelude::*;
+use crate::lti::{FrequencyEvaluator, StateSpace, StructuredPlant};
 use std::time::Instant;
 
 mod kstep;

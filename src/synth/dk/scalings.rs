@@ -2,7 +2,17 @@
 //! frequency-wise scalings, choosing among the fits by their bound on the current closed
 //! loop and polishing them against it (see the parent module's documentation).
 
-use super::*;
+use super::{
+    DkSettings, NEW_G_ORDER, REFIT_WEIGHT_EXPONENT, REFIT_WEIGHT_STEP, SENSITIVITY_BISECTIONS,
+    SENSITIVITY_LADDER, SENSITIVITY_MAX_LOG_STEP, SENSITIVITY_MIN_STEP,
+};
+use crate::analysis::mu::MuSweep;
+use crate::linalg::sigma_max_to;
+use crate::lti::{BlockKind, BlockStructure, CMatrix, TransferFunction};
+use crate::synth::fit::{fit_g, fit_magnitude, FitOptions, GFitOptions};
+use num_complex::Complex64;
+use rayon::prelude::*;
+
 /// `(G_h, G_s)` of one block, if any.
 pub(super) type GPair = Option<(TransferFunction, TransferFunction)>;
 
