@@ -7,6 +7,7 @@ use super::{BETA_BISECTIONS, BETA_UP_STEPS, BETA_WIDEN, BETA_WIDEN_STEPS};
 use crate::lti::{Partitioned, StructuredPlant, TransferFunction};
 use crate::synth::hinf::{hinfsyn, HinfOptions, HinfSolution};
 use crate::synth::scale::scaled_plant;
+
 /// The K-step on the plant scaled by `s`: H∞ synthesis on `P_DG` (or `P_D`), and, if
 /// that fails with G-scales, once more with the D-scales alone (the returned note says
 /// so). Returns the solution, the D and G orders and the row's note.
