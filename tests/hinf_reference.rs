@@ -121,3 +121,13 @@ fn campaign_case_with_a_failed_riccati_solve_is_not_infeasible() {
 fn campaign_case_in_badly_scaled_coordinates_is_stabilizable() {
     check("campaign_scaled_d11_n16");
 }
+
+#[test]
+fn campaign_case_with_a_nearly_singular_square_d12_keeps_its_lower_bound() {
+    check("campaign_d11_square_d12_n8");
+}
+
+#[test]
+fn campaign_case_with_a_square_d21_keeps_its_lower_bound() {
+    check("campaign_d11_square_d21_n12");
+}

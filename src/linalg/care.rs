@@ -17,7 +17,9 @@
 //! reordered by block swaps so the stable eigenvalues come first ([`super::schur`]);
 //! `X = X2 X1⁻¹` from the orthonormal basis — no Hamiltonian eigenvectors are used; then
 //! Newton (Kleinman) steps `(A − R X)ᵀ Δ + Δ (A − R X) = −Res(X)` (one by default), each
-//! kept only if it lowers the residual. The result is checked for residual, symmetry and stability.
+//! kept only if it lowers the residual; the norm of the last correction estimates the
+//! forward error of `X` ([`CareSolution::forward_error`]). The result is checked for
+//! residual, symmetry and stability.
 //!
 //! Errors: eigenvalues within `axis_tol·‖H‖` of the imaginary axis, a stable subspace of
 //! the wrong dimension, a singular `X1` (rcond below `x1_rcond_min`), a solution that does
@@ -26,7 +28,9 @@
 //!
 //! References: A. J. Laub, "A Schur method for solving algebraic Riccati equations",
 //! IEEE Trans. Automat. Control 24(6), 1979; D. L. Kleinman, "On an iterative technique
-//! for Riccati equation computations", IEEE TAC 13(1), 1968; P. Benner, "Symplectic
+//! for Riccati equation computations", IEEE TAC 13(1), 1968; C. Kenney, A. J. Laub &
+//! M. Wette, "Error bounds for Newton refinement of solutions to algebraic Riccati
+//! equations", Math. Control Signals Systems 3, 1990; P. Benner, "Symplectic
 //! balancing of Hamiltonian matrices", SIAM J. Sci. Comput. 22(5), 2001.
 
 use super::lyap::lyapunov;
@@ -60,6 +64,9 @@ pub struct CareOptions {
     /// Most Newton steps when `refine` is set; each is kept only if it lowers the residual,
     /// and the refinement stops at the first that does not.
     pub newton_steps: usize,
+    /// The refinement also stops after a kept step whose correction is at most
+    /// `newton_tol·‖X‖_F` (0: only `newton_steps` and the residual stop it).
+    pub newton_tol: f64,
     /// Verify stability of `A − R X` by an explicit eigenvalue computation (of the balanced
     /// matrix, [`super::eigenvalues`]). When false,
     /// [`CareSolution::closed_loop_abscissa`] is the largest real part of the stable
@@ -76,6 +83,7 @@ impl Default for CareOptions {
             balance: true,
             refine: true,
             newton_steps: 1,
+            newton_tol: 0.0,
             check_stability: true,
         }
     }
@@ -96,8 +104,16 @@ pub struct CareSolution {
     pub closed_loop_abscissa: f64,
     /// Smallest `|Re λ(H)| / ‖H‖_F` (distance of the spectrum to the imaginary axis).
     pub axis_distance: f64,
-    /// Whether the Newton refinement step was accepted.
+    /// Whether a Newton refinement step was accepted.
     pub refined: bool,
+    /// Estimate of the forward error `‖X − X_true‖_F`: the norm of the last Newton
+    /// correction computed, `Δ` with `(A − R X)ᵀ Δ + Δ (A − R X) = −Res(X)` — the first-order
+    /// error of the `X` it was computed from (Kenney, Laub & Wette 1990), hence an
+    /// overestimate when that step was kept. A small relative [`Self::residual`] does not
+    /// bound it: measured on an H∞ test with `‖R‖_F = 5·10⁶`, a residual of 6·10⁻¹⁰ with
+    /// `X` off by 2.5 %. `∞` when no correction was computed (no refinement, or its
+    /// Lyapunov solve failed).
+    pub forward_error: f64,
 }
 
 fn residual_of(
@@ -209,6 +225,7 @@ pub fn care_with(
             closed_loop_abscissa: f64::NEG_INFINITY,
             axis_distance: f64::INFINITY,
             refined: false,
+            forward_error: 0.0,
         });
     }
     // Scaled problem: X = s D⁻¹ Xs D⁻¹ with As = D⁻¹ A D, Rs = s D⁻¹ R D⁻¹, Qs = D Q D / s.
@@ -277,14 +294,20 @@ pub fn care_with(
     let mut refined = false;
     let mut res = res0;
     let steps = if opts.refine { opts.newton_steps } else { 0 };
+    let mut forward_error = f64::INFINITY;
     for _ in 0..steps {
         if residual <= 0.0 {
+            forward_error = 0.0;
             break;
         }
         let ac = a - &r * &x;
-        let Ok(delta) = lyapunov(&ac.transpose(), &res) else {
+        // `Res(X)` of a symmetric `X` is symmetric but for rounding; at rounding level that
+        // asymmetry is all of it, and the Lyapunov solution (symmetric, the solution for
+        // the symmetric part) would fail its residual check against the asymmetric one.
+        let Ok(delta) = lyapunov(&ac.transpose(), &symmetrize(&res)) else {
             break;
         };
+        forward_error = delta.norm();
         let xn = symmetrize(&(&x + delta));
         let (rn_mat, rn) = residual_of(a, &r, &q, &xn);
         if rn >= residual {
@@ -294,6 +317,9 @@ pub fn care_with(
         residual = rn;
         res = rn_mat;
         refined = true;
+        if forward_error <= opts.newton_tol * x.norm() {
+            break;
+        }
     }
     if !residual.is_finite() || residual > opts.residual_tol {
         return Err(LinalgError::Residual {
@@ -332,6 +358,7 @@ pub fn care_with(
         closed_loop_abscissa,
         axis_distance,
         refined,
+        forward_error,
     })
 }
 
@@ -387,6 +414,47 @@ mod tests {
         let (_, res) = residual_of(&a, &r, &q, &sol.x);
         assert!(res <= 1e-12, "residual {res:e}");
         assert!(sol.closed_loop_abscissa < 0.0);
+    }
+
+    /// A cheap-control equation (`R = 10⁶ B Bᵀ`) with a known stabilizing solution `X0`:
+    /// the first Newton correction estimates the Schur solution's error (to first order;
+    /// within a factor of two here), and bounds the error of the refined solution.
+    #[test]
+    fn forward_error_estimates_the_true_error() {
+        let mut rng = SplitMix64::new(11);
+        let n = 8;
+        let l = normal_matrix(&mut rng, n, n);
+        let x0 = &l * l.transpose() + DMatrix::identity(n, n);
+        let b = normal_matrix(&mut rng, n, 2);
+        let r = &b * b.transpose() * 1e6;
+        let a = normal_matrix(&mut rng, n, n) - DMatrix::identity(n, n) * 5.0;
+        let q = symmetrize(&-(a.transpose() * &x0 + &x0 * &a - &x0 * &r * &x0));
+        let abscissa = crate::linalg::eigenvalues(&(&a - &r * &x0))
+            .unwrap()
+            .iter()
+            .map(|l| l.re)
+            .fold(f64::NEG_INFINITY, f64::max);
+        assert!(abscissa < 0.0, "X0 is the stabilizing solution");
+        let plain = CareOptions {
+            refine: false,
+            ..CareOptions::default()
+        };
+        let coarse = care_with(&a, &r, &q, &plain).unwrap();
+        assert!(coarse.forward_error.is_infinite());
+        let e0 = (&coarse.x - &x0).norm();
+        let one = care_with(&a, &r, &q, &CareOptions::default()).unwrap();
+        assert!(one.refined);
+        let e1 = (&one.x - &x0).norm();
+        assert!(
+            e0 > 1e-12 * x0.norm(),
+            "the Schur solution is visibly off: {e0:e}"
+        );
+        assert!(
+            0.5 * e0 <= one.forward_error && one.forward_error <= 2.0 * e0,
+            "estimate {:e} of the error {e0:e}",
+            one.forward_error
+        );
+        assert!(e1 <= one.forward_error, "{e1:e} > {:e}", one.forward_error);
     }
 
     #[test]

@@ -12,7 +12,8 @@ pub struct GammaTestJson {
     /// Whether the Riccati test accepted it.
     pub feasible: bool,
     /// A rejection that proves nothing: a Riccati solve that failed numerically even after
-    /// its retries (it narrows the search, never the proven `gamma_low`).
+    /// its retries, or `ρ(X Y) ≥ γ²` only within its error bound from the error estimates
+    /// of the solutions (it narrows the search, never the proven `gamma_low`).
     pub inconclusive: bool,
     /// `ρ(X Y)` when both Riccati solutions exist, else `null`.
     pub rho_xy: Option<f64>,

@@ -45,8 +45,13 @@
 //! ```
 //!
 //! (4) The γ iteration starts from the Parrott bound below and, above, from the H∞ norm
-//! estimate of the closed loop with the H2 (LQG) controller. Every feasible `γ` gives a
-//! certified lower bound `sqrt(ρ(X Y))` (X and Y decrease monotonically in γ); new trial
+//! estimate of the closed loop with the H2 (LQG) controller. Every Riccati solution is
+//! Newton-refined and carries a forward error estimate (the last Newton correction,
+//! [`crate::linalg::CareSolution::forward_error`]); a rejection proves infeasibility only
+//! beyond those errors (relative residuals of 10⁻¹⁰ have left `X` off by 2.5 % when
+//! `D12` is nearly singular), and every feasible `γ` gives a certified lower bound
+//! `sqrt(ρ(X Y) − e_ρ)` with `e_ρ` the error bound of `ρ(X Y)` (X and Y decrease
+//! monotonically in γ); new trial
 //! points come from secant steps on `1/ρ(X Y) − 1/γ²` over feasible points, safeguarded by
 //! geometric bisection, until `γ_high / γ_low − 1 ≤ tol`. (5) **Back-off.** The central
 //! controller at γ → γ_opt is ill-conditioned (`Z = (I − γ⁻² Y X)⁻¹` blows up), so it is
@@ -78,7 +83,8 @@ use crate::lti::norm::{hinf_norm, NormError};
 use crate::lti::{FrequencyEvaluator, LtiError, Partitioned, StateSpace};
 use nalgebra::{DMatrix, DVector};
 use normalize::{
-    build_and_verify, fast_care, rejection_text, sigma_max_real, Feasible, NormalizedPlant,
+    build_and_verify, controller_care, fast_care, rejection_text, sigma_max_real, Feasible,
+    NormalizedPlant,
 };
 use num_complex::Complex64;
 
@@ -184,21 +190,32 @@ pub enum GammaRejection {
     XRiccati(LinalgError),
     /// The Y Riccati equation has no stabilizing solution.
     YRiccati(LinalgError),
-    /// `X` is not positive semidefinite (smallest eigenvalue given).
+    /// `X` is not positive semidefinite beyond rounding and its forward error estimate
+    /// (smallest eigenvalue given).
     XIndefinite(f64),
-    /// `Y` is not positive semidefinite (smallest eigenvalue given).
+    /// `Y` is not positive semidefinite beyond rounding and its forward error estimate
+    /// (smallest eigenvalue given).
     YIndefinite(f64),
-    /// `ρ(X Y) ≥ γ²` (the value of `ρ(X Y)` given).
+    /// `ρ(X Y) ≥ γ²` beyond the error bound of `ρ(X Y)` (the value of `ρ(X Y)` given).
     Coupling(f64),
+    /// `ρ(X Y) ≥ γ²` as computed, but not beyond its error bound (from the forward error
+    /// estimates of `X` and `Y`): inconclusive.
+    CouplingWithinError {
+        /// The computed `ρ(X Y)`.
+        rho: f64,
+        /// Its error bound.
+        error: f64,
+    },
 }
 
 impl GammaRejection {
     /// Whether the rejection proves that γ is infeasible: γ at or below the Parrott bound,
     /// a Riccati equation without a stabilizing solution by the spectrum of its
     /// Hamiltonian ([`normalize::proves_no_solution`]), `X` or `Y` indefinite beyond the
-    /// rounding tolerance, or `ρ(X Y) ≥ γ²`. A Riccati solve that failed numerically even
-    /// after its retries is *inconclusive*: it moves the search but never the certified
-    /// lower bound `gamma_low`.
+    /// rounding tolerance and their forward error estimates, or `ρ(X Y) ≥ γ²` beyond its
+    /// error bound. A Riccati solve that failed numerically even after its retries, or a
+    /// condition violated only within the error of the solutions, is *inconclusive*: it
+    /// moves the search but never the certified lower bound `gamma_low`.
     pub fn proves_infeasibility(&self) -> bool {
         match self {
             Self::XRiccati(e) | Self::YRiccati(e) => normalize::proves_no_solution(e),
@@ -206,6 +223,7 @@ impl GammaRejection {
             | Self::XIndefinite(_)
             | Self::YIndefinite(_)
             | Self::Coupling(_) => true,
+            Self::CouplingWithinError { .. } => false,
         }
     }
 }
@@ -390,7 +408,7 @@ pub fn hinf_controller_at(
     let np = normalize(plant, n_meas, n_ctrl)?;
     h2_pair(&np)?;
     let feas = np
-        .test(gamma, &CareOptions::default())
+        .test(gamma, &controller_care())
         .map_err(|r| HinfError::GammaInfeasible {
             gamma,
             reason: rejection_text(&r),
@@ -477,7 +495,8 @@ fn h2_pair(np: &NormalizedPlant) -> Result<Option<(CareSolution, CareSolution)>,
 /// and the smallest feasible γ with known `φ`, shifted by `tol/3` towards the end not moved
 /// last (so that an accurate prediction closes the bracket in two tests), and from
 /// geometric bisection when `φ` is missing or the bracket shrinks too slowly. Every
-/// feasible γ also raises the certified lower bound to `sqrt(ρ(X Y))`.
+/// feasible γ also raises the certified lower bound to `sqrt(ρ(X Y) − e_ρ)`, with `e_ρ`
+/// the error bound of `ρ(X Y)`.
 struct GammaSearch {
     /// Lower end of the search bracket: the largest rejected γ (proven or inconclusive),
     /// certified bound or Parrott bound.
@@ -525,7 +544,9 @@ impl GammaSearch {
     fn record(&mut self, gamma: f64, res: Result<Feasible, GammaRejection>) {
         let rho = match &res {
             Ok(f) => Some(f.rho),
-            Err(GammaRejection::Coupling(r)) => Some(*r),
+            Err(
+                GammaRejection::Coupling(r) | GammaRejection::CouplingWithinError { rho: r, .. },
+            ) => Some(*r),
             Err(_) => None,
         };
         let phi = rho.map(|r| gamma - r.sqrt());
@@ -545,8 +566,9 @@ impl GammaSearch {
                     self.hi = gamma;
                     self.phi_hi = phi;
                 }
-                // X, Y decrease with γ, so no γ ≤ sqrt(ρ(X Y)) can be feasible.
-                let bound = f.rho.sqrt();
+                // X, Y decrease with γ, so no γ ≤ sqrt(ρ(X Y)) can be feasible; ρ(X Y) is
+                // known to within its error bound.
+                let bound = (f.rho - f.rho_error).max(0.0).sqrt();
                 self.proven = self.proven.max(bound);
                 if bound > self.lo {
                     self.lo = bound;
@@ -699,7 +721,7 @@ pub fn hinfsyn(partitioned: &Partitioned, opts: &HinfOptions) -> Result<HinfSolu
     let mut last_err = None;
     for _ in 0..VERIFY_ATTEMPTS {
         let gc = hi * (1.0 + backoff);
-        match np.test(gc, &CareOptions::default()) {
+        match np.test(gc, &controller_care()) {
             Ok(feas) => match build_and_verify(plant, &np, gc, &feas, opts.verify_slack) {
                 Ok((controller, norm, peak, abscissa)) => {
                     // The controller's measured norm bounds the optimum from above; one

@@ -274,9 +274,29 @@ fn care_conclusive(
     care_with(a, r, q, &switched).map_err(|e_third| if opts.balance { e_second } else { e_third })
 }
 
+/// Newton steps of a γ test's Riccati solves (each stops early at a correction below
+/// [`TEST_NEWTON_TOL`]`·‖X‖_F`; usually one or two are taken).
+const TEST_NEWTON_STEPS: usize = 6;
+/// Relative Newton correction at which a γ test's Riccati refinement stops.
+const TEST_NEWTON_TOL: f64 = 1e-10;
+
+/// Riccati settings of the controller's own solves: those of the γ tests
+/// ([`fast_care`]) with the explicit stability check of `A − R X`.
+pub(super) fn controller_care() -> CareOptions {
+    CareOptions {
+        check_stability: true,
+        ..fast_care()
+    }
+}
+
+/// Riccati settings of the γ tests: Newton-refined, so that every solution carries its
+/// forward error estimate ([`CareSolution::forward_error`]), which decides whether a
+/// rejection is a proof; stability is that of the Hamiltonian's stable subspace.
 pub(super) fn fast_care() -> CareOptions {
     CareOptions {
-        refine: false,
+        refine: true,
+        newton_steps: TEST_NEWTON_STEPS,
+        newton_tol: TEST_NEWTON_TOL,
         check_stability: false,
         ..CareOptions::default()
     }
@@ -345,6 +365,21 @@ pub(super) struct Feasible {
     pub(super) x: CareSolution,
     pub(super) y: CareSolution,
     pub(super) rho: f64,
+    /// Error bound of `rho` from the forward error estimates of `X` and `Y`
+    /// ([`coupling_error`]).
+    pub(super) rho_error: f64,
+}
+
+/// Error bound of `ρ(X Y)` from forward errors `e_X ≥ ‖δX‖₂`, `e_Y ≥ ‖δY‖₂` of PSD `X`, `Y`:
+/// `ρ(X Y) = λ_max(Y^½ X Y^½)` moves by at most `‖Y‖₂ e_X` under `δX` (Weyl), and by
+/// symmetry `λ_max(X^½ Y X^½)` by at most `‖X‖₂ e_Y` under `δY`, so
+/// `|δρ| ≤ ‖Y‖ e_X + ‖X‖ e_Y + e_X e_Y` (Frobenius norms bound the spectral ones).
+pub(super) fn coupling_error(x: &CareSolution, y: &CareSolution) -> f64 {
+    let (ex, ey) = (x.forward_error, y.forward_error);
+    if ex == 0.0 && ey == 0.0 {
+        return 0.0;
+    }
+    y.x.norm() * ex + x.x.norm() * ey + ex * ey
 }
 
 /// Smallest eigenvalue of a symmetric matrix, and a square-root factor of its PSD part.
@@ -408,12 +443,16 @@ impl NormalizedPlant {
             * (DMatrix::identity(self.m1, self.m1) - d1c.transpose() * &rtinv * &d1c)
             * self.b1.transpose();
         let y = care_conclusive(&ay, &ry, &qy, opts).map_err(GammaRejection::YRiccati)?;
+        // An eigenvalue moves by at most ‖δX‖₂ (Weyl), so only one below −(rounding +
+        // forward error) proves that no PSD solution exists; one within it is a zero
+        // eigenvalue to the accuracy of the solution.
+        let psd_floor = |sol: &CareSolution| -(PSD_TOL * sol.x.norm().max(1.0) + sol.forward_error);
         let (xmin, _) = psd_factor(&x.x);
-        if xmin < -PSD_TOL * x.x.norm().max(1.0) {
+        if xmin < psd_floor(&x) {
             return Err(GammaRejection::XIndefinite(xmin));
         }
         let (ymin, ly) = psd_factor(&y.x);
-        if ymin < -PSD_TOL * y.x.norm().max(1.0) {
+        if ymin < psd_floor(&y) {
             return Err(GammaRejection::YIndefinite(ymin));
         }
         let core = ly.transpose() * &x.x * &ly;
@@ -422,10 +461,23 @@ impl NormalizedPlant {
         } else {
             core.symmetric_eigenvalues().max().max(0.0)
         };
+        let rho_error = coupling_error(&x, &y);
         if rho >= gamma * gamma * (1.0 - COUPLING_RTOL) {
-            return Err(GammaRejection::Coupling(rho));
+            return Err(if rho - rho_error >= gamma * gamma {
+                GammaRejection::Coupling(rho)
+            } else {
+                GammaRejection::CouplingWithinError {
+                    rho,
+                    error: rho_error,
+                }
+            });
         }
-        Ok(Feasible { x, y, rho })
+        Ok(Feasible {
+            x,
+            y,
+            rho,
+            rho_error,
+        })
     }
 
     /// Central controller of the normalized plant from feasible Riccati solutions.
@@ -529,5 +581,8 @@ pub(super) fn rejection_text(r: &GammaRejection) -> String {
         GammaRejection::XIndefinite(v) => format!("X not positive semidefinite (min eig {v:.3e})"),
         GammaRejection::YIndefinite(v) => format!("Y not positive semidefinite (min eig {v:.3e})"),
         GammaRejection::Coupling(rho) => format!("rho(XY) = {rho:.6e} >= gamma^2"),
+        GammaRejection::CouplingWithinError { rho, error } => {
+            format!("rho(XY) = {rho:.6e} >= gamma^2, but only within its error bound {error:.3e}")
+        }
     }
 }
