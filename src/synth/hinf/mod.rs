@@ -83,7 +83,7 @@ use crate::lti::norm::{hinf_norm, NormError};
 use crate::lti::{FrequencyEvaluator, LtiError, Partitioned, StateSpace};
 use nalgebra::{DMatrix, DVector};
 use normalize::{
-    build_and_verify, controller_care, fast_care, rejection_text, sigma_max_real, Feasible,
+    build_and_verify, controller_care, gamma_test_care, rejection_text, sigma_max_real, Feasible,
     NormalizedPlant,
 };
 use num_complex::Complex64;
@@ -477,7 +477,7 @@ fn h2_closed_loop_estimate(
 /// error, a solve that fails numerically even after its retries only costs the start
 /// estimate (`None`): it proves nothing about the plant.
 fn h2_pair(np: &NormalizedPlant) -> Result<Option<(CareSolution, CareSolution)>, HinfError> {
-    match h2_riccatis(np, &fast_care()) {
+    match h2_riccatis(np, &gamma_test_care()) {
         Ok(pair) => Ok(Some(pair)),
         Err(HinfError::Linalg(_)) => Ok(None),
         Err(e) => Err(e),
@@ -680,7 +680,7 @@ pub fn hinfsyn(partitioned: &Partitioned, opts: &HinfOptions) -> Result<HinfSolu
         other => (plant, other?),
     };
     let h2 = h2_pair(&np)?;
-    let care_opts = fast_care();
+    let care_opts = gamma_test_care();
     let mut it = GammaSearch::new(np.parrott, opts.tol);
     // First trial: the H2 closed-loop norm estimate; grow geometrically until feasible.
     let est = h2_closed_loop_estimate(plant, &np, h2.as_ref()).unwrap_or(1.0);

@@ -281,18 +281,18 @@ const TEST_NEWTON_STEPS: usize = 6;
 const TEST_NEWTON_TOL: f64 = 1e-10;
 
 /// Riccati settings of the controller's own solves: those of the γ tests
-/// ([`fast_care`]) with the explicit stability check of `A − R X`.
+/// ([`gamma_test_care`]) with the explicit stability check of `A − R X`.
 pub(super) fn controller_care() -> CareOptions {
     CareOptions {
         check_stability: true,
-        ..fast_care()
+        ..gamma_test_care()
     }
 }
 
-/// Riccati settings of the γ tests: Newton-refined, so that every solution carries its
+/// Riccati settings of the γ tests (and of the H2 pair): Newton-refined, so that every solution carries its
 /// forward error estimate ([`CareSolution::forward_error`]), which decides whether a
 /// rejection is a proof; stability is that of the Hamiltonian's stable subspace.
-pub(super) fn fast_care() -> CareOptions {
+pub(super) fn gamma_test_care() -> CareOptions {
     CareOptions {
         refine: true,
         newton_steps: TEST_NEWTON_STEPS,
@@ -376,8 +376,10 @@ pub(super) struct Feasible {
 /// `|δρ| ≤ ‖Y‖ e_X + ‖X‖ e_Y + e_X e_Y` (Frobenius norms bound the spectral ones).
 pub(super) fn coupling_error(x: &CareSolution, y: &CareSolution) -> f64 {
     let (ex, ey) = (x.forward_error, y.forward_error);
-    if ex == 0.0 && ey == 0.0 {
-        return 0.0;
+    if !(ex.is_finite() && ey.is_finite()) {
+        // An unknown error (no Newton correction) bounds nothing; ∞ rather than the NaN
+        // of `0 · ∞`.
+        return f64::INFINITY;
     }
     y.x.norm() * ex + x.x.norm() * ey + ex * ey
 }
