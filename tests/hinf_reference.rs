@@ -235,12 +235,13 @@ fn hidden_stable_mode_near_the_origin_is_not_a_proof_of_infeasibility() {
 /// previous iterate's controller (stored with the plant) reaches 1.383 on it. A count
 /// other than `n` without a certified axis eigenvalue contradicts the Hamiltonian
 /// symmetry of the exact spectrum, so it is a numerical failure: the lower bound must
-/// stay below every norm a controller is known to reach. With the tests after the first
-/// feasible γ solved by Newton's method from that γ's solutions, the controller beats the
-/// previous one (1.322 against 1.383). The search still ends at γ = 4.46, bounded by its
-/// first test (4.45, failed numerically before any γ had passed), far above SLICOT's
-/// certified 1.2997, which is why the plant is in `tests/data/hinf_open/`, the open cases,
-/// and not among the reference plants that must reach SLICOT's optimum.
+/// stay below every norm a controller is known to reach. With the failed Schur solves
+/// retried from the matrix sign function (`linalg::care_sign`) the search ends at
+/// γ = 1.289, below SLICOT's certified 1.2997, with a controller of norm 1.308 (back-off
+/// 0.1). Its bracket closes only through inconclusive tests, and SciPy's extended-pencil
+/// Riccati solver puts the optimum below 1.25, which is why the plant is in
+/// `tests/data/hinf_open/`, the open cases, and not among the reference plants that must
+/// reach the optimum.
 #[test]
 fn wrong_stable_subspace_dimension_is_not_a_proof_of_infeasibility() {
     let name = "dgk_scaled_n66";
@@ -278,5 +279,17 @@ fn wrong_stable_subspace_dimension_is_not_a_proof_of_infeasibility() {
         norm < reached && norm <= sol.gamma_controller * (1.0 + 1e-6),
         "{name}: controller norm {norm}, previous {reached}, gamma_controller {}",
         sol.gamma_controller
+    );
+    // The γ tests whose Schur forms miscount are solved by the sign-function retry
+    // (`linalg::care_sign`, certified by Newton's method): the search gets to SLICOT's
+    // certified value (SB10AD per γ with an AB13DD check of its controller), and the
+    // controller within 1 % of it.
+    let slicot = reference["gamma_certified_upper"]
+        .as_f64()
+        .expect("gamma_certified_upper");
+    assert!(
+        sol.gamma <= slicot * (1.0 + 1e-3) && norm <= slicot * 1.01,
+        "{name}: gamma {}, controller norm {norm}, SLICOT certifies {slicot}",
+        sol.gamma
     );
 }

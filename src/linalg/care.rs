@@ -270,6 +270,49 @@ fn axis_eigenvalue_certified(
     })
 }
 
+/// The balanced and scaled Riccati data: `X = s D⁻¹ Xs D⁻¹` with `As = D⁻¹ A D`,
+/// `Rs = s D⁻¹ R D⁻¹`, `Qs = D Q D / s` (the Hamiltonian's scaling `s Rs`, `Qs / s` is
+/// applied by [`hamiltonian`]); `D = I`, `s = 1` without balancing.
+struct Scaled {
+    d: DVector<f64>,
+    as_: DMatrix<f64>,
+    rs: DMatrix<f64>,
+    qs: DMatrix<f64>,
+    s: f64,
+}
+
+/// [`Scaled`] data of `(A, R, Q)`: the symplectic diagonal balancing [`balance_vector`]
+/// and `s = √(‖Qs‖/‖Rs‖)`.
+fn scaled(a: &DMatrix<f64>, r: &DMatrix<f64>, q: &DMatrix<f64>, balance: bool) -> Scaled {
+    let n = a.nrows();
+    let d = if balance {
+        balance_vector(a, r, q)
+    } else {
+        DVector::from_element(n, 1.0)
+    };
+    let as_ = DMatrix::from_fn(n, n, |i, j| a[(i, j)] * d[j] / d[i]);
+    let rs = DMatrix::from_fn(n, n, |i, j| r[(i, j)] / (d[i] * d[j]));
+    let qs = DMatrix::from_fn(n, n, |i, j| q[(i, j)] * d[i] * d[j]);
+    let (rn, qn) = (rs.norm(), qs.norm());
+    let s = if balance && rn > 0.0 && qn > 0.0 {
+        (qn / rn).sqrt()
+    } else {
+        1.0
+    };
+    Scaled { d, as_, rs, qs, s }
+}
+
+/// The scaled Hamiltonian `Hs = [As, −s Rs; −Qs/s, −Asᵀ]`.
+fn hamiltonian(as_: &DMatrix<f64>, rs: &DMatrix<f64>, qs: &DMatrix<f64>, s: f64) -> DMatrix<f64> {
+    let n = as_.nrows();
+    let mut h = DMatrix::<f64>::zeros(2 * n, 2 * n);
+    h.view_mut((0, 0), (n, n)).copy_from(as_);
+    h.view_mut((0, n), (n, n)).copy_from(&(-s * rs));
+    h.view_mut((n, 0), (n, n)).copy_from(&(-qs / s));
+    h.view_mut((n, n), (n, n)).copy_from(&(-as_.transpose()));
+    h
+}
+
 /// Stable eigenvalues and basis `[X1; X2]` of `Hs = [As, −s Rs; −Qs/s, −Asᵀ]`, or the
 /// error with, for a singular `X1`, the norm of `X2 X1⁻¹` (a rough size of the scaled
 /// solution) when it is computable. With `axis_test` false, eigenvalues within
@@ -284,11 +327,7 @@ fn stable_subspace(
     axis_test: bool,
 ) -> Result<Subspace, (LinalgError, Option<f64>)> {
     let n = as_.nrows();
-    let mut h = DMatrix::<f64>::zeros(2 * n, 2 * n);
-    h.view_mut((0, 0), (n, n)).copy_from(as_);
-    h.view_mut((0, n), (n, n)).copy_from(&(-s * rs));
-    h.view_mut((n, 0), (n, n)).copy_from(&(-qs / s));
-    h.view_mut((n, n), (n, n)).copy_from(&(-as_.transpose()));
+    let h = hamiltonian(as_, rs, qs, s);
     let hn = h.norm();
     let (schur, k) = ordered_schur_stable(&h, 0.0).map_err(|e| (e, None))?;
     let eigs = schur.eigenvalues();
@@ -378,21 +417,14 @@ pub fn care_with(
             forward_error: 0.0,
         });
     }
-    // Scaled problem: X = s D⁻¹ Xs D⁻¹ with As = D⁻¹ A D, Rs = s D⁻¹ R D⁻¹, Qs = D Q D / s.
-    let d = if opts.balance {
-        balance_vector(a, &r, &q)
-    } else {
-        DVector::from_element(n, 1.0)
-    };
-    let as_ = DMatrix::from_fn(n, n, |i, j| a[(i, j)] * d[j] / d[i]);
-    let rs = DMatrix::from_fn(n, n, |i, j| r[(i, j)] / (d[i] * d[j]));
-    let qs = DMatrix::from_fn(n, n, |i, j| q[(i, j)] * d[i] * d[j]);
-    let (rn, qn) = (rs.norm(), qs.norm());
-    let mut s = if opts.balance && rn > 0.0 && qn > 0.0 {
-        (qn / rn).sqrt()
-    } else {
-        1.0
-    };
+    let Scaled {
+        d,
+        as_,
+        rs,
+        qs,
+        s: s0,
+    } = scaled(a, &r, &q, opts.balance);
+    let mut s = s0;
     let mut first_error = None;
     let mut attempt = 0;
     let Subspace {
@@ -612,6 +644,140 @@ pub fn care_newton(
         refined: true,
         forward_error,
     })
+}
+
+/// Most steps of the matrix sign iteration of [`care_sign`].
+pub const SIGN_MAX_STEPS: usize = 60;
+/// The sign iteration of [`care_sign`] has converged when a step changes the iterate by
+/// at most this (relative, in the 1-norm).
+pub const SIGN_TOL: f64 = 1e-12;
+/// The sign iteration has also converged when a change below this fails to halve: it
+/// has reached the rounding level of its inversions (measured on a D,G–K Hamiltonian of
+/// `‖H‖_F = 3.6·10⁵`: changes of 4·10⁻⁶, 5·10⁻⁸, then 2–8·10⁻⁸ for ever).
+pub const SIGN_STALL: f64 = 1e-6;
+
+/// `‖M‖₁`, the largest absolute column sum.
+fn norm1(m: &DMatrix<f64>) -> f64 {
+    m.column_iter()
+        .map(|c| c.iter().map(|v| v.abs()).sum::<f64>())
+        .fold(0.0, f64::max)
+}
+
+/// The matrix sign function `sign(H) = H (H²)^{-1/2}` of a matrix with no eigenvalue on
+/// the imaginary axis, by Newton's iteration with determinant scaling (Byers 1987):
+///
+/// ```text
+///   Z₀ = H,   c_k = |det Z_k|^{−1/m},   Z_{k+1} = (c_k Z_k + (c_k Z_k)⁻¹) / 2,
+/// ```
+///
+/// which converges globally and, near the limit, quadratically; the scaling (`|det c_k
+/// Z_k| = 1`) shortens the first, linear phase. `(I − sign H)/2` is the spectral
+/// projector onto the stable invariant subspace, obtained without computing a single
+/// eigenvalue.
+///
+/// # Errors
+/// [`LinalgError::SignNoConvergence`] at a singular iterate or without convergence
+/// within [`SIGN_MAX_STEPS`] ([`SIGN_TOL`], or a stall below [`SIGN_STALL`]).
+fn matrix_sign(h: &DMatrix<f64>) -> Result<DMatrix<f64>, LinalgError> {
+    let m = h.nrows();
+    let mut z = h.clone();
+    let mut last = f64::INFINITY;
+    for k in 1..=SIGN_MAX_STEPS {
+        let singular = LinalgError::SignNoConvergence {
+            iterations: k,
+            change: f64::INFINITY,
+        };
+        let lu = z.clone().lu();
+        let log_det: f64 = lu.u().diagonal().iter().map(|u| u.abs().ln()).sum();
+        let c = (-log_det / m as f64).exp();
+        if !(c.is_finite() && c > 0.0) {
+            return Err(singular);
+        }
+        let inv = lu.try_inverse().ok_or(singular)?;
+        let next = (&z * c + inv / c) * 0.5;
+        let size = norm1(&next);
+        let change = norm1(&(&next - &z)) / size.max(f64::MIN_POSITIVE);
+        if !change.is_finite() {
+            return Err(LinalgError::SignNoConvergence {
+                iterations: k,
+                change,
+            });
+        }
+        z = next;
+        if change <= SIGN_TOL || (change <= SIGN_STALL && change > 0.5 * last) {
+            return Ok(z);
+        }
+        last = change;
+    }
+    Err(LinalgError::SignNoConvergence {
+        iterations: SIGN_MAX_STEPS,
+        change: last,
+    })
+}
+
+/// The stabilizing solution of `AᵀX + XA − XRX + Q = 0` from the matrix sign function of
+/// its Hamiltonian, refined and certified by Newton's method ([`care_newton`]).
+///
+/// With `W = sign(H)` of the (symplectically balanced and scaled, as in [`care_with`])
+/// Hamiltonian `H = [A −R; −Q −Aᵀ]`, the stable invariant subspace is the null space of
+/// `W + I`, so `[I; X]` spans it when
+///
+/// ```text
+///   [W₁₂; W₂₂ + I] X = −[W₁₁ + I; W₂₁]
+/// ```
+///
+/// (Roberts 1980), solved in the least-squares sense by a QR factorization. The sign
+/// iteration ([`matrix_sign`]) separates the stable from the unstable half of the spectrum
+/// without computing eigenvalues, so it does not share the Schur form's failure on
+/// Hamiltonians whose eigenvalues are so ill-conditioned that rounding moves a mirrored
+/// pair to one side of the axis (measured on the γ tests of a D,G–K K-step plant of 66
+/// states: eigenvalues ±0.416 ± 8.43j computed with errors of 0.3, the ordered Schur form
+/// finding 64–68 stable ones, LAPACK's and faer's QR algorithms 65–67; the sign iteration
+/// gives trace 0 and, after Newton's refinement, a residual of 10⁻¹¹ with `A − R X`
+/// stable at −0.416). The sign's own accuracy is limited (its inversions are as
+/// ill-conditioned as those eigenvalues), so its `X` serves only as the start of
+/// [`care_newton`], whose checks (convergence, residual within `opts.residual_tol`,
+/// `A − R X` stable by an explicit eigenvalue computation) certify the result: it *is*
+/// the stabilizing solution. A failure proves nothing about the equation.
+///
+/// References: J. D. Roberts, "Linear model reduction and solution of the algebraic
+/// Riccati equation by use of the sign function", Int. J. Control 32(4), 1980; R. Byers,
+/// "Solving the algebraic Riccati equation with the matrix sign function", Linear
+/// Algebra Appl. 85, 1987; N. J. Higham, *Functions of Matrices*, SIAM 2008, ch. 5.
+///
+/// # Errors
+/// [`LinalgError::SignNoConvergence`] from the sign iteration, [`LinalgError::SingularX1`]
+/// if the least-squares system is singular, and the errors of [`care_newton`].
+pub fn care_sign(
+    a: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    opts: &CareOptions,
+) -> Result<CareSolution, LinalgError> {
+    let (n, r, q) = riccati_data(a, r, q)?;
+    if n == 0 {
+        return care_with(a, &r, &q, opts);
+    }
+    let Scaled { d, as_, rs, qs, s } = scaled(a, &r, &q, opts.balance);
+    let w = matrix_sign(&hamiltonian(&as_, &rs, &qs, s))?;
+    let mut lhs = DMatrix::<f64>::zeros(2 * n, n);
+    let mut rhs = DMatrix::<f64>::zeros(2 * n, n);
+    lhs.view_mut((0, 0), (n, n))
+        .copy_from(&w.view((0, n), (n, n)));
+    lhs.view_mut((n, 0), (n, n))
+        .copy_from(&(w.view((n, n), (n, n)) + DMatrix::identity(n, n)));
+    rhs.view_mut((0, 0), (n, n))
+        .copy_from(&(-(w.view((0, 0), (n, n)) + DMatrix::identity(n, n))));
+    rhs.view_mut((n, 0), (n, n))
+        .copy_from(&(-w.view((n, 0), (n, n))));
+    let qr = lhs.qr();
+    let xs = qr
+        .r()
+        .solve_upper_triangular(&(qr.q().transpose() * rhs))
+        .ok_or(LinalgError::SingularX1 { rcond: 0.0 })?;
+    let xs = symmetrize(&xs);
+    let x0 = DMatrix::from_fn(n, n, |i, j| s * xs[(i, j)] / (d[i] * d[j]));
+    care_newton(a, &r, &q, &x0, opts)
 }
 
 /// Most Newton–Kleinman steps of [`care_kleinman`] per continuation stage.
@@ -942,6 +1108,33 @@ mod tests {
             care_newton(&a, &r_at(g2), &q, &bad, &opts),
             Err(LinalgError::NotStabilizing { .. })
         ));
+    }
+
+    #[test]
+    fn sign_function_solution_agrees_with_schur_and_refuses_axis_eigenvalues() {
+        // H∞-type X equation (R indefinite) with an unstable A: the sign-function start,
+        // refined by Newton's method, lands on the Schur solution.
+        let mut rng = SplitMix64::new(47);
+        let n = 10;
+        let a = normal_matrix(&mut rng, n, n) - DMatrix::identity(n, n);
+        let b1 = normal_matrix(&mut rng, n, 2);
+        let b2 = normal_matrix(&mut rng, n, 3);
+        let c = normal_matrix(&mut rng, 3, n);
+        let q = c.transpose() * &c;
+        let r = &b2 * b2.transpose() - &b1 * b1.transpose() / 25.0;
+        let opts = CareOptions::default();
+        let schur = care_with(&a, &r, &q, &opts).unwrap();
+        let sign = care_sign(&a, &r, &q, &opts).unwrap();
+        assert!(
+            (&sign.x - &schur.x).norm() <= 1e-10 * schur.x.norm(),
+            "{:e}",
+            (&sign.x - &schur.x).norm() / schur.x.norm()
+        );
+        assert!(sign.residual <= 1e-13 && sign.closed_loop_abscissa < 0.0);
+        // ±j: no stabilizing solution, and the sign iteration does not pretend one.
+        let rot = DMatrix::from_row_slice(2, 2, &[0.0, 1.0, -1.0, 0.0]);
+        let zero = DMatrix::zeros(2, 2);
+        assert!(care_sign(&rot, &zero, &zero, &opts).is_err());
     }
 
     #[test]

@@ -17,7 +17,7 @@ pub mod lyap;
 pub mod schur;
 pub mod svd;
 
-pub use care::{care, care_kleinman, care_newton, care_with, CareOptions, CareSolution};
+pub use care::{care, care_kleinman, care_newton, care_sign, care_with, CareOptions, CareSolution};
 pub use eig::eigenvalues;
 pub use hammarling::{gramian_factor, hankel_singular_values, lyapunov_cholesky, GramianFactor};
 pub use lyap::{controllability_gramian, lyapunov, observability_gramian, sylvester};
@@ -120,6 +120,15 @@ pub enum LinalgError {
         t: f64,
         /// Last correction relative to `‖X‖_F`.
         correction: f64,
+    },
+    /// The Newton iteration for the matrix sign function of [`care_sign`] did not converge
+    /// (or met a singular iterate: an eigenvalue at the imaginary axis, or rounding).
+    #[error("matrix sign iteration did not converge (last relative change {change:.3e} after {iterations} steps)")]
+    SignNoConvergence {
+        /// Steps taken.
+        iterations: usize,
+        /// Last relative change `‖Z_{k+1} − Z_k‖₁ / ‖Z_{k+1}‖₁` (`∞` at a singular iterate).
+        change: f64,
     },
     /// The computed Riccati solution does not stabilize `A − R X`.
     #[error("Riccati solution is not stabilizing (closed-loop spectral abscissa {abscissa:.3e})")]

@@ -12,8 +12,11 @@
 //!    ([`HinfOptions::warm_start`]): on the paper's example they let iteration 3's G-scaled
 //!    K-step succeed, and its controller took over the fitted scalings' lightly damped pair
 //!    at 0.0105 rad/s (a decade below the grid, where a polished root may lie and the fit
-//!    bound does not look), a pole at −2.1·10⁻⁴ ± 0.0105j, for a peak μ of 1.03972 instead
-//!    of 1.03974. They wait for scalings kept to the frequencies the fit bound covers.
+//!    bound does not look), a pole at −2.1·10⁻⁴ ± 0.0105j, for a peak μ of 1.03972. They
+//!    wait for scalings kept to the frequencies the fit bound covers. The sign-function
+//!    retry of a failed Schur solve ([`crate::linalg::care_sign`]) does run: with it the
+//!    G-scaled K-step of iteration 4 succeeds instead (peak μ 1.03970, slowest controller
+//!    poles −0.096 ± 0.097j).
 //! 2. **Analysis**: the *unscaled* closed loop `M = F_l(P, K)` is swept with the certified
 //!    μ upper bound of [`crate::analysis::mu`] on the design's own structure; its peak is
 //!    the table's "Peak μ value".

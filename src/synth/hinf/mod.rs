@@ -53,9 +53,12 @@
 //! `sqrt(ρ(X Y) − e_ρ)` with `e_ρ` the error bound of `ρ(X Y)` (X and Y decrease
 //! monotonically in γ); new trial
 //! points come from secant steps on `1/ρ(X Y) − 1/γ²` over feasible points, safeguarded by
-//! geometric bisection, until `γ_high / γ_low − 1 ≤ tol`. A Schur solve that fails without
-//! proof is retried by Newton's method from the Riccati solutions of the smallest feasible
-//! `γ` so far ([`crate::linalg::care_newton`]). (5) **Back-off.** The central
+//! geometric bisection, until `γ_high / γ_low − 1 ≤ tol`. A Riccati equation whose Schur
+//! solves fail without proof is solved from the matrix sign function of its Hamiltonian,
+//! refined and certified by Newton's method ([`crate::linalg::care_sign`]), and, when that
+//! fails too, by Newton's method from the Riccati solutions of the smallest feasible `γ`
+//! so far ([`crate::linalg::care_newton`], with [`HinfOptions::warm_start`]).
+//! (5) **Back-off.** The central
 //! controller at γ → γ_opt is ill-conditioned (`Z = (I − γ⁻² Y X)⁻¹` blows up), so it is
 //! built at `γ_controller = (1 + backoff) γ_high`: its closed-loop norm is then at most
 //! `(1 + backoff) γ_high ≤ (1 + backoff)(1 + tol) γ_opt` (MATLAB's `hinfsyn` likewise
@@ -81,7 +84,7 @@ mod tests;
 pub(crate) use normalize::{denormalize, h2_riccatis, normalize};
 
 use crate::linalg::{
-    care_kleinman, care_newton, care_with, CareOptions, CareSolution, LinalgError,
+    care_kleinman, care_newton, care_sign, care_with, CareOptions, CareSolution, LinalgError,
 };
 use crate::lti::norm::{hinf_norm, NormError};
 use crate::lti::{FrequencyEvaluator, LtiError, Partitioned, StateSpace};

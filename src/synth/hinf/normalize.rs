@@ -301,7 +301,15 @@ fn care_conclusive(
         balance: !opts.balance,
         ..refined
     };
-    care_with(a, r, q, &switched).map_err(|e_third| if opts.balance { e_second } else { e_third })
+    let e_third = match care_with(a, r, q, &switched) {
+        Ok(sol) => return Ok(sol),
+        Err(e) => e,
+    };
+    let e = if opts.balance { e_second } else { e_third };
+    if proves_no_solution(&e) {
+        return Err(e);
+    }
+    care_sign(a, r, q, &refined).map_err(|_| e)
 }
 
 /// Newton steps of a γ test's Riccati solves (each stops early at a correction below

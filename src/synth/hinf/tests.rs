@@ -214,7 +214,9 @@ fn gamma_feasible_brackets_the_optimum() {
 /// The Y Hamiltonian of a plant with a hidden stable mode at `s = −10⁻⁴`
 /// (`tests/data/hinf/hidden_mode_dgk_smd_n20`, with the mode kept) puts a nearly defective
 /// pair within `axis_tol·‖H‖` of the axis at γ = 1.07 and 1.117, where SLICOT certifies
-/// γ_opt ≤ 0.81: the verdict is a rejection, but not a proof of infeasibility.
+/// γ_opt ≤ 0.81: the Schur solve's verdict is not a proof of infeasibility, and the
+/// sign-function retry (`linalg::care_sign`, certified by Newton's method) finds the
+/// stabilizing solution, so each γ passes its test, as SLICOT's bound says it must.
 #[test]
 fn hidden_mode_pair_is_not_a_proof() {
     let path = concat!(
@@ -230,21 +232,9 @@ fn hidden_mode_pair_is_not_a_proof() {
     let sys = StateSpace::new(matrix("a"), matrix("b"), matrix("c"), matrix("d")).unwrap();
     let count = |key: &str| v[key].as_u64().unwrap() as usize;
     let np = normalize(&sys, count("n_meas"), count("n_ctrl")).unwrap();
-    let mut axis_verdicts = 0;
     for gamma in [1.0699, 1.1173, 1.1417] {
         if let Err(r) = np.test(gamma, &gamma_test_care()) {
-            if matches!(
-                r,
-                GammaRejection::XRiccati(LinalgError::ImaginaryAxisEigenvalues { .. })
-                    | GammaRejection::YRiccati(LinalgError::ImaginaryAxisEigenvalues { .. })
-            ) {
-                axis_verdicts += 1;
-            }
-            assert!(!r.proves_infeasibility(), "gamma {gamma}: {r:?}");
+            panic!("gamma {gamma} (above SLICOT's certified 0.81) rejected: {r:?}");
         }
     }
-    assert!(
-        axis_verdicts > 0,
-        "the plant no longer exercises the axis test"
-    );
 }
