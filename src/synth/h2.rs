@@ -17,7 +17,8 @@
 //! detectability, rank of `D12`/`D21`, no jω-axis zeros of `P12`/`P21`) are checked with
 //! the same named errors as [`super::hinf::hinfsyn`]. The result is verified: the closed
 //! loop must be stable, and its H2 norm from the closed-loop Gramian must agree with the
-//! Riccati formula.
+//! Riccati formula to 10⁻⁶ plus the formula's error bound from the Riccati solutions'
+//! forward errors ([`formula_error`]).
 //!
 //! The Gramian is computed on the state-balanced closed loop
 //! ([`StateSpace::balance_states`], an exact powers-of-two diagonal similarity, so the
@@ -62,6 +63,39 @@ pub enum H2Error {
     Norm(#[from] NormError),
 }
 
+/// Bound on the error of the Riccati formula `sqrt(trace(B1ᵀ X2 B1) + trace(F2 Y2 F2ᵀ))`
+/// caused by errors `‖δX2‖_F ≤ e_x`, `‖δY2‖_F ≤ e_y` of the Riccati solutions (their
+/// forward error estimates, [`CareSolution::forward_error`]). With `δF2 = −B2ᵀ δX2` and
+/// `|trace(P Q Rᵀ)| ≤ ‖P‖_F ‖Q‖_F ‖R‖_F`, the squared formula moves by at most
+///
+/// ```text
+///   ‖B1‖² e_x + 2 ‖δF2‖ ‖Y2‖ ‖F2‖ + ‖δF2‖² ‖Y2‖ + (‖F2‖ + ‖δF2‖)² e_y,   ‖δF2‖ ≤ ‖B2‖ e_x,
+/// ```
+///
+/// and `|√a − √b| ≤ √|a − b|` bounds the formula itself. A Riccati solution of norm
+/// 2.7·10²³ (a ride config with 6th-order comfort weights; relative forward error
+/// 4·10⁻¹⁴) makes this bound far larger than the formula, so the agreement check then
+/// certifies nothing beyond the closed loop's stability and its Gramian norm, rather than
+/// rejecting an optimal controller whose two values agree to 3·10⁻⁶.
+fn formula_error(
+    b1: &DMatrix<f64>,
+    b2: &DMatrix<f64>,
+    f2: &DMatrix<f64>,
+    y2: &DMatrix<f64>,
+    e_x: f64,
+    e_y: f64,
+) -> f64 {
+    let (nb1, nf2, ny) = (b1.norm(), f2.norm(), y2.norm());
+    let df2 = b2.norm() * e_x;
+    let squared =
+        nb1 * nb1 * e_x + 2.0 * df2 * ny * nf2 + df2 * df2 * ny + (nf2 + df2).powi(2) * e_y;
+    if squared.is_nan() {
+        f64::INFINITY
+    } else {
+        squared.sqrt()
+    }
+}
+
 /// H2-optimal (LQG) controller with its certificates.
 #[derive(Debug, Clone)]
 pub struct H2Solution {
@@ -99,6 +133,7 @@ pub fn h2syn(plant: &StateSpace, n_meas: usize, n_ctrl: usize) -> Result<H2Solut
         + (&f2 * &y2.x * f2.transpose()).trace())
     .max(0.0)
     .sqrt();
+    let f2_used = f2.clone();
     let k = denormalize(&np, ak, -l2, f2, DMatrix::zeros(np.m2, np.p2))?;
     let k = k
         .named(
@@ -121,7 +156,16 @@ pub fn h2syn(plant: &StateSpace, n_meas: usize, n_ctrl: usize) -> Result<H2Solut
         )));
     }
     let norm = h2_norm(&cl.balance_states())?;
-    if (norm - formula).abs() > H2_AGREEMENT_TOL * formula.max(f64::MIN_POSITIVE) {
+    let allowed = H2_AGREEMENT_TOL * formula.max(f64::MIN_POSITIVE)
+        + formula_error(
+            &np.b1,
+            &np.b2,
+            &f2_used,
+            &y2.x,
+            x2.forward_error,
+            y2.forward_error,
+        );
+    if (norm - formula).abs() > allowed {
         return Err(H2Error::Verification(format!(
             "closed-loop H2 norm {norm:.9e} disagrees with the Riccati value {formula:.9e}"
         )));
@@ -144,6 +188,40 @@ mod tests {
     /// A random plant with `(m1, m2, p1, p2) = (3, 2, 3, 2)` and `D11 = 0`.
     fn random_plant(seed: u64, n: usize, d22: bool) -> StateSpace {
         crate::testkit::random_plant(seed, n, (3, 2, 3, 2), false, d22)
+    }
+
+    #[test]
+    fn formula_error_bounds_the_effect_of_riccati_errors() {
+        // Perturbing X2 and Y2 by symmetric matrices of Frobenius norms e_x, e_y (F2 moves
+        // with X2) changes the formula by at most the bound.
+        let plant = random_plant(11, 6, false);
+        let np = normalize(&plant, 2, 2).unwrap();
+        let (x2, y2) = h2_riccatis(&np, &CareOptions::default()).unwrap();
+        let formula = |x: &DMatrix<f64>, y: &DMatrix<f64>| {
+            let f2 = -(np.b2.transpose() * x + np.d12.transpose() * &np.c1);
+            ((np.b1.transpose() * x * &np.b1).trace() + (&f2 * y * f2.transpose()).trace())
+                .max(0.0)
+                .sqrt()
+        };
+        let f2 = -(np.b2.transpose() * &x2.x + np.d12.transpose() * &np.c1);
+        let base = formula(&x2.x, &y2.x);
+        let mut rng = SplitMix64::new(5);
+        let n = x2.x.nrows();
+        for scale in [1e-8, 1e-4, 1e-1] {
+            let sym = |rng: &mut SplitMix64| {
+                let m = crate::testkit::normal_matrix(rng, n, n);
+                let m = &m + m.transpose();
+                &m / m.norm()
+            };
+            let (dx, dy) = (sym(&mut rng) * scale, sym(&mut rng) * scale);
+            let moved = (formula(&(&x2.x + &dx), &(&y2.x + &dy)) - base).abs();
+            let bound = formula_error(&np.b1, &np.b2, &f2, &y2.x, scale, scale);
+            assert!(
+                moved <= bound,
+                "scale {scale}: moved {moved:e}, bound {bound:e}"
+            );
+            assert!(bound.is_finite() && bound > 0.0);
+        }
     }
 
     #[test]

@@ -261,7 +261,10 @@ fn spectral_failure(e: &LinalgError) -> bool {
 /// [`care_with`], retried after an inconclusive failure ([`proves_no_solution`] false)
 /// with Newton refinement and an explicit stability check (skipped after an uncertified
 /// axis verdict, which the same Schur form would repeat), then once more with the
-/// symplectic balancing switched. When every attempt fails, the error of the last attempt
+/// symplectic balancing switched, and last from the matrix sign function of the
+/// Hamiltonian ([`care_sign`], certified by Newton's method; it needs no eigenvalue, so it
+/// does not share the Schur form's miscounts on Hamiltonians with eigenvalue condition
+/// numbers up to 10¹⁴). When every attempt fails, the error of the last Schur attempt
 /// *with* balancing is returned: the balanced Hamiltonian's eigenvalues are the accurate
 /// ones (errors `κ(λ)·ε·‖H‖` with the smaller `‖H‖`), so an unbalanced attempt's claim of
 /// eigenvalues within `axis_tol·‖H‖` of the axis, which the balanced spectrum refutes, is
