@@ -19,6 +19,7 @@
 //! IEEE Trans. Automat. Control 26(2), 1981.
 
 use super::{CMatrix, LtiError, StateSpace};
+use crate::linalg::schur::RealSchur;
 use nalgebra::DMatrix;
 use num_complex::Complex64;
 
@@ -168,10 +169,164 @@ pub fn logspace(lo: f64, hi: f64, count: usize) -> Vec<f64> {
     }
 }
 
+/// Frequency responses in modal coordinates, `O(n·p·m)` per frequency: with the
+/// eigendecomposition `A = V Λ V⁻¹` (from the real Schur form, [`RealSchur::eigenvectors`]),
+///
+/// ```text
+///   G(s) = D + Σ_k (C v_k)(w_kᵀ B) / (s − λ_k),   W = V⁻¹,
+/// ```
+///
+/// against the `O(n²)` per frequency of [`FrequencyEvaluator`]. Its rounding errors grow
+/// with `κ(V)`, so it is built only when `κ(V) = ‖V‖_F ‖V⁻¹‖_F` is at most the caller's
+/// bound, and callers check it against [`FrequencyEvaluator`] on their own frequencies
+/// ([`ModalEvaluator::agrees_with`]) before trusting it. The states are balanced first, as
+/// for [`FrequencyEvaluator`].
+///
+/// Reference: T. Kailath, *Linear Systems*, Prentice-Hall 1980, §6.2 (the modal, or
+/// partial-fraction, form of a transfer matrix).
+#[derive(Debug, Clone)]
+pub struct ModalEvaluator {
+    lambda: Vec<Complex64>,
+    /// `C V` (`p × n`).
+    cv: CMatrix,
+    /// `V⁻¹ B` (`n × m`).
+    wb: CMatrix,
+    d: CMatrix,
+}
+
+impl ModalEvaluator {
+    /// The modal form of `sys`, or `None` when its eigenvector matrix is singular, its
+    /// condition number `‖V‖_F ‖V⁻¹‖_F` exceeds `max_condition`, or a result is not finite.
+    ///
+    /// # Errors
+    /// [`LtiError::Eigenvalues`] if the Schur form fails.
+    pub fn new(sys: &StateSpace, max_condition: f64) -> Result<Option<Self>, LtiError> {
+        let sys = &sys.balance_states();
+        let to_c = |m: &DMatrix<f64>| m.map(|x| Complex64::new(x, 0.0));
+        let n = sys.nstates();
+        let schur = RealSchur::new(&sys.a).map_err(|e| LtiError::Eigenvalues(e.to_string()))?;
+        let mut lambda = Vec::with_capacity(n);
+        let mut y = CMatrix::zeros(n, n);
+        for (b, &size) in schur.blocks.iter().enumerate() {
+            let Some((l, z, _)) = schur.eigenvectors(b) else {
+                return Ok(None);
+            };
+            let norm = z.norm();
+            if !(norm.is_finite() && norm > 0.0) {
+                return Ok(None);
+            }
+            let col = lambda.len();
+            y.set_column(col, &(z / Complex64::new(norm, 0.0)));
+            lambda.push(l);
+            if size == 2 {
+                let conj = y.column(col).map(|x| x.conj());
+                y.set_column(col + 1, &conj);
+                lambda.push(l.conj());
+            }
+        }
+        let v = to_c(&schur.q) * y;
+        let Some(w) = v.clone().try_inverse() else {
+            return Ok(None);
+        };
+        let condition = v.norm() * w.norm();
+        if !(condition.is_finite() && condition <= max_condition) {
+            return Ok(None);
+        }
+        Ok(Some(Self {
+            lambda,
+            cv: to_c(&sys.c) * &v,
+            wb: w * to_c(&sys.b),
+            d: to_c(&sys.d),
+        }))
+    }
+
+    /// `G(s)` at a complex point `s`.
+    ///
+    /// # Errors
+    /// [`LtiError::SingularFrequency`] (with `ω = Im s`) if `s` is an eigenvalue.
+    pub fn eval_at(&self, s: Complex64) -> Result<CMatrix, LtiError> {
+        let mut g = self.d.clone();
+        let (p, m) = g.shape();
+        for (k, &l) in self.lambda.iter().enumerate() {
+            let den = s - l;
+            if den.re == 0.0 && den.im == 0.0 {
+                return Err(LtiError::SingularFrequency(s.im));
+            }
+            let r = den.inv();
+            for j in 0..m {
+                let wr = self.wb[(k, j)] * r;
+                for i in 0..p {
+                    g[(i, j)] += self.cv[(i, k)] * wr;
+                }
+            }
+        }
+        Ok(g)
+    }
+
+    /// Frequency response `G(jω)`.
+    ///
+    /// # Errors
+    /// As [`Self::eval_at`].
+    pub fn eval(&self, omega: f64) -> Result<CMatrix, LtiError> {
+        self.eval_at(Complex64::new(0.0, omega))
+    }
+
+    /// Whether every row of `G(jω)` agrees with [`FrequencyEvaluator`]'s to `rtol` of that
+    /// row's norm at each of `omegas` (a row of zeros: exactly).
+    ///
+    /// # Errors
+    /// As [`Self::eval_at`] and [`FrequencyEvaluator::eval`].
+    pub fn agrees_with(
+        &self,
+        reference: &FrequencyEvaluator,
+        omegas: &[f64],
+        rtol: f64,
+    ) -> Result<bool, LtiError> {
+        for &w in omegas {
+            let (g, h) = (self.eval(w)?, reference.eval(w)?);
+            for i in 0..g.nrows() {
+                let (row, diff) = (h.row(i).norm(), (g.row(i) - h.row(i)).norm());
+                // A non-finite value counts as disagreement.
+                if !(diff.is_finite() && row.is_finite()) || diff > rtol * row {
+                    return Ok(false);
+                }
+            }
+        }
+        Ok(true)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::testkit::random_stable as random_system;
+
+    #[test]
+    fn modal_response_equals_dense_formula_and_refuses_a_defective_matrix() {
+        for (seed, n) in [(5u64, 1usize), (6, 7), (7, 20), (8, 45)] {
+            let g = random_system(seed, n, 3, 2);
+            let ev = ModalEvaluator::new(&g, 1e8)
+                .unwrap()
+                .expect("well conditioned");
+            let reference = FrequencyEvaluator::new(&g);
+            let omegas = [0.0, 0.01, 0.9, 3.3, 140.0];
+            for &w in &omegas {
+                let dense = g.freq_response(w).unwrap();
+                let err = (&ev.eval(w).unwrap() - &dense).norm() / (1.0 + dense.norm());
+                assert!(err < 1e-10, "n={n} w={w} err={err}");
+            }
+            assert!(ev.agrees_with(&reference, &omegas, 1e-9).unwrap());
+        }
+        // A Jordan block has no basis of eigenvectors: no modal form.
+        let jordan = StateSpace::new(
+            DMatrix::from_row_slice(2, 2, &[-1.0, 1.0, 0.0, -1.0]),
+            DMatrix::from_row_slice(2, 1, &[0.0, 1.0]),
+            DMatrix::from_row_slice(1, 2, &[1.0, 0.0]),
+            DMatrix::zeros(1, 1),
+        )
+        .unwrap();
+        assert!(ModalEvaluator::new(&jordan, 1e8).unwrap().is_none());
+    }
 
     #[test]
     fn hessenberg_response_equals_dense_formula() {

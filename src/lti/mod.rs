@@ -30,7 +30,7 @@ mod tf;
 pub use blocks::{Block, BlockError, BlockKind, BlockStructure};
 pub use connect::connect;
 pub use discrete::{tustin, DiscreteError, DiscreteFrequencyEvaluator, DiscreteStateSpace};
-pub use freq::{logspace, FrequencyEvaluator};
+pub use freq::{logspace, FrequencyEvaluator, ModalEvaluator};
 pub use partitioned::{Partitioned, StructuredPlant};
 pub use poly::{poly_eval, poly_mul};
 pub use tf::{diag_tf, TransferFunction};

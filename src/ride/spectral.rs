@@ -22,8 +22,11 @@
 //! from the half-power points outwards) inside the band, so that no lightly damped
 //! resonance (the flexible body's bending modes, one of them at ζ ≈ 2·10⁻⁴ on the paper's
 //! car) can fall between the nodes unseen. The
-//! transfer functions come from [`FrequencyEvaluator`] (Hessenberg form, `O(n²)` per
-//! frequency), W_k from its factors.
+//! transfer functions come from the modal form `D + Σ_k (C v_k)(w_kᵀ B)/(jω − λ_k)`
+//! ([`ModalEvaluator`], `O(n)` per frequency and output) when its eigenvector matrix has
+//! `κ(V) ≤ 10⁸` and it agrees with the Hessenberg evaluation ([`FrequencyEvaluator`],
+//! `O(n²)` per frequency) to a hundredth of the tolerance on the initial panels' nodes and
+//! at the resonances, from the Hessenberg form otherwise; W_k from its factors.
 //!
 //! Convergence check (tested): halving `rtol` changes no metric by more than 10⁻⁴
 //! relative; the result agrees with a dense trapezoid rule and, for a rational input
@@ -33,7 +36,7 @@ use super::model::{closed_loop, RideModel, RIDE_OUTPUTS};
 use super::road::RoadSpec;
 use super::weighting::wk_response;
 use super::{positive, RideError, RideMetrics};
-use crate::lti::{FrequencyEvaluator, StateSpace};
+use crate::lti::{CMatrix, FrequencyEvaluator, LtiError, ModalEvaluator, StateSpace};
 use num_complex::Complex64;
 use std::f64::consts::PI;
 
@@ -128,9 +131,69 @@ pub struct SpectralResult {
     pub converged: bool,
 }
 
+/// Largest eigenvector condition number `‖V‖_F ‖V⁻¹‖_F` at which the closed loop's
+/// responses are evaluated in modal form ([`ModalEvaluator`]).
+const MODAL_MAX_CONDITION: f64 = 1e8;
+/// Relative agreement (per output row) the modal form must show with the Hessenberg
+/// evaluation on the check frequencies before it is used, as a fraction of the
+/// quadrature's tolerance: an integrand off by that much moves no mean square by more
+/// than a hundredth of the tolerance. (Measured on the ride config's sampled vehicles
+/// with the full mixed controller, 80 states: `κ(V) = 3·10⁷` and a disagreement of
+/// 10⁻⁸ at 1 rad/s, where the heave acceleration's partial fractions cancel.)
+const MODAL_CHECK_FRACTION: f64 = 0.01;
+
+/// The closed loop's frequency responses: in modal form, `O(n)` per frequency and
+/// output, when its eigenvectors are well conditioned and it agrees with the Hessenberg
+/// evaluation on the check frequencies; otherwise by the Hessenberg elimination.
+enum Evaluator {
+    Modal(ModalEvaluator),
+    Hessenberg(FrequencyEvaluator),
+}
+
+impl Evaluator {
+    /// The modal form of `cl` if it agrees with [`FrequencyEvaluator`] to
+    /// [`MODAL_CHECK_FRACTION`]` · rtol` at the initial panels' nodes `2π e^u` and at every
+    /// pole's `|Im p|` inside `[f_lo, f_hi]` Hz (the resonance peaks), else the Hessenberg
+    /// form.
+    fn new(
+        cl: &StateSpace,
+        poles: &[Complex64],
+        (f_lo, f_hi): (f64, f64),
+        rtol: f64,
+    ) -> Result<Self, RideError> {
+        let hessenberg = FrequencyEvaluator::new(cl);
+        let Some(modal) = ModalEvaluator::new(cl, MODAL_MAX_CONDITION)? else {
+            return Ok(Self::Hessenberg(hessenberg));
+        };
+        let (u_lo, u_hi) = (f_lo.ln(), f_hi.ln());
+        let mut omegas: Vec<f64> = (0..=INITIAL_PANELS)
+            .map(|i| 2.0 * PI * (u_lo + (u_hi - u_lo) * i as f64 / INITIAL_PANELS as f64).exp())
+            .collect();
+        omegas.extend(
+            poles
+                .iter()
+                .map(|p| p.im.abs())
+                .filter(|&w| w > 2.0 * PI * f_lo && w < 2.0 * PI * f_hi),
+        );
+        Ok(
+            match modal.agrees_with(&hessenberg, &omegas, MODAL_CHECK_FRACTION * rtol) {
+                Ok(true) => Self::Modal(modal),
+                _ => Self::Hessenberg(hessenberg),
+            },
+        )
+    }
+
+    fn eval(&self, omega: f64) -> Result<CMatrix, LtiError> {
+        match self {
+            Self::Modal(m) => m.eval(omega),
+            Self::Hessenberg(h) => h.eval(omega),
+        }
+    }
+}
+
 /// The integrand's pieces: closed-loop evaluator, delay, input spectrum, weighting.
 struct Integrand<'a> {
-    ev: FrequencyEvaluator,
+    ev: Evaluator,
     delay: f64,
     psd: &'a dyn Fn(f64) -> f64,
     weighted: bool,
@@ -298,13 +361,13 @@ fn mean_squares(
     settings: &SpectralSettings,
 ) -> Result<([f64; N_OUT], [f64; N_OUT], usize, bool), RideError> {
     positive("rtol", settings.rtol)?;
+    let poles = cl.try_poles()?;
     let g = Integrand {
-        ev: FrequencyEvaluator::new(cl),
+        ev: Evaluator::new(cl, &poles, band, settings.rtol)?,
         delay,
         psd,
         weighted,
     };
-    let poles = cl.try_poles()?;
     let (panels, converged) = integrate(&g, &poles, band.0, band.1, settings)?;
     let (total, err) = sums(&panels);
     Ok((total, err, panels.len(), converged))
@@ -423,8 +486,16 @@ mod tests {
         let got = spectral_metrics(&model, None, &road, &SpectralSettings::default()).unwrap();
         let cl = closed_loop(&model, None).unwrap();
         let psd = |f: f64| road.psd(f);
+        // The reference integrand evaluates by Hessenberg elimination, the quadrature (on
+        // this well-conditioned loop) in modal form.
+        let poles = cl.try_poles().unwrap();
+        let settings = SpectralSettings::default();
+        assert!(matches!(
+            Evaluator::new(&cl, &poles, road.band_hz(), settings.rtol).unwrap(),
+            Evaluator::Modal(_)
+        ));
         let g = Integrand {
-            ev: FrequencyEvaluator::new(&cl),
+            ev: Evaluator::Hessenberg(FrequencyEvaluator::new(&cl)),
             delay: road.wheelbase_delay(model.wheelbase),
             psd: &psd,
             weighted: true,
