@@ -646,8 +646,12 @@ pub fn care_newton(
     })
 }
 
-/// Most steps of the matrix sign iteration of [`care_sign`].
-pub const SIGN_MAX_STEPS: usize = 60;
+/// Most steps of the matrix sign iteration of [`care_sign`]. A cost cap, not an accuracy
+/// setting: on the paper's example the iterations whose Newton refinement then succeeded
+/// converged within 24 steps (13 on `tests/data/hinf_open/dgk_scaled_n66.json`), while
+/// the 54 that took 43–56 steps all failed it, at 50 inversions of order 132–144 each
+/// (a seventh of the whole design's time).
+pub const SIGN_MAX_STEPS: usize = 32;
 /// The sign iteration of [`care_sign`] has converged when a step changes the iterate by
 /// at most this (relative, in the 1-norm).
 pub const SIGN_TOL: f64 = 1e-12;
