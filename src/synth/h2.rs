@@ -133,7 +133,14 @@ pub fn h2syn(plant: &StateSpace, n_meas: usize, n_ctrl: usize) -> Result<H2Solut
         + (&f2 * &y2.x * f2.transpose()).trace())
     .max(0.0)
     .sqrt();
-    let f2_used = f2.clone();
+    let formula_err = formula_error(
+        &np.b1,
+        &np.b2,
+        &f2,
+        &y2.x,
+        x2.forward_error,
+        y2.forward_error,
+    );
     let k = denormalize(&np, ak, -l2, f2, DMatrix::zeros(np.m2, np.p2))?;
     let k = k
         .named(
@@ -156,15 +163,7 @@ pub fn h2syn(plant: &StateSpace, n_meas: usize, n_ctrl: usize) -> Result<H2Solut
         )));
     }
     let norm = h2_norm(&cl.balance_states())?;
-    let allowed = H2_AGREEMENT_TOL * formula.max(f64::MIN_POSITIVE)
-        + formula_error(
-            &np.b1,
-            &np.b2,
-            &f2_used,
-            &y2.x,
-            x2.forward_error,
-            y2.forward_error,
-        );
+    let allowed = H2_AGREEMENT_TOL * formula.max(f64::MIN_POSITIVE) + formula_err;
     if (norm - formula).abs() > allowed {
         return Err(H2Error::Verification(format!(
             "closed-loop H2 norm {norm:.9e} disagrees with the Riccati value {formula:.9e}"
