@@ -214,6 +214,10 @@ pub struct MusynCliArgs {
     /// best controller (README, "musyn").
     #[arg(long)]
     pub no_restart: bool,
+    /// Do not polish the best controller of a run on complex blocks that ends above the
+    /// target (controller and frequency-wise D-scales optimised together; README, "musyn").
+    #[arg(long)]
+    pub no_polish: bool,
     /// Print summary.json on stdout after the run.
     #[arg(long)]
     pub json: bool,
@@ -561,6 +565,7 @@ pub fn run(cli: Cli) -> Result<(), AppError> {
                 points: args.points,
                 initial_controller: args.initial_controller,
                 restart: !args.no_restart,
+                polish: !args.no_polish,
                 out,
                 json: args.json,
                 plots: !cli.no_plots,

@@ -107,9 +107,23 @@ fn statuses() {
     let p = plant();
     let mut s = settings();
     s.max_iterations = 2;
+    s.controller_polish = false;
     let r = dk_iteration(&p, &s, &mut Silent).unwrap();
     assert_eq!(r.status, DkStatus::IterationLimit, "{}", r.reason);
     assert_eq!(r.rows.len(), 2);
+    // With the polish, a run that ends above the target gets one more row, certified by
+    // the run's own sweep, and keeps it only if it is better.
+    s.controller_polish = true;
+    let polished = dk_iteration(&p, &s, &mut Silent).unwrap();
+    assert_eq!(polished.rows.len(), 3, "{}", polished.reason);
+    assert!(
+        polished.rows[2]
+            .note
+            .starts_with("controller polish of iteration"),
+        "{}",
+        polished.rows[2].note
+    );
+    assert!(polished.mu_peak() <= r.mu_peak(), "{}", polished.reason);
 
     let mut s = settings();
     s.mu_target = 1.0;
@@ -127,6 +141,7 @@ fn statuses() {
     let mut s = settings();
     s.max_iterations = 6;
     s.stall_tolerance = 10.0;
+    s.controller_polish = false;
     let r = dk_iteration(&p, &s, &mut Silent).unwrap();
     assert_eq!(r.status, DkStatus::Stalled, "{}", r.reason);
     assert_eq!(r.rows.len(), 3);

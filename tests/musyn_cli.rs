@@ -237,12 +237,49 @@ fn distillation_first_iteration_matches_the_book() {
     );
 }
 
-/// The distillation design with data-level fits beats every published D–K run (book
-/// 1.019, MATLAB 0.9975, dkpy 1.0144), certified, and AB13MD confirms it from the
-/// exported files. About a minute on two loaded cores: run with `--ignored`. It fails at
-/// present: the run stalls at 1.0041 after 14 iterations (README's benchmark table; 0.9920
-/// before the Newton-refined γ tests moved the path, 1.0105 before the dominant-triplet
-/// kernel did), and the goal stands.
+/// The distillation column with the default settings: the D–K stalls near 1.06 and the
+/// controller polish (the controller and frequency-wise D-scales optimised together)
+/// certifies peak μ ≤ 0.98, the goal: below every published D–K run (book
+/// 1.019, dkpy 1.0144, MATLAB 0.9975) and within 1 % of the μ-optimal 0.974. AB13MD
+/// confirms it from the exported files on its own 2002-point grid.
+#[test]
+fn distillation_polished_design_beats_the_published_runs() {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let m = tmp.path().join("d");
+    let plant = data("distillation.json");
+    let (code, err) = musyn(&m, &[plant.to_str().expect("path"), "--method", "complex"]);
+    assert_eq!(code, 0, "{err}");
+    let s = json(&m.join("summary.json"));
+    let c = &s["designs"]["complex"];
+    let mu = c["mu_peak"].as_f64().expect("mu_peak");
+    let lower = c["mu_lower_peak"].as_f64().expect("lower");
+    assert!(c["certified"].as_bool().expect("certified"));
+    assert!(mu <= 0.98, "certified peak mu {mu} <= 0.98");
+    assert!(lower <= mu * (1.0 + 1e-9), "lower {lower} <= upper {mu}");
+    let rows = c["iterations"].as_array().expect("iterations");
+    let last = rows.last().expect("rows");
+    assert!(
+        last["note"]
+            .as_str()
+            .expect("note")
+            .starts_with("controller polish of iteration"),
+        "the polish is the last row: {last}"
+    );
+    let before = rows[..rows.len() - 1]
+        .iter()
+        .map(|r| r["mu_peak"].as_f64().expect("mu"))
+        .fold(f64::INFINITY, f64::min);
+    assert!(before > 1.0, "the D-K alone stalls above 1 ({before})");
+    if oracle::ready() {
+        let (stable, ab) = oracle::ab13md_peak(&plant, &m.join("controller.json"), false);
+        assert!(stable, "closed loop stable");
+        assert!(ab <= 0.98 && ab <= mu * 1.001, "AB13MD peak {ab}");
+    }
+}
+
+/// With the data-level fits the D–K stalls at 1.004 after 14 iterations and the polish
+/// certifies 0.9643 (README's benchmark table); AB13MD confirms it. About 20 s on two
+/// cores: run with `--ignored`.
 #[test]
 #[ignore]
 fn distillation_design_beats_the_published_dk_runs() {
@@ -274,11 +311,14 @@ fn distillation_design_beats_the_published_dk_runs() {
     let c = &s["designs"]["complex"];
     let mu = c["mu_peak"].as_f64().expect("mu_peak");
     assert!(c["certified"].as_bool().expect("certified"));
-    assert!(mu < 0.9975, "certified peak mu {mu} below MATLAB's 0.9975");
+    assert!(
+        mu <= 0.975,
+        "certified peak mu {mu} at most Lundström's 0.974 + 0.1 %"
+    );
     if oracle::ready() {
         let (stable, ab) = oracle::ab13md_peak(&plant, &m.join("controller.json"), false);
         assert!(stable, "closed loop stable");
-        assert!(ab < 0.9975, "AB13MD peak {ab}");
+        assert!(ab <= 0.975, "AB13MD peak {ab}");
     }
 }
 
@@ -394,8 +434,10 @@ fn spring_mass_damper_fits_stay_within_twice_their_mu() {
                 );
             } else {
                 assert!(
-                    r["iteration"] == 1 || note.starts_with("restart from the complex D-K"),
-                    "{method}: a later row states its fit or its restart: {r}"
+                    r["iteration"] == 1
+                        || note.starts_with("restart from the complex D-K")
+                        || note.starts_with("controller polish of iteration"),
+                    "{method}: a later row states its fit, its restart or its polish: {r}"
                 );
             }
             assert!(

@@ -110,6 +110,7 @@ pub fn max_performance(
         // from above, not restarted (the restart would double the cost of every
         // infeasible trial), and a run stops once the level is out of its reach.
         s.complex_restart = false;
+        s.controller_polish = false;
         s.stop_out_of_reach = true;
         if analysis {
             s.max_iterations = 1;

@@ -373,6 +373,9 @@ pub struct MusynArgs {
     /// Restart a mixed run that ends above the target from the complex D–K
     /// ([`DkSettings::complex_restart`]; `--no-restart` clears it).
     pub restart: bool,
+    /// Polish the best controller of a run on complex blocks that ends above the target
+    /// ([`DkSettings::controller_polish`]; `--no-polish` clears it).
+    pub polish: bool,
     /// Output folder.
     pub out: PathBuf,
     /// Print the summary as JSON on stdout.
@@ -483,6 +486,7 @@ pub fn musyn_command(args: &MusynArgs, console: &Console) -> Result<(), AppError
     let mut settings = DkSettings::new(grid.clone());
     settings.use_g = args.method == MusynMethod::Mixed;
     settings.complex_restart = args.restart;
+    settings.controller_polish = args.polish;
     settings.deadline = args.deadline;
     if let Some(n) = args.max_iterations {
         if n == 0 {

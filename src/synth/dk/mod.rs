@@ -67,6 +67,7 @@ use crate::analysis::mu::{mu_sweep, MuOptions, MuSweep, SweepOptions};
 use crate::lti::{FrequencyEvaluator, StateSpace, StructuredPlant};
 use std::time::Instant;
 
+pub mod kpolish;
 mod kstep;
 mod scalings;
 
@@ -133,6 +134,9 @@ pub struct DkSettings {
     /// Restart a D,G–K run that ends above the target from the complex D–K
     /// ([`dk_iteration`], "Restart"; default `true`).
     pub complex_restart: bool,
+    /// Polish the best controller of a run that ends above the target on a structure
+    /// without real blocks ([`dk_iteration`], "Controller polish"; default `true`).
+    pub controller_polish: bool,
     /// Stop a run above the target once the target is out of reach at its best rate so
     /// far: from iteration 2 on, when the relative gap `(μ_best − target)/μ_best`
     /// exceeds the largest relative improvement of the best peak seen in one iteration
@@ -223,6 +227,7 @@ impl DkSettings {
             initial_controller: None,
             polish: true,
             complex_restart: true,
+            controller_polish: true,
             stop_out_of_reach: false,
         }
     }
@@ -241,7 +246,9 @@ pub struct DkRow {
     pub g_scale_order: usize,
     /// γ achieved by the K-step on the scaled plant: the independently computed
     /// closed-loop norm `‖F_l(P_D, K)‖∞` (or `‖F_l(P_DG, K)‖∞`) of the controller it
-    /// returns, which the controller's back-off can put above the bisection's `γ`.
+    /// returns, which the controller's back-off can put above the bisection's `γ`. On the
+    /// row of a controller polish ([`kpolish`]), the polish's own grid bound
+    /// `max_i σ̄(D_i M(jω_i) D_i⁻¹)` with its frequency-wise D-scales.
     pub gamma: f64,
     /// Peak of the certified μ upper bound of the unscaled closed loop.
     pub mu_peak: f64,
@@ -371,9 +378,15 @@ impl DkObserver for Silent {}
 /// so the complex D–K's best controller is a mixed design whose mixed μ is at most its
 /// complex μ. When a D,G–K run ends above the target without being within the stall
 /// tolerance of a known floor, and before the deadline, the complex D–K is run on the
-/// plant (silently, its own iteration limit), and a second D,G–K run starts from its best
-/// controller; its rows continue the table (the first of them says where it started), and
-/// the better of the two runs is returned, the reason naming both.
+/// plant (silently, its own iteration limit, with its controller polish), and a second
+/// D,G–K run starts from its best controller; its rows continue the table (the first of
+/// them says where it started), and the better of the two runs is returned, the reason
+/// naming both.
+///
+/// **Controller polish** ([`kpolish`], [`DkSettings::controller_polish`]). A run on a
+/// structure without real blocks that ends above the target has its best controller
+/// polished: the controller and one D-scale per block and frequency optimised together
+/// against the grid's μ upper bound, certified by the run's μ sweep (`polish_stage`).
 ///
 /// # Errors
 /// [`DkError`] only when not even the first iteration succeeds; every later failure is a
@@ -384,6 +397,133 @@ pub fn dk_iteration(
     observer: &mut dyn DkObserver,
 ) -> Result<DkResult, DkError> {
     let started = Instant::now();
+    let result = dk_restarted(p, settings, observer, started)?;
+    Ok(polish_stage(p, settings, observer, result, started))
+}
+
+/// The controller polish of [`dk_iteration`]: when a run on a structure without real
+/// blocks ends above the target (stalled, at its limit, or on a rejected or failed
+/// iterate; not within the stall tolerance of a known floor, and with time left for one
+/// more iteration), its best controller is polished ([`kpolish`]) and the result is
+/// certified by the run's μ sweep on the design grid. It becomes one more row of the
+/// table (its `γ` is the polish's own grid bound, its note says so) and the best iterate
+/// if its certified peak μ is smaller (and, reaching the target, if it is admissible).
+fn polish_stage(
+    p: &StructuredPlant,
+    settings: &DkSettings,
+    observer: &mut dyn DkObserver,
+    mut result: DkResult,
+    started: Instant,
+) -> DkResult {
+    let mu = result.mu_peak();
+    let run = settings.controller_polish
+        && !p.blocks().has_real()
+        && mu > settings.mu_target
+        && matches!(
+            result.status,
+            DkStatus::Stalled
+                | DkStatus::IterationLimit
+                | DkStatus::RejectedIterate
+                | DkStatus::Failed
+        )
+        && settings
+            .mu_floor
+            .is_none_or(|fl| mu - fl >= settings.stall_tolerance * mu)
+        && settings.deadline.is_none_or(|d| {
+            let per_iteration = started.elapsed().as_secs_f64() / result.rows.len() as f64;
+            Instant::now()
+                + std::time::Duration::from_secs_f64(per_iteration * (2.0 + settings.after_sweeps))
+                < d
+        });
+    if !run {
+        return result;
+    }
+    let it = result.rows.len() + 1;
+    let from = result.rows[result.best].iteration;
+    observer.iteration_started(it);
+    let t_stage = Instant::now();
+    let polished =
+        kpolish::polish_controller(p, &result.controller, &settings.omegas, settings.deadline);
+    observer.stage(it, DkStage::KStep, t_stage.elapsed().as_secs_f64());
+    let polished = match polished {
+        Ok(k) => k,
+        Err(e) => {
+            result.reason = format!("{}; {e}", result.reason);
+            return result;
+        }
+    };
+    let t_stage = Instant::now();
+    let mut late = settings.clone();
+    late.sweep.mu.deadline = settings.deadline;
+    let analysed = analyse_step(p, &polished.controller, &late);
+    observer.stage(it, DkStage::MuSweep, t_stage.elapsed().as_secs_f64());
+    let sweep = match analysed {
+        Ok((_, sweep)) => sweep,
+        Err(e) => {
+            result.reason = format!(
+                "{}; the polished controller's mu analysis failed ({e})",
+                result.reason
+            );
+            return result;
+        }
+    };
+    let (omega, mu_p) = sweep.peak_upper();
+    let mut note = format!(
+        "controller polish of iteration {from}'s controller: its block-diagonal realization and frequency-wise D-scales minimise the grid bound {:.4} -> {:.4} (the gamma column; {} evaluations)",
+        polished.start_bound, polished.bound, polished.evaluations
+    );
+    let reached = mu_p <= settings.mu_target;
+    let admissible = if reached {
+        match observer.admissible(&polished.controller) {
+            Ok(()) => true,
+            Err(why) => {
+                note = format!("{note}; target reached but not admissible: {why}");
+                false
+            }
+        }
+    } else {
+        true
+    };
+    let row = DkRow {
+        iteration: it,
+        controller_order: polished.controller.nstates(),
+        d_scale_order: 0,
+        g_scale_order: 0,
+        gamma: polished.bound,
+        mu_peak: mu_p,
+        mu_peak_omega: omega,
+        note,
+    };
+    observer.row(&row);
+    result.rows.push(row);
+    if mu_p < mu && admissible {
+        result.best = result.rows.len() - 1;
+        result.controller = polished.controller;
+        result.sweep = sweep;
+        if reached {
+            result.status = DkStatus::TargetReached;
+        }
+        result.reason = format!(
+            "{}; the controller polish (iteration {it}) lowered peak mu from {mu:.4} to {mu_p:.4}{}",
+            result.reason,
+            if reached { ", the target" } else { "" }
+        );
+    } else {
+        result.reason = format!(
+            "{}; the controller polish (iteration {it}) reached {mu_p:.4}, not better",
+            result.reason
+        );
+    }
+    result
+}
+
+/// [`dk_iteration`] without its controller polish: one run and its restart.
+fn dk_restarted(
+    p: &StructuredPlant,
+    settings: &DkSettings,
+    observer: &mut dyn DkObserver,
+    started: Instant,
+) -> Result<DkResult, DkError> {
     let first = dk_run(p, settings, observer)?;
     let mu = first.mu_peak();
     let restart = settings.complex_restart
@@ -415,7 +555,7 @@ pub fn dk_iteration(
         ..settings.clone()
     };
     let c = match dk_run(&complex, &complex_settings, &mut Silent) {
-        Ok(c) => c,
+        Ok(c) => polish_stage(&complex, &complex_settings, &mut Silent, c, started),
         Err(e) => {
             let mut first = first;
             first.reason = format!("{}; the restart's complex D-K failed ({e})", first.reason);

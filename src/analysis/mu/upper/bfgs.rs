@@ -67,11 +67,28 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
 /// # Errors
 /// Whatever `eval` returns.
 pub(crate) fn bfgs<E>(
+    eval: impl FnMut(&[f64]) -> Result<Option<Eval>, E>,
+    x0: Vec<f64>,
+    iters: usize,
+    rtol: f64,
+    deadline: Option<std::time::Instant>,
+) -> Result<(Vec<f64>, f64, usize), E> {
+    bfgs_with(eval, x0, iters, rtol, deadline, LINE_SEARCH_TRIES)
+}
+
+/// [`bfgs`] with at most `tries` trial steps per line search (each halves or doubles the
+/// step, so `tries` bounds the range of step lengths searched to `2^±tries`): badly
+/// scaled objectives, whose steps span many decades, need more than [`LINE_SEARCH_TRIES`].
+///
+/// # Errors
+/// Whatever `eval` returns.
+pub(crate) fn bfgs_with<E>(
     mut eval: impl FnMut(&[f64]) -> Result<Option<Eval>, E>,
     x0: Vec<f64>,
     iters: usize,
     rtol: f64,
     deadline: Option<std::time::Instant>,
+    tries: usize,
 ) -> Result<(Vec<f64>, f64, usize), E> {
     let n = x0.len();
     let mut evals = 1;
@@ -106,7 +123,7 @@ pub(crate) fn bfgs<E>(
         let mut step = if first { (1.0 / dn).min(1.0) } else { 1.0 };
         let (mut lo, mut hi) = (0.0f64, f64::INFINITY);
         let mut accepted = None;
-        for _ in 0..LINE_SEARCH_TRIES {
+        for _ in 0..tries {
             let xt: Vec<f64> = x.iter().zip(&d).map(|(a, b)| a + step * b).collect();
             evals += 1;
             match eval(&xt)? {
@@ -149,13 +166,19 @@ pub(crate) fn bfgs<E>(
                 hinv *= sy / dot(&yv, &yv);
                 first = false;
             }
-            let sv = nalgebra::DVector::from_column_slice(&s);
             let yd = nalgebra::DVector::from_column_slice(&yv);
             let rho = 1.0 / sy;
             let hy = &hinv * &yd;
             let yhy = yd.dot(&hy);
-            hinv += (&sv * sv.transpose()) * (rho * rho * yhy + rho)
-                - (&hy * sv.transpose() + &sv * hy.transpose()) * rho;
+            // The rank-two update in place (no n×n temporaries: at the thousand variables
+            // of a controller polish they dominated the step's cost).
+            let c1 = rho * rho * yhy + rho;
+            for j in 0..n {
+                for i in 0..n {
+                    let t = (s[i] * s[j]) * c1 - (hy[i] * s[j] + s[i] * hy[j]) * rho;
+                    hinv[(i, j)] += t;
+                }
+            }
         }
         if decrease <= rtol * fscale {
             stall += 1;
