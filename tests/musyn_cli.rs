@@ -410,7 +410,8 @@ fn fit_bound(note: &str) -> Option<(f64, f64)> {
 /// fits are polished against their bound, ends below the 1.2049 it reached with the
 /// separate fits alone, and the mixed design, restarted from the complex D–K when its
 /// D,G–K stalls above the target, ends at or below the complex design's μ (it ended at
-/// 1.2979 without the restart).
+/// 1.2979 without the restart) and, after the controller polish, below one (published:
+/// μ_m < 1).
 #[test]
 fn spring_mass_damper_fits_stay_within_twice_their_mu() {
     let tmp = tempfile::tempdir().expect("tempdir");
@@ -458,6 +459,17 @@ fn spring_mass_damper_fits_stay_within_twice_their_mu() {
                 mu <= complex_mu * (1.0 + 1e-3),
                 "mixed {mu} against complex {complex_mu}"
             );
+            // The published verdict: the mixed design has robust performance (the
+            // controller polish at the level of its peak brings it below one), certified,
+            // and AB13MD's mixed bound from the exported files agrees.
+            assert!(mu < 1.0, "mixed design {mu} < 1");
+            assert!(d["certified"].as_bool().expect("certified"));
+            assert_eq!(d["robust_performance"], true);
+            if oracle::ready() {
+                let (stable, ab) = oracle::ab13md_peak(&plant, &m.join("controller.json"), false);
+                assert!(stable, "closed loop stable");
+                assert!(ab < 1.0 && ab <= mu * 1.001, "AB13MD mixed peak {ab}");
+            }
         }
     }
 }

@@ -1,5 +1,6 @@
-//! Controller polish: the controller and the frequency-wise D-scales optimised together
-//! against the μ upper bound on the grid, once the D–K iteration has stalled.
+//! Controller polish: the controller and the frequency-wise D (and G) scales optimised
+//! together against the μ upper bound on the grid, once the D–K or D,G–K iteration has
+//! stalled.
 //!
 //! D–K is coordinate descent on `max_ω min_D σ̄(D F_l(P, K)(jω) D⁻¹)`: the K-step sees the
 //! D-scales only through low-order rational fits, and on flat μ curves each iteration
@@ -55,11 +56,23 @@
 //! frequencies, so that the optimiser cannot trade a peak it sees for one just between
 //! two grid points.
 //!
-//! Structures: complex scalar and full blocks, and repeated complex blocks with scalar
-//! `d` (a valid, if not the tightest, scaling for them); real blocks are refused (the
-//! D,G-scales of the mixed bound are not part of this objective).
+//! **Real blocks** (the mixed bound of Fan, Tits & Doyle 1991 in the form of the D,G–K
+//! iteration, [`super`]): at a fixed level `β` the objective is
+//! `Γ_i = σ̄((D_i M D_i⁻¹/β − j G_i) Ŝ_i)` with one real `g` per real block and frequency
+//! (`G_i = g I` on that block, `Ŝ_i = (1 + g²)^−½` on its columns); `max_i Γ_i < 1`
+//! proves `μ < β` on the grid, so the caller polishes at the level of the current peak and
+//! certifies the result. With `A = D M D⁻¹/β`, `X = (A − jG)Ŝ` and `s = Ŝ v`:
+//! `∂Γ/∂ln d_b = Re(u*_{R_b} (A s)_{R_b} − (u* A)_{C_b} s_{C_b})`,
+//! `∂Γ/∂g_b = Re(−j (1+g²)^−½ u*_{R_b} v_{C_b} − g (1+g²)^−3/2 (u* (A − jG))_{C_b} v_{C_b})`,
+//! and the controller's gradient as above with `x = u* D L / β`, `y = R D⁻¹ s`. Without
+//! real blocks `β = 1` and `Γ` is the complex bound `σ̄(D M D⁻¹)`.
 //!
-//! References: A. S. Lewis & M. L. Overton, "Nonsmooth optimization via quasi-Newton
+//! Structures: real and complex scalar blocks, full blocks, and repeated real or complex
+//! blocks with scalar `d` and `g` (valid, if not the tightest, scalings for them).
+//!
+//! References: M. K. H. Fan, A. L. Tits & J. C. Doyle, "Robustness in the presence of
+//! mixed parametric uncertainty and unmodeled dynamics", IEEE Trans. Autom. Control 36(1),
+//! 1991; A. S. Lewis & M. L. Overton, "Nonsmooth optimization via quasi-Newton
 //! methods", Math. Program. 141, 2013; P. Apkarian & D. Noll, "Nonsmooth H∞ synthesis",
 //! IEEE Trans. Autom. Control 51(1), 2006 (the controller as the optimisation variable
 //! of a frequency-wise maximum); C. Bavely & G. W. Stewart, "An algorithm for computing
@@ -117,9 +130,6 @@ pub struct Polished {
 /// Why no polish was made.
 #[derive(Debug, thiserror::Error)]
 pub enum PolishError {
-    /// The structure has a real block.
-    #[error("controller polish: block {0} is real (the polish bounds complex mu only)")]
-    RealBlock(usize),
     /// The controller has no usable block-diagonal form.
     #[error("controller polish: the controller has no faithful block-diagonal form")]
     NoBlockForm,
@@ -465,15 +475,32 @@ struct Problem<'a> {
     col_block: Vec<usize>,
     /// Number of free `ln d` per frequency (blocks but the last).
     nd: usize,
+    /// The real blocks (a `g` per frequency each) with their first row and column.
+    reals: Vec<(usize, usize, usize)>,
+    /// The level `β` of the mixed bound (1 without real blocks).
+    beta: f64,
     abscissa_max: f64,
 }
 
 impl<'a> Problem<'a> {
-    fn new(p: &'a StructuredPlant, k: &'a StateSpace, grid: &[f64]) -> Result<Self, PolishError> {
+    fn new(
+        p: &'a StructuredPlant,
+        k: &'a StateSpace,
+        grid: &[f64],
+        beta: f64,
+    ) -> Result<Self, PolishError> {
         let blocks = p.blocks();
-        if let Some(i) = blocks.blocks.iter().position(|b| b.kind == BlockKind::Real) {
-            return Err(PolishError::RealBlock(i));
+        if !(beta.is_finite() && beta > 0.0) {
+            return Err(PolishError::Numerical(format!("level {beta}")));
         }
+        let (ro, co) = (blocks.row_offsets(), blocks.col_offsets());
+        let reals = blocks
+            .blocks
+            .iter()
+            .enumerate()
+            .filter(|(_, b)| b.kind == BlockKind::Real)
+            .map(|(i, b)| (ro[i], co[i], b.inputs.min(b.outputs)))
+            .collect();
         let (controller, v0) = BlockK::from_controller(k, grid)
             .map_err(PolishError::Numerical)?
             .ok_or(PolishError::NoBlockForm)?;
@@ -523,6 +550,8 @@ impl<'a> Problem<'a> {
             row_block,
             col_block,
             nd: nb.saturating_sub(1),
+            reals,
+            beta,
             abscissa_max,
         })
     }
@@ -542,46 +571,92 @@ impl<'a> Problem<'a> {
             .collect()
     }
 
-    /// One point's share of the objective for controller values `v` and that point's
-    /// `ln d` ([`PointEval`]): with `t = None` the top singular triplet alone (`a₁ = 1`),
-    /// with `Some(t)` every singular value within `SMOOTH_CUTOFF / t` of the top (the
-    /// log-sum-exp over singular values is smooth where `σ̄` alone has kinks: at the
-    /// optimal D-scales of a frequency the top singular value is typically repeated).
-    /// `None` if a matrix is singular or a value not finite.
-    fn point(&self, pt: &PlantPoint, pre: &Prepared, ld: &[f64]) -> Option<PointEval> {
+    /// Variables per frequency: `ln d` of every block but the last, then `g` of every
+    /// real block.
+    fn nv(&self) -> usize {
+        self.nd + self.reals.len()
+    }
+
+    /// One point's `Γ = σ̄((D M D⁻¹/β − jG) Ŝ)` (`Ŝ = (1 + g²)^−½` on the columns of
+    /// each real block; `σ̄(D M D⁻¹)` without real blocks, `β = 1`) for the prepared
+    /// controller and that point's variables `z = (ln d, g)`, with its gradients
+    /// (module documentation); `None` if a matrix is singular or a value not finite.
+    fn point(&self, pt: &PlantPoint, pre: &Prepared, z: &[f64]) -> Option<PointEval> {
         let (nu, ny, nd) = (self.controller.nu, self.controller.ny, self.nd);
         let (nz, nw) = (self.row_block.len(), self.col_block.len());
+        let (ld, gs) = z.split_at(nd);
         let kp = self.controller.at(pre, pt.w)?;
         let kw = &kp.k;
         let l = &pt.p12 * (CMatrix::identity(nu, nu) - kw * &pt.p22).try_inverse()?;
         let r = (CMatrix::identity(ny, ny) - &pt.p22 * kw).try_inverse()? * &pt.p21;
         let m = &pt.p11 + &l * kw * &pt.p21;
         let dval = |b: usize| if b < nd { ld[b].exp() } else { 1.0 };
-        let s = CMatrix::from_fn(nz, nw, |i, j| {
-            m[(i, j)] * dval(self.row_block[i]) / dval(self.col_block[j])
+        let a = CMatrix::from_fn(nz, nw, |i, j| {
+            m[(i, j)] * (dval(self.row_block[i]) / (dval(self.col_block[j]) * self.beta))
         });
-        if !s.iter().all(|x| x.re.is_finite() && x.im.is_finite()) {
+        // X = (A − jG) Ŝ, and the column scale of Ŝ.
+        let mut col_scale = vec![1.0; nw];
+        let mut x_mat = a.clone();
+        for (&(r0, c0, size), &g) in self.reals.iter().zip(gs) {
+            let sc = 1.0 / (1.0 + g * g).sqrt();
+            for q in 0..size {
+                x_mat[(r0 + q, c0 + q)] -= Complex64::new(0.0, g);
+            }
+            for (q, cs) in col_scale.iter_mut().enumerate().skip(c0).take(size) {
+                *cs = sc;
+                let _ = q;
+            }
+        }
+        for (j, &cs) in col_scale.iter().enumerate() {
+            if cs != 1.0 {
+                x_mat.column_mut(j).iter_mut().for_each(|e| *e *= cs);
+            }
+        }
+        if !x_mat.iter().all(|e| e.re.is_finite() && e.im.is_finite()) {
             return None;
         }
-        let tr = dominant_triplet(&s).ok()?;
+        let tr = dominant_triplet(&x_mat).ok()?;
         if !tr.sigma.is_finite() {
             return None;
         }
-        let mut gd = vec![0.0; nd];
+        let sv: Vec<Complex64> = (0..nw).map(|j| tr.v[j] * col_scale[j]).collect();
+        let a_sv: Vec<Complex64> = (0..nz)
+            .map(|i| (0..nw).map(|j| a[(i, j)] * sv[j]).sum())
+            .collect();
+        let u_a: Vec<Complex64> = (0..nw)
+            .map(|j| (0..nz).map(|i| tr.u[i].conj() * a[(i, j)]).sum())
+            .collect();
+        let mut gd = vec![0.0; nd + self.reals.len()];
         for (i, &b) in self.row_block.iter().enumerate() {
             if b < nd {
-                gd[b] += tr.sigma * tr.u[i].norm_sqr();
+                gd[b] += (tr.u[i].conj() * a_sv[i]).re;
             }
         }
         for (j, &b) in self.col_block.iter().enumerate() {
             if b < nd {
-                gd[b] -= tr.sigma * tr.v[j].norm_sqr();
+                gd[b] -= (u_a[j] * sv[j]).re;
             }
         }
+        for (k, (&(r0, c0, size), &g)) in self.reals.iter().zip(gs).enumerate() {
+            let sc = 1.0 / (1.0 + g * g).sqrt();
+            let mut direct = Complex64::new(0.0, 0.0);
+            for q in 0..size {
+                direct += tr.u[r0 + q].conj() * tr.v[c0 + q];
+            }
+            // (u*(A − jG))_j v_j over the block's columns.
+            let mut scale_term = Complex64::new(0.0, 0.0);
+            for q in 0..size {
+                let j = c0 + q;
+                let mut w = u_a[j];
+                w -= tr.u[r0 + q].conj() * Complex64::new(0.0, g);
+                scale_term += w * tr.v[j];
+            }
+            gd[nd + k] = (Complex64::new(0.0, -sc) * direct).re - g * sc * sc * sc * scale_term.re;
+        }
         let ud: Vec<Complex64> = (0..nz)
-            .map(|i| tr.u[i].conj() * dval(self.row_block[i]))
+            .map(|i| tr.u[i].conj() * (dval(self.row_block[i]) / self.beta))
             .collect();
-        let vd: Vec<Complex64> = (0..nw).map(|j| tr.v[j] / dval(self.col_block[j])).collect();
+        let vd: Vec<Complex64> = (0..nw).map(|j| sv[j] / dval(self.col_block[j])).collect();
         let x: Vec<Complex64> = (0..nu)
             .map(|c| (0..nz).map(|i| ud[i] * l[(i, c)]).sum())
             .collect();
@@ -600,7 +675,7 @@ impl<'a> Problem<'a> {
     /// The log-sum-exp objective of sharpness `t` at `θ = (controller variables, ln d per
     /// point)`, its gradient and the unsmoothed maximum; `None` outside the domain.
     fn eval(&self, theta: &[f64], t: f64) -> Result<Option<Eval>, PolishError> {
-        let (nk, nd) = (self.nk(), self.nd);
+        let (nk, nd) = (self.nk(), self.nv());
         let v = self.values(&theta[..nk]);
         match closed_loop_abscissa(self.p, &self.controller, &v, self.like) {
             Ok(a) if a <= self.abscissa_max => {}
@@ -638,20 +713,23 @@ impl<'a> Problem<'a> {
         }))
     }
 
-    /// The start's frequency-wise `ln d`: `σ̄` minimised over them at each point for the
-    /// start controller, warm started from the previous frequency's; and the evaluations.
+    /// The start's frequency-wise variables: `ln d` minimising `Γ` at each point for
+    /// the start controller with `g = 0` (a few steps, warm started from the previous
+    /// frequency's), and `g = 0`; and the evaluations.
     fn start_scalings(&self) -> Result<(Vec<f64>, usize), PolishError> {
-        let nd = self.nd;
-        let mut ld = vec![0.0; self.points.len() * nd];
+        let (nd, nv) = (self.nd, self.nv());
+        let mut z = vec![0.0; self.points.len() * nv];
         let mut prev = vec![0.0; nd];
         let mut evaluations = 0;
         let pre = self.controller.prepare(&self.v0);
         for (i, pt) in self.points.iter().enumerate() {
             let (x, _, ev) = bfgs(
-                |z: &[f64]| -> Result<Option<Eval>, PolishError> {
-                    Ok(self.point(pt, &pre, z).map(|e| Eval {
+                |ld: &[f64]| -> Result<Option<Eval>, PolishError> {
+                    let mut zz = ld.to_vec();
+                    zz.resize(nv, 0.0);
+                    Ok(self.point(pt, &pre, &zz).map(|e| Eval {
                         f: e.sigma,
-                        g: e.gd,
+                        g: e.gd[..nd].to_vec(),
                         value: e.sigma,
                     }))
                 },
@@ -661,26 +739,28 @@ impl<'a> Problem<'a> {
                 None,
             )?;
             evaluations += ev;
-            ld[i * nd..(i + 1) * nd].copy_from_slice(&x);
+            z[i * nv..i * nv + nd].copy_from_slice(&x);
             prev = x;
         }
-        Ok((ld, evaluations))
+        Ok((z, evaluations))
     }
 }
 
-/// Polishes `k` on `p` over the design grid `omegas` (see the module documentation).
+/// Polishes `k` on `p` over the design grid `omegas` at the level `beta` of the mixed
+/// bound (`1` for structures without real blocks; see the module documentation).
 ///
 /// # Errors
-/// [`PolishError`] when the structure has a real block, the controller no faithful block-diagonal
-/// form or does not stabilise the plant, or a frequency response fails.
+/// [`PolishError`] when `beta` is not positive, the controller has no faithful
+/// block-diagonal form or does not stabilise the plant, or a frequency response fails.
 pub fn polish_controller(
     p: &StructuredPlant,
     k: &StateSpace,
     omegas: &[f64],
+    beta: f64,
     deadline: Option<Instant>,
 ) -> Result<Polished, PolishError> {
     let grid = polish_grid(omegas);
-    let problem = Problem::new(p, k, &grid)?;
+    let problem = Problem::new(p, k, &grid, beta)?;
     let (ld0, mut evaluations) = problem.start_scalings()?;
     let mut theta = vec![0.0; problem.nk()];
     theta.extend_from_slice(&ld0);
@@ -790,8 +870,20 @@ mod tests {
     fn gradient_matches_central_differences() {
         let (p, k) = case();
         let grid = polish_grid(&[0.0, 0.1, 0.5, 1.0, 3.0, 10.0]);
-        let problem = Problem::new(&p, &k, &grid).expect("problem");
-        let n = problem.nk() + grid.len() * problem.nd;
+        let problem = Problem::new(&p, &k, &grid, 1.0).expect("problem");
+        check_gradient(&problem, grid.len());
+        // A mixed structure at a level β, with nonzero G-scales.
+        let mixed = StructuredPlant::new(
+            p.plant().clone(),
+            BlockStructure::new(vec![Block::real(1), Block::full(2, 2)]).expect("blocks"),
+        )
+        .expect("structured");
+        let problem = Problem::new(&mixed, &k, &grid, 1.3).expect("problem");
+        check_gradient(&problem, grid.len());
+    }
+
+    fn check_gradient(problem: &Problem, points: usize) {
+        let n = problem.nk() + points * problem.nv();
         let theta: Vec<f64> = (0..n).map(|i| 0.01 * ((i * 7 % 11) as f64 - 5.0)).collect();
         let t = 5.0;
         let e = problem.eval(&theta, t).expect("eval").expect("in domain");
@@ -855,7 +947,7 @@ mod tests {
     fn polish_lowers_the_grid_bound_and_keeps_stability() {
         let (p, k) = case();
         let omegas = crate::lti::logspace(0.01, 100.0, 41);
-        let r = polish_controller(&p, &k, &omegas, None).expect("polish");
+        let r = polish_controller(&p, &k, &omegas, 1.0, None).expect("polish");
         assert!(r.bound <= r.start_bound, "{} <= {}", r.bound, r.start_bound);
         assert!(
             r.bound < 0.99 * r.start_bound,
@@ -863,14 +955,20 @@ mod tests {
         );
         let cl = p.lft_lower(&r.controller).expect("closed loop");
         assert!(cl.spectral_abscissa() < 0.0);
+        // On the mixed structure at the complex design's level the G-scales and the
+        // controller together bring the bound below one.
         let real = StructuredPlant::new(
             p.plant().clone(),
             BlockStructure::new(vec![Block::real(1), Block::full(2, 2)]).expect("blocks"),
         )
         .expect("structured");
-        assert!(matches!(
-            polish_controller(&real, &k, &omegas, None),
-            Err(PolishError::RealBlock(0))
-        ));
+        let m = polish_controller(&real, &k, &omegas, r.start_bound, None).expect("mixed");
+        assert!(m.bound < m.start_bound && m.bound < 1.0, "{m:?}");
+        assert!(
+            p.lft_lower(&m.controller)
+                .expect("closed loop")
+                .spectral_abscissa()
+                < 0.0
+        );
     }
 }

@@ -196,6 +196,9 @@ pub const BETA_WIDEN_STEPS: usize = 6;
 pub const BETA_UP_STEPS: usize = 2;
 /// Bisections of the K-step's β bracket (each halves its logarithmic width).
 pub const BETA_BISECTIONS: usize = 4;
+/// Most controller-polish rounds of a mixed run ([`dk_iteration`], "Controller polish"),
+/// each at the level of the previous round's certified peak.
+pub const MIXED_POLISH_ROUNDS: usize = 3;
 /// Order (`deg d`) of the G-scales polished from `G = 0` next to the polished D-scales
 /// ([`super::polish::fresh_g`]).
 pub const NEW_G_ORDER: usize = 2;
@@ -383,10 +386,10 @@ impl DkObserver for Silent {}
 /// them says where it started), and the better of the two runs is returned, the reason
 /// naming both.
 ///
-/// **Controller polish** ([`kpolish`], [`DkSettings::controller_polish`]). A run on a
-/// structure without real blocks that ends above the target has its best controller
-/// polished: the controller and one D-scale per block and frequency optimised together
-/// against the grid's μ upper bound, certified by the run's μ sweep (`polish_stage`).
+/// **Controller polish** ([`kpolish`], [`DkSettings::controller_polish`]). A run that
+/// ends above the target has its best controller polished: the controller and one D-scale
+/// per block and frequency (and a G-scale per real block) optimised together against the
+/// grid's μ upper bound, certified by the run's μ sweep (`polish_stage`).
 ///
 /// # Errors
 /// [`DkError`] only when not even the first iteration succeeds; every later failure is a
@@ -401,13 +404,16 @@ pub fn dk_iteration(
     Ok(polish_stage(p, settings, observer, result, started))
 }
 
-/// The controller polish of [`dk_iteration`]: when a run on a structure without real
-/// blocks ends above the target (stalled, at its limit, or on a rejected or failed
-/// iterate; not within the stall tolerance of a known floor, and with time left for one
-/// more iteration), its best controller is polished ([`kpolish`]) and the result is
-/// certified by the run's μ sweep on the design grid. It becomes one more row of the
-/// table (its `γ` is the polish's own grid bound, its note says so) and the best iterate
-/// if its certified peak μ is smaller (and, reaching the target, if it is admissible).
+/// The controller polish of [`dk_iteration`]: when a run ends above the target (stalled,
+/// at its limit, or on a rejected or failed iterate; not within the stall tolerance of a
+/// known floor, and with time left for one more iteration), its best controller is
+/// polished ([`kpolish`]) and the result is certified by the run's μ sweep on the design
+/// grid. Each round is one more row of the table (its `γ` is the polish's own grid bound,
+/// its note says so) and the best iterate if its certified peak μ is smaller (and,
+/// reaching the target, if it is admissible). Without real blocks one round polishes the
+/// complex bound; with real blocks the mixed bound at the level `β` of the current peak,
+/// a bound below one there proving μ < β, so up to [`MIXED_POLISH_ROUNDS`] rounds follow
+/// the certified peak down while each improves it.
 fn polish_stage(
     p: &StructuredPlant,
     settings: &DkSettings,
@@ -415,41 +421,69 @@ fn polish_stage(
     mut result: DkResult,
     started: Instant,
 ) -> DkResult {
-    let mu = result.mu_peak();
-    let run = settings.controller_polish
-        && !p.blocks().has_real()
-        && mu > settings.mu_target
-        && matches!(
-            result.status,
-            DkStatus::Stalled
-                | DkStatus::IterationLimit
-                | DkStatus::RejectedIterate
-                | DkStatus::Failed
-        )
-        && settings
-            .mu_floor
-            .is_none_or(|fl| mu - fl >= settings.stall_tolerance * mu)
-        && settings.deadline.is_none_or(|d| {
-            let per_iteration = started.elapsed().as_secs_f64() / result.rows.len() as f64;
-            Instant::now()
-                + std::time::Duration::from_secs_f64(per_iteration * (2.0 + settings.after_sweeps))
-                < d
-        });
-    if !run {
-        return result;
+    let mixed = p.blocks().has_real() && settings.use_g;
+    let rounds = if mixed { MIXED_POLISH_ROUNDS } else { 1 };
+    for _ in 0..rounds {
+        let mu = result.mu_peak();
+        let run = settings.controller_polish
+            && mu > settings.mu_target
+            && matches!(
+                result.status,
+                DkStatus::Stalled
+                    | DkStatus::IterationLimit
+                    | DkStatus::RejectedIterate
+                    | DkStatus::Failed
+            )
+            && settings
+                .mu_floor
+                .is_none_or(|fl| mu - fl >= settings.stall_tolerance * mu)
+            && settings.deadline.is_none_or(|d| {
+                let per_iteration = started.elapsed().as_secs_f64() / result.rows.len() as f64;
+                Instant::now()
+                    + std::time::Duration::from_secs_f64(
+                        per_iteration * (2.0 + settings.after_sweeps),
+                    )
+                    < d
+            });
+        if !run {
+            break;
+        }
+        let beta = if mixed { mu } else { 1.0 };
+        match polish_round(p, settings, observer, &mut result, beta) {
+            Some(improved) if improved && mixed => {}
+            _ => break,
+        }
     }
+    result
+}
+
+/// One round of [`polish_stage`] at level `beta`; `Some(true)` if it became the best
+/// iterate, `None` if no row was made (the reason says why).
+fn polish_round(
+    p: &StructuredPlant,
+    settings: &DkSettings,
+    observer: &mut dyn DkObserver,
+    result: &mut DkResult,
+    beta: f64,
+) -> Option<bool> {
+    let mu = result.mu_peak();
     let it = result.rows.len() + 1;
     let from = result.rows[result.best].iteration;
     observer.iteration_started(it);
     let t_stage = Instant::now();
-    let polished =
-        kpolish::polish_controller(p, &result.controller, &settings.omegas, settings.deadline);
+    let polished = kpolish::polish_controller(
+        p,
+        &result.controller,
+        &settings.omegas,
+        beta,
+        settings.deadline,
+    );
     observer.stage(it, DkStage::KStep, t_stage.elapsed().as_secs_f64());
     let polished = match polished {
         Ok(k) => k,
         Err(e) => {
             result.reason = format!("{}; {e}", result.reason);
-            return result;
+            return None;
         }
     };
     let t_stage = Instant::now();
@@ -464,12 +498,17 @@ fn polish_stage(
                 "{}; the polished controller's mu analysis failed ({e})",
                 result.reason
             );
-            return result;
+            return None;
         }
     };
     let (omega, mu_p) = sweep.peak_upper();
+    let what = if p.blocks().has_real() {
+        format!("frequency-wise D,G-scales at the level {beta:.4} minimise the grid bound")
+    } else {
+        "frequency-wise D-scales minimise the grid bound".to_string()
+    };
     let mut note = format!(
-        "controller polish of iteration {from}'s controller: its block-diagonal realization and frequency-wise D-scales minimise the grid bound {:.4} -> {:.4} (the gamma column; {} evaluations)",
+        "controller polish of iteration {from}'s controller: its block-diagonal realization and {what} {:.4} -> {:.4} (the gamma column; {} evaluations)",
         polished.start_bound, polished.bound, polished.evaluations
     );
     let reached = mu_p <= settings.mu_target;
@@ -496,7 +535,8 @@ fn polish_stage(
     };
     observer.row(&row);
     result.rows.push(row);
-    if mu_p < mu && admissible {
+    let improved = mu_p < mu && admissible;
+    if improved {
         result.best = result.rows.len() - 1;
         result.controller = polished.controller;
         result.sweep = sweep;
@@ -514,7 +554,7 @@ fn polish_stage(
             result.reason
         );
     }
-    result
+    Some(improved)
 }
 
 /// [`dk_iteration`] without its controller polish: one run and its restart.
