@@ -602,10 +602,7 @@ impl<'a> Problem<'a> {
             for q in 0..size {
                 x_mat[(r0 + q, c0 + q)] -= Complex64::new(0.0, g);
             }
-            for (q, cs) in col_scale.iter_mut().enumerate().skip(c0).take(size) {
-                *cs = sc;
-                let _ = q;
-            }
+            col_scale[c0..c0 + size].iter_mut().for_each(|cs| *cs = sc);
         }
         for (j, &cs) in col_scale.iter().enumerate() {
             if cs != 1.0 {
