@@ -278,7 +278,7 @@ fn distillation_polished_design_beats_the_published_runs() {
 }
 
 /// With the data-level fits the D–K stalls at 1.004 after 14 iterations and the polish
-/// certifies 0.9643 (README's benchmark table); AB13MD confirms it. About 20 s on two
+/// certifies 0.9671 (README's benchmark table); AB13MD confirms it. About 20 s on two
 /// cores: run with `--ignored`.
 #[test]
 #[ignore]

@@ -49,7 +49,10 @@
 //! on max-type functions); the point with the smallest unsmoothed maximum is kept. A
 //! parameter whose closed loop has a pole closer to the imaginary axis than both the
 //! start's closest and [`STABILITY_MARGIN`] times the grid's lowest positive frequency
-//! (where the grid would no longer see it) is outside the domain: the line search shortens such
+//! (where the grid would no longer see it), or a pole less damped than both the start's
+//! least damped and half the grid's largest relative spacing (a resonance narrower than
+//! that can peak between two grid points: on the ride plant an undamped polish certified
+//! 0.90 on the grid and 3.37 between its points), is outside the domain: the line search shortens such
 //! steps, so the polished controller stabilises the plant whenever the start does.
 //!
 //! The grid is the design grid with the geometric midpoints of its neighbouring
@@ -78,7 +81,7 @@
 //! of a frequency-wise maximum); C. Bavely & G. W. Stewart, "An algorithm for computing
 //! reducing subspaces by block diagonalization", SIAM J. Numer. Anal. 16(2), 1979.
 
-use crate::analysis::mu::upper::bfgs::{bfgs, bfgs_with, Eval};
+use crate::analysis::mu::upper::bfgs::{bfgs, bfgs_with, lbfgs_with, Eval};
 use crate::linalg::dominant_triplet;
 use crate::linalg::{sylvester, RealSchur};
 use crate::lti::{BlockKind, CMatrix, FrequencyEvaluator, StateSpace, StructuredPlant};
@@ -98,6 +101,12 @@ const SHARPNESS: [f64; 5] = [100.0, 300.0, 1000.0, 3000.0, 10000.0];
 /// Trial steps of a line search (step lengths over `2^±80`: the controller's entries
 /// span many decades, and so do the steps the objective allows along them).
 const LINE_SEARCH_TRIES: usize = 80;
+/// Most variables for which the stages use the dense BFGS inverse Hessian (`O(n²)` memory
+/// and work per step); larger problems (controllers of many states, structures of many
+/// blocks) use L-BFGS with [`LBFGS_MEMORY`] pairs.
+const DENSE_BFGS_MAX: usize = 2000;
+/// Pairs kept by the L-BFGS stages.
+const LBFGS_MEMORY: usize = 30;
 /// Grid points per parallel task of an evaluation.
 const POINTS_PER_TASK: usize = 16;
 /// BFGS steps per stage.
@@ -480,6 +489,8 @@ struct Problem<'a> {
     /// The level `β` of the mixed bound (1 without real blocks).
     beta: f64,
     abscissa_max: f64,
+    /// Smallest damping ratio allowed for a closed-loop pole.
+    damping_min: f64,
 }
 
 impl<'a> Problem<'a> {
@@ -530,7 +541,7 @@ impl<'a> Problem<'a> {
             .flat_map(|b| std::iter::repeat_n(b, blocks.blocks[b].inputs))
             .collect();
         let scales = controller.scales(&v0);
-        let start_abscissa = closed_loop_abscissa(p, &controller, &v0, k)?;
+        let (start_abscissa, start_damping) = closed_loop_poles(p, &controller, &v0, k)?;
         if start_abscissa.is_nan() || start_abscissa >= 0.0 {
             return Err(PolishError::Numerical(format!(
                 "the start controller does not stabilise the plant (spectral abscissa {start_abscissa:.3e})"
@@ -540,6 +551,14 @@ impl<'a> Problem<'a> {
         // margin below the grid's lowest positive frequency, whichever is larger.
         let w_lo = grid.iter().copied().find(|&w| w > 0.0).unwrap_or(1.0);
         let abscissa_max = (start_abscissa * (1.0 - 1e-6)).max(-STABILITY_MARGIN * w_lo);
+        // Resonances the grid can see: a pole of damping ζ peaks over a relative band of
+        // about 2ζ, so no pole may be less damped than half the grid's largest relative
+        // spacing, unless the start already had one (then not less than the start's).
+        let spacing = grid
+            .windows(2)
+            .filter(|w| w[0] > 0.0)
+            .fold(0.0f64, |a, w| a.max(w[1] / w[0] - 1.0));
+        let damping_min = (0.5 * spacing).min(start_damping * (1.0 - 1e-6));
         Ok(Self {
             p,
             like: k,
@@ -553,6 +572,7 @@ impl<'a> Problem<'a> {
             reals,
             beta,
             abscissa_max,
+            damping_min,
         })
     }
 
@@ -674,8 +694,8 @@ impl<'a> Problem<'a> {
     fn eval(&self, theta: &[f64], t: f64) -> Result<Option<Eval>, PolishError> {
         let (nk, nd) = (self.nk(), self.nv());
         let v = self.values(&theta[..nk]);
-        match closed_loop_abscissa(self.p, &self.controller, &v, self.like) {
-            Ok(a) if a <= self.abscissa_max => {}
+        match closed_loop_poles(self.p, &self.controller, &v, self.like) {
+            Ok((a, z)) if a <= self.abscissa_max && z >= self.damping_min => {}
             _ => return Ok(None),
         }
         let lds = &theta[nk..];
@@ -773,23 +793,36 @@ pub fn polish_controller(
             break;
         }
         let t = sharp / start_bound.max(f64::MIN_POSITIVE);
-        let (x, _, ev) = bfgs_with(
-            |z: &[f64]| {
-                let e = problem.eval(z, t)?;
-                Ok(e.map(|e| {
-                    let mut b = best.borrow_mut();
-                    if e.value < b.0 {
-                        *b = (e.value, z.to_vec());
-                    }
-                    Eval { value: e.f, ..e }
-                }))
-            },
-            theta.clone(),
-            STAGE_ITERATIONS,
-            STAGE_RTOL,
-            deadline,
-            LINE_SEARCH_TRIES,
-        )?;
+        let objective = |z: &[f64]| {
+            let e = problem.eval(z, t)?;
+            Ok(e.map(|e| {
+                let mut b = best.borrow_mut();
+                if e.value < b.0 {
+                    *b = (e.value, z.to_vec());
+                }
+                Eval { value: e.f, ..e }
+            }))
+        };
+        let (x, _, ev) = if theta.len() > DENSE_BFGS_MAX {
+            lbfgs_with(
+                objective,
+                theta.clone(),
+                STAGE_ITERATIONS,
+                STAGE_RTOL,
+                deadline,
+                LINE_SEARCH_TRIES,
+                LBFGS_MEMORY,
+            )?
+        } else {
+            bfgs_with(
+                objective,
+                theta.clone(),
+                STAGE_ITERATIONS,
+                STAGE_RTOL,
+                deadline,
+                LINE_SEARCH_TRIES,
+            )?
+        };
         evaluations += ev;
         theta = x;
     }
@@ -806,20 +839,35 @@ pub fn polish_controller(
     })
 }
 
-/// Spectral abscissa of `F_l(P, K)` for controller values `v`.
-fn closed_loop_abscissa(
+/// Spectral abscissa and smallest damping ratio `−Re p/|p|` over the poles `p ≠ 0` of
+/// `F_l(P, K)` for controller values `v` (`+∞`, `−∞` if they cannot be computed).
+fn closed_loop_poles(
     p: &StructuredPlant,
     controller: &BlockK,
     v: &[f64],
     like: &StateSpace,
-) -> Result<f64, PolishError> {
+) -> Result<(f64, f64), PolishError> {
     let k = controller
         .realize(v, like)
         .map_err(PolishError::Numerical)?;
     let cl = p
         .lft_lower(&k)
         .map_err(|e| PolishError::Numerical(e.to_string()))?;
-    Ok(cl.spectral_abscissa())
+    let Ok(poles) = crate::linalg::eigenvalues(&cl.a) else {
+        return Ok((f64::INFINITY, f64::NEG_INFINITY));
+    };
+    let abscissa = poles.iter().fold(f64::NEG_INFINITY, |a, p| a.max(p.re));
+    let damping = poles
+        .iter()
+        .filter(|p| p.norm() > 0.0)
+        .fold(f64::INFINITY, |a, p| a.min(-p.re / p.norm()));
+    if poles
+        .iter()
+        .any(|p| !(p.re.is_finite() && p.im.is_finite()))
+    {
+        return Ok((f64::INFINITY, f64::NEG_INFINITY));
+    }
+    Ok((abscissa, damping))
 }
 
 #[cfg(test)]

@@ -83,12 +83,140 @@ pub(crate) fn bfgs<E>(
 /// # Errors
 /// Whatever `eval` returns.
 pub(crate) fn bfgs_with<E>(
+    eval: impl FnMut(&[f64]) -> Result<Option<Eval>, E>,
+    x0: Vec<f64>,
+    iters: usize,
+    rtol: f64,
+    deadline: Option<std::time::Instant>,
+    tries: usize,
+) -> Result<(Vec<f64>, f64, usize), E> {
+    quasi_newton(eval, x0, iters, rtol, deadline, tries, None)
+}
+
+/// [`bfgs_with`] with the limited-memory inverse Hessian of its last `memory` pairs
+/// (L-BFGS, the two-loop recursion of Nocedal & Wright 2006, Algorithm 7.4, scaled by
+/// `sᵀy/yᵀy` of the newest pair, eq. 7.20): `O(n·memory)` per step instead of `O(n²)`, for
+/// objectives with thousands of variables.
+///
+/// # Errors
+/// Whatever `eval` returns.
+pub(crate) fn lbfgs_with<E>(
+    eval: impl FnMut(&[f64]) -> Result<Option<Eval>, E>,
+    x0: Vec<f64>,
+    iters: usize,
+    rtol: f64,
+    deadline: Option<std::time::Instant>,
+    tries: usize,
+    memory: usize,
+) -> Result<(Vec<f64>, f64, usize), E> {
+    quasi_newton(eval, x0, iters, rtol, deadline, tries, Some(memory.max(1)))
+}
+
+/// The inverse-Hessian estimate `H` of [`quasi_newton`]: dense, or the last pairs
+/// `(s, y, 1/(yᵀs))` with the scale `γ` of `H₀ = γ I`.
+enum InverseHessian {
+    Dense(DMatrix<f64>),
+    Limited {
+        pairs: std::collections::VecDeque<(Vec<f64>, Vec<f64>, f64)>,
+        gamma: f64,
+        memory: usize,
+    },
+}
+
+impl InverseHessian {
+    fn new(n: usize, memory: Option<usize>) -> Self {
+        match memory {
+            None => Self::Dense(DMatrix::identity(n, n)),
+            Some(memory) => Self::Limited {
+                pairs: std::collections::VecDeque::with_capacity(memory),
+                gamma: 1.0,
+                memory,
+            },
+        }
+    }
+
+    fn reset(&mut self, n: usize) {
+        match self {
+            Self::Dense(h) => *h = DMatrix::identity(n, n),
+            Self::Limited { pairs, gamma, .. } => {
+                pairs.clear();
+                *gamma = 1.0;
+            }
+        }
+    }
+
+    /// `−H g`.
+    fn direction(&self, g: &[f64]) -> Vec<f64> {
+        match self {
+            Self::Dense(h) => {
+                let g = nalgebra::DVector::from_column_slice(g);
+                (-(h * &g)).iter().copied().collect()
+            }
+            Self::Limited { pairs, gamma, .. } => {
+                let mut q = g.to_vec();
+                let mut alphas = Vec::with_capacity(pairs.len());
+                for (s, y, rho) in pairs.iter().rev() {
+                    let a = rho * dot(s, &q);
+                    q.iter_mut().zip(y).for_each(|(qi, yi)| *qi -= a * yi);
+                    alphas.push(a);
+                }
+                q.iter_mut().for_each(|qi| *qi *= gamma);
+                for ((s, y, rho), a) in pairs.iter().zip(alphas.iter().rev()) {
+                    let b = rho * dot(y, &q);
+                    q.iter_mut().zip(s).for_each(|(qi, si)| *qi += (a - b) * si);
+                }
+                q.iter().map(|v| -v).collect()
+            }
+        }
+    }
+
+    /// The update with the step `s`, the gradient change `y` and `sᵀy > 0`; `first`: the
+    /// first update since a reset (the dense `H = I` is then scaled to `sᵀy/yᵀy`).
+    fn update(&mut self, s: Vec<f64>, y: Vec<f64>, sy: f64, first: bool) {
+        match self {
+            Self::Dense(hinv) => {
+                if first {
+                    *hinv *= sy / dot(&y, &y);
+                }
+                let n = s.len();
+                let yd = nalgebra::DVector::from_column_slice(&y);
+                let rho = 1.0 / sy;
+                let hy = &*hinv * &yd;
+                let yhy = yd.dot(&hy);
+                // The rank-two update in place (no n×n temporaries: at the thousand
+                // variables of a controller polish they dominated the step's cost).
+                let c1 = rho * rho * yhy + rho;
+                for j in 0..n {
+                    for i in 0..n {
+                        let t = (s[i] * s[j]) * c1 - (hy[i] * s[j] + s[i] * hy[j]) * rho;
+                        hinv[(i, j)] += t;
+                    }
+                }
+            }
+            Self::Limited {
+                pairs,
+                gamma,
+                memory,
+            } => {
+                *gamma = sy / dot(&y, &y);
+                if pairs.len() == *memory {
+                    pairs.pop_front();
+                }
+                pairs.push_back((s, y, 1.0 / sy));
+            }
+        }
+    }
+}
+
+/// The iteration of [`bfgs_with`] and [`lbfgs_with`].
+fn quasi_newton<E>(
     mut eval: impl FnMut(&[f64]) -> Result<Option<Eval>, E>,
     x0: Vec<f64>,
     iters: usize,
     rtol: f64,
     deadline: Option<std::time::Instant>,
     tries: usize,
+    memory: Option<usize>,
 ) -> Result<(Vec<f64>, f64, usize), E> {
     let n = x0.len();
     let mut evals = 1;
@@ -100,18 +228,17 @@ pub(crate) fn bfgs_with<E>(
     if n == 0 {
         return Ok((best.0, best.1, evals));
     }
-    let mut hinv = DMatrix::<f64>::identity(n, n);
+    let mut hinv = InverseHessian::new(n, memory);
     let mut first = true;
     let mut stall = 0;
     for _ in 0..iters {
         if cur.value <= 0.0 || crate::analysis::mu::expired(deadline) {
             break;
         }
-        let g = nalgebra::DVector::from_column_slice(&cur.g);
-        let mut d: Vec<f64> = (-(&hinv * &g)).iter().copied().collect();
+        let mut d = hinv.direction(&cur.g);
         let mut gd = dot(&cur.g, &d);
         if !(gd < 0.0) {
-            hinv = DMatrix::identity(n, n);
+            hinv.reset(n);
             d = cur.g.iter().map(|v| -v).collect();
             gd = dot(&cur.g, &d);
             first = true;
@@ -162,23 +289,8 @@ pub(crate) fn bfgs_with<E>(
         x = xt;
         cur = e;
         if sy > CURVATURE_RTOL * dot(&s, &s).sqrt() * dot(&yv, &yv).sqrt() {
-            if first {
-                hinv *= sy / dot(&yv, &yv);
-                first = false;
-            }
-            let yd = nalgebra::DVector::from_column_slice(&yv);
-            let rho = 1.0 / sy;
-            let hy = &hinv * &yd;
-            let yhy = yd.dot(&hy);
-            // The rank-two update in place (no n×n temporaries: at the thousand variables
-            // of a controller polish they dominated the step's cost).
-            let c1 = rho * rho * yhy + rho;
-            for j in 0..n {
-                for i in 0..n {
-                    let t = (s[i] * s[j]) * c1 - (hy[i] * s[j] + s[i] * hy[j]) * rho;
-                    hinv[(i, j)] += t;
-                }
-            }
+            hinv.update(s, yv, sy, first);
+            first = false;
         }
         if decrease <= rtol * fscale {
             stall += 1;
