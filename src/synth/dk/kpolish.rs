@@ -81,7 +81,7 @@
 //! of a frequency-wise maximum); C. Bavely & G. W. Stewart, "An algorithm for computing
 //! reducing subspaces by block diagonalization", SIAM J. Numer. Anal. 16(2), 1979.
 
-use crate::analysis::mu::upper::bfgs::{bfgs, bfgs_with, lbfgs_with, Eval};
+use crate::analysis::mu::upper::bfgs::{bfgs, bfgs_with, Eval};
 use crate::linalg::dominant_triplet;
 use crate::linalg::{sylvester, RealSchur};
 use crate::lti::{BlockKind, CMatrix, FrequencyEvaluator, StateSpace, StructuredPlant};
@@ -147,8 +147,9 @@ pub enum PolishError {
     Numerical(String),
 }
 
-/// One diagonal block of the controller: `m` states at `at` in the state order, its
-/// parameters `A_b` (`m × m`), `B_b` (`m × n_y`), `C_b` (`n_u × m`) row-major from `p`.
+/// One diagonal block of the controller: `m` states (the blocks follow one another in
+/// the state order), its parameters `A_b` (`m × m`), `B_b` (`m × n_y`), `C_b` (`n_u × m`)
+/// row-major from offset `p`.
 #[derive(Debug, Clone, Copy)]
 struct KBlock {
     m: usize,
@@ -803,26 +804,15 @@ pub fn polish_controller(
                 Eval { value: e.f, ..e }
             }))
         };
-        let (x, _, ev) = if theta.len() > DENSE_BFGS_MAX {
-            lbfgs_with(
-                objective,
-                theta.clone(),
-                STAGE_ITERATIONS,
-                STAGE_RTOL,
-                deadline,
-                LINE_SEARCH_TRIES,
-                LBFGS_MEMORY,
-            )?
-        } else {
-            bfgs_with(
-                objective,
-                theta.clone(),
-                STAGE_ITERATIONS,
-                STAGE_RTOL,
-                deadline,
-                LINE_SEARCH_TRIES,
-            )?
-        };
+        let (x, _, ev) = bfgs_with(
+            objective,
+            theta.clone(),
+            STAGE_ITERATIONS,
+            STAGE_RTOL,
+            deadline,
+            LINE_SEARCH_TRIES,
+            (theta.len() > DENSE_BFGS_MAX).then_some(LBFGS_MEMORY),
+        )?;
         evaluations += ev;
         theta = x;
     }

@@ -73,12 +73,16 @@ pub(crate) fn bfgs<E>(
     rtol: f64,
     deadline: Option<std::time::Instant>,
 ) -> Result<(Vec<f64>, f64, usize), E> {
-    bfgs_with(eval, x0, iters, rtol, deadline, LINE_SEARCH_TRIES)
+    bfgs_with(eval, x0, iters, rtol, deadline, LINE_SEARCH_TRIES, None)
 }
 
 /// [`bfgs`] with at most `tries` trial steps per line search (each halves or doubles the
-/// step, so `tries` bounds the range of step lengths searched to `2^±tries`): badly
-/// scaled objectives, whose steps span many decades, need more than [`LINE_SEARCH_TRIES`].
+/// step, so `tries` bounds the range of step lengths searched to `2^±tries`: badly scaled
+/// objectives, whose steps span many decades, need more than [`LINE_SEARCH_TRIES`]), and
+/// with `memory = Some(m)` the limited-memory inverse Hessian of the last `m` pairs
+/// (L-BFGS, the two-loop recursion of Nocedal & Wright 2006, Algorithm 7.4, scaled by
+/// `sᵀy/yᵀy` of the newest pair, eq. 7.20): `O(n·m)` per step instead of the dense
+/// estimate's `O(n²)`, for objectives with thousands of variables.
 ///
 /// # Errors
 /// Whatever `eval` returns.
@@ -89,27 +93,17 @@ pub(crate) fn bfgs_with<E>(
     rtol: f64,
     deadline: Option<std::time::Instant>,
     tries: usize,
+    memory: Option<usize>,
 ) -> Result<(Vec<f64>, f64, usize), E> {
-    quasi_newton(eval, x0, iters, rtol, deadline, tries, None)
-}
-
-/// [`bfgs_with`] with the limited-memory inverse Hessian of its last `memory` pairs
-/// (L-BFGS, the two-loop recursion of Nocedal & Wright 2006, Algorithm 7.4, scaled by
-/// `sᵀy/yᵀy` of the newest pair, eq. 7.20): `O(n·memory)` per step instead of `O(n²)`, for
-/// objectives with thousands of variables.
-///
-/// # Errors
-/// Whatever `eval` returns.
-pub(crate) fn lbfgs_with<E>(
-    eval: impl FnMut(&[f64]) -> Result<Option<Eval>, E>,
-    x0: Vec<f64>,
-    iters: usize,
-    rtol: f64,
-    deadline: Option<std::time::Instant>,
-    tries: usize,
-    memory: usize,
-) -> Result<(Vec<f64>, f64, usize), E> {
-    quasi_newton(eval, x0, iters, rtol, deadline, tries, Some(memory.max(1)))
+    quasi_newton(
+        eval,
+        x0,
+        iters,
+        rtol,
+        deadline,
+        tries,
+        memory.map(|m| m.max(1)),
+    )
 }
 
 /// The inverse-Hessian estimate `H` of [`quasi_newton`]: dense, or the last pairs
@@ -208,7 +202,7 @@ impl InverseHessian {
     }
 }
 
-/// The iteration of [`bfgs_with`] and [`lbfgs_with`].
+/// The iteration of [`bfgs_with`].
 fn quasi_newton<E>(
     mut eval: impl FnMut(&[f64]) -> Result<Option<Eval>, E>,
     x0: Vec<f64>,
