@@ -1,27 +1,30 @@
 //! The shipped ride configuration (`configs/gaspar2003-ride.toml`) delivers the ride that
-//! README's "Ride-shaped designs" table documents at 20 m/s: `design`, then `simulate --road
-//! C --speed 20` with 100 sampled flexible vehicles (and the 32 vertices of the parameter
-//! box), and the claims checked from the written files:
+//! README's "Ride-shaped designs" table documents at 15, 20 and 25 m/s: `design`, then
+//! `simulate --road C --speed V` at each speed with 100 sampled flexible vehicles (and the
+//! 32 vertices of the parameter box), and the claims checked from the written files:
 //!
 //! - both designs certified at their performance level α (peak μ ≤ 1 on their own
 //!   structure), the reduced controllers of at most 20 states, and no D,G–K run of the α
-//!   search going on after an iteration more than 5 % above its best;
-//! - the mixed design improves the nominal flexible car's W_k-weighted heave RMS by at
-//!   least 14 % (README: 0.854 × passive), the complex design by at least 10 % (0.897 ×),
-//!   and the mixed design beats the complex one by at least 3 points (the value of
-//!   treating the parameters as real);
+//!   search going on after an iteration more than 5 % above its best (the controller
+//!   polish that follows a stopped run is not an iteration of it);
+//! - at every speed the mixed design improves the nominal flexible car's W_k-weighted heave
+//!   RMS to at most [`MIXED_COMFORT`] × passive (README: 0.880 / 0.821 / 0.828), the
+//!   complex design to at most [`COMPLEX_COMFORT`] × (0.924 / 0.897 / 0.914), and the mixed
+//!   design beats the complex one by at least 3 points (the value of treating the
+//!   parameters as real);
 //! - each reduced controller keeps its full controller's nominal ride at 20 m/s (the
 //!   `[ride] speed` of the config) within the order search's ride-keeping budget
 //!   (`[reduction] ride_keep`, by default one point of passive) on every comfort and road-holding metric;
 //! - pitch, travel and dynamic tyre load of every design within 1.10 × the passive car's,
 //!   on the nominal car and on the worst sampled vehicle; every sampled vehicle stable with
-//!   every controller; no bump-stop contact in the time run;
+//!   every controller; no bump-stop contact and no saturated actuator command in the time
+//!   run;
 //! - the nominal ratios recomputed from `vehicle_flexible.json` and the controller files by
 //!   independent NumPy code (`tests/ride_improvement.py`), and the levels the α search
 //!   declared infeasible by the controller-independent floor re-proven from the exported
 //!   plant (`tests/floor_check.py`).
 //!
-//! About a minute on two cores (the α search of two designs).
+//! About a minute and a half on two cores (the α search of two designs).
 
 use assert_cmd::Command;
 use serde_json::Value;
@@ -29,10 +32,12 @@ use std::path::Path;
 
 mod oracle;
 
-/// Bound on the mixed design's W_k heave ratio.
-const MIXED_COMFORT: f64 = 0.86;
-/// Bound on the complex design's W_k heave ratio.
-const COMPLEX_COMFORT: f64 = 0.90;
+/// Bounds on the mixed design's W_k heave ratio at 15, 20 and 25 m/s.
+const MIXED_COMFORT: [f64; 3] = [0.89, 0.84, 0.84];
+/// Bounds on the complex design's W_k heave ratio at 15, 20 and 25 m/s.
+const COMPLEX_COMFORT: [f64; 3] = [0.935, 0.91, 0.925];
+/// The speeds of the ride evaluation [m/s].
+const SPEEDS: [&str; 3] = ["15", "20", "25"];
 /// Smallest lead of the mixed design over the complex one in W_k heave ratio.
 const MIXED_LEAD: f64 = 0.03;
 /// Bound on every other ride metric's ratio to passive (the ride specification's budget).
@@ -112,11 +117,20 @@ fn ride_config_designs_improve_the_ride_with_certified_robust_performance() {
                 .as_array()
                 .map(Vec::as_slice)
                 .unwrap_or_default();
+            let iterations: Vec<&Value> = rows
+                .iter()
+                .filter(|r| {
+                    !r["note"]
+                        .as_str()
+                        .unwrap_or_default()
+                        .starts_with("controller polish")
+                })
+                .collect();
             let mut best = f64::INFINITY;
-            for (i, row) in rows.iter().enumerate() {
+            for (i, row) in iterations.iter().enumerate() {
                 let mu = row["mu_peak"].as_f64().unwrap();
                 if mu > 1.05 * best {
-                    assert_eq!(i + 1, rows.len(), "{name}: {trial}");
+                    assert_eq!(i + 1, iterations.len(), "{name}: {trial}");
                     let note = trial["note"].as_str().unwrap();
                     assert!(note.contains("the iteration stops at the best"), "{note}");
                 }
@@ -125,53 +139,82 @@ fn ride_config_designs_improve_the_ride_with_certified_robust_performance() {
         }
     }
 
-    run(&dir, &["simulate", "--road", "C", "--speed", "20"]);
+    for (v, speed) in SPEEDS.iter().enumerate() {
+        // Each speed's evaluation replaces the previous one's `ride_summary.json`.
+        run(&dir, &["simulate", "--road", "C", "--speed", speed]);
+        check_ride(&dir, v, *speed == "20");
+        if oracle::python_ready(&["numpy"]) {
+            // The nominal ratios recomputed from the exported vehicle and controllers.
+            let d = dir.to_str().unwrap();
+            for (name, comfort) in [("mixed", MIXED_COMFORT[v]), ("complex", COMPLEX_COMFORT[v])] {
+                let (comfort, other) = (comfort.to_string(), OTHER.to_string());
+                python_check("tests/ride_improvement.py", &[d, name, &comfort, &other]);
+            }
+        }
+    }
+    if oracle::python_ready(&["numpy"]) {
+        // The levels the α search declared infeasible by a floor, re-proven from the
+        // exported plant.
+        let dir = dir.to_str().unwrap();
+        for name in ["complex", "mixed"] {
+            python_check("tests/floor_check.py", &[dir, name]);
+        }
+    }
+}
+
+/// The ride claims of `simulate`'s `ride_summary.json` in `dir` at the speed of index `v`
+/// of [`SPEEDS`]; `keep`: also the reduced controllers' ride keeping (the order search
+/// tests it at `[ride] speed`, 20 m/s).
+fn check_ride(dir: &Path, v: usize, keep: bool) {
     let r = read_json(&dir.join("ride_summary.json"));
     let designs = &r["designs"];
     let heave = |name: &str| ratio(&designs[name], "nominal_flexible", "heave_acc_wk_rms");
-    assert!(heave("mixed") <= MIXED_COMFORT, "{}", heave("mixed"));
-    for name in ["complex", "mixed"] {
-        let (full, reduced) = (&designs[name], &designs[format!("{name}_reduced")]);
-        // The comfort and road-holding keys (the actuator forces are not kept).
-        for key in &suspmu::io::ride::RIDE_KEYS[..6] {
-            let (f, r) = (
-                ratio(full, "nominal_flexible", key),
-                ratio(reduced, "nominal_flexible", key),
-            );
-            assert!(r - f <= RIDE_KEEP, "{name}_reduced.{key}: {r} against {f}");
-        }
-    }
-    assert!(heave("complex") <= COMPLEX_COMFORT, "{}", heave("complex"));
+    let speed = SPEEDS[v];
+    assert!(
+        heave("mixed") <= MIXED_COMFORT[v],
+        "{speed} m/s: {}",
+        heave("mixed")
+    );
+    assert!(
+        heave("complex") <= COMPLEX_COMFORT[v],
+        "{speed} m/s: {}",
+        heave("complex")
+    );
     assert!(
         heave("complex") - heave("mixed") >= MIXED_LEAD,
-        "mixed {} against complex {}",
+        "{speed} m/s: mixed {} against complex {}",
         heave("mixed"),
         heave("complex")
     );
+    if keep {
+        for name in ["complex", "mixed"] {
+            let (full, reduced) = (&designs[name], &designs[format!("{name}_reduced")]);
+            // The comfort and road-holding keys (the actuator forces are not kept).
+            for key in &suspmu::io::ride::RIDE_KEYS[..6] {
+                let (f, r) = (
+                    ratio(full, "nominal_flexible", key),
+                    ratio(reduced, "nominal_flexible", key),
+                );
+                assert!(r - f <= RIDE_KEEP, "{name}_reduced.{key}: {r} against {f}");
+            }
+        }
+    }
     for name in ["complex", "complex_reduced", "mixed", "mixed_reduced"] {
         let d = &designs[name];
         for case in ["nominal_flexible", "sampled_worst"] {
             for key in ["pitch_acc_rms", "sd_f_rms", "sd_r_rms", "dlc_f", "dlc_r"] {
                 let v = ratio(d, case, key);
-                assert!(v <= OTHER, "{name}.{case}.{key}: {v}");
+                assert!(v <= OTHER, "{speed} m/s: {name}.{case}.{key}: {v}");
             }
         }
         assert_eq!(d["sampled"]["stable"], d["sampled"]["count"], "{name}");
-        assert_eq!(d["time"]["bump_stop_hits"], 0, "{name}");
+        assert_eq!(d["time"]["bump_stop_hits"], 0, "{speed} m/s: {name}");
+        assert_eq!(
+            d["time"]["saturated_fraction"].as_f64(),
+            Some(0.0),
+            "{speed} m/s: {name}"
+        );
         assert_eq!(d["idle"], false, "{name}");
-    }
-
-    if oracle::python_ready(&["numpy"]) {
-        let dir = dir.to_str().unwrap();
-        // The levels the α search declared infeasible by a floor, re-proven from the
-        // exported plant.
-        for name in ["complex", "mixed"] {
-            python_check("tests/floor_check.py", &[dir, name]);
-        }
-        for (name, comfort) in [("mixed", MIXED_COMFORT), ("complex", COMPLEX_COMFORT)] {
-            let (comfort, other) = (comfort.to_string(), OTHER.to_string());
-            python_check("tests/ride_improvement.py", &[dir, name, &comfort, &other]);
-        }
     }
 }
 

@@ -110,7 +110,12 @@ pub fn max_performance(
         // from above, not restarted (the restart would double the cost of every
         // infeasible trial), and a run stops once the level is out of its reach.
         s.complex_restart = false;
-        s.controller_polish = false;
+        // A synthesis trial that ends above its level polishes its best controller
+        // (`dk_iteration`, "Controller polish"): on flat μ curves the D,G–K stalls a few
+        // percent above a level that the controller and its frequency-wise scalings,
+        // optimised together, still certify (the ride config: α 1.037 stalled at 1.0896,
+        // polished to 0.9956). An analysis probe is one μ sweep and stays one.
+        s.controller_polish = !analysis;
         s.stop_out_of_reach = true;
         if analysis {
             s.max_iterations = 1;

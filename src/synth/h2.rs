@@ -120,7 +120,17 @@ pub struct H2Solution {
 /// [`H2Error::NonzeroD11`]; [`H2Error::Verification`] if the closed loop is unstable or
 /// its H2 norm disagrees with the Riccati value.
 pub fn h2syn(plant: &StateSpace, n_meas: usize, n_ctrl: usize) -> Result<H2Solution, H2Error> {
-    let np = normalize(plant, n_meas, n_ctrl)?;
+    // As in `hinfsyn`: a stabilizability or detectability verdict is a rank decision whose
+    // tolerance scales with ‖A‖, and a companion-form weight (denominator constants of
+    // 10¹³ for an eighth-order comfort weight) makes ‖A‖ swamp every stable mode, so the
+    // verdict is rechecked on the balanced realization (same transfer function, so the
+    // same controllers) before it is reported.
+    let np = match normalize(plant, n_meas, n_ctrl) {
+        Err(HinfError::NotStabilizable { .. } | HinfError::NotDetectable { .. }) => {
+            normalize(&plant.balance_states(), n_meas, n_ctrl)?
+        }
+        other => other?,
+    };
     let max_abs = np.d11.iter().fold(0.0f64, |m, x| m.max(x.abs()));
     if max_abs > 0.0 {
         return Err(H2Error::NonzeroD11 { max_abs });
@@ -279,5 +289,74 @@ mod tests {
             h2syn(&plant, 2, 2),
             Err(H2Error::Plant(HinfError::D12RankDeficient { .. }))
         ));
+    }
+
+    /// A plant whose state is an eighth-order comfort weight in companion form
+    /// (denominator constant 1.95·10¹³, stable poles from −12.8 ± 71.5j to −120): in
+    /// these coordinates the stabilizability test's tolerance (relative to ‖A‖) counts every
+    /// mode as not asymptotically stable and its rank test finds `[A − λI, B]` deficient;
+    /// on the balanced realization the plant is stabilizable and detectable, and the H2
+    /// controller is found and verified (closed loop stable, Gramian norm = Riccati value).
+    #[test]
+    fn companion_form_weight_is_rechecked_balanced() {
+        let w = crate::lti::TransferFunction::new(
+            &[
+                1_152_000.0,
+                65_664_000.0,
+                1.284_023_808e10,
+                4.118_314_752e11,
+                2.950_942_003e13,
+                3.908_655_821e14,
+            ],
+            &[
+                1.0,
+                398.0,
+                70_618.44,
+                7_878_020.0,
+                604_769_008.0,
+                3.093_872_736e10,
+                1.054_142_669e12,
+                1.954_327_91e13,
+            ],
+        )
+        .unwrap()
+        .to_state_space();
+        let n = w.nstates();
+        // A first-order car x₁' = −x₁ + w₁ + u seen through the weight: states [x₁, x_w],
+        // x_w' = A_w x_w + B_w x₁; inputs [w₁, w₂, u], outputs [z₁ = C_w x_w + D_w x₁,
+        // z₂ = u, y = x₁ + w₂].
+        let mut a = DMatrix::zeros(n + 1, n + 1);
+        a[(0, 0)] = -1.0;
+        a.view_mut((1, 1), (n, n)).copy_from(&w.a);
+        a.view_mut((1, 0), (n, 1)).copy_from(&w.b);
+        let mut b = DMatrix::zeros(n + 1, 3);
+        b[(0, 0)] = 1.0;
+        b[(0, 2)] = 1.0;
+        let mut c = DMatrix::zeros(3, n + 1);
+        c[(0, 0)] = w.d[(0, 0)];
+        c.view_mut((0, 1), (1, n)).copy_from(&w.c);
+        c[(2, 0)] = 1.0;
+        let mut d = DMatrix::zeros(3, 3);
+        d[(1, 2)] = 1.0;
+        d[(2, 1)] = 1.0;
+        let plant = StateSpace::new(a, b, c, d).unwrap();
+        assert!(matches!(
+            normalize(&plant, 1, 1),
+            Err(HinfError::NotStabilizable { .. } | HinfError::NotDetectable { .. })
+        ));
+        let sol = h2syn(&plant, 1, 1).unwrap();
+        assert!(
+            (sol.h2_norm - sol.h2_norm_formula).abs() <= 1e-6 * sol.h2_norm_formula,
+            "{} vs {}",
+            sol.h2_norm,
+            sol.h2_norm_formula
+        );
+        assert!(
+            plant
+                .lft_lower(&sol.controller)
+                .unwrap()
+                .spectral_abscissa()
+                < 0.0
+        );
     }
 }
