@@ -19,6 +19,11 @@ use crate::synth::dk::{dk_iteration, DkObserver, DkResult, DkRow, DkSettings, Dk
 /// floor that only touches the target leaves the level to the synthesis.
 pub const FLOOR_PROOF_MARGIN: f64 = 1e-6;
 
+/// Largest relative excess of a trial's D–K run over its level for which its controller
+/// is polished ([`DkSettings::controller_polish_reach`]): the largest gain of a polish
+/// measured on the ride config's trials is 9 % (1.0895 → 0.9909).
+pub const TRIAL_POLISH_REACH: f64 = 0.10;
+
 /// The spec with the comfort weights `w_p1`, `w_p2` (heave and pitch acceleration)
 /// multiplied by `alpha`.
 pub fn at_level(spec: &Spec, alpha: f64) -> Spec {
@@ -113,9 +118,11 @@ pub fn max_performance(
         // A synthesis trial that ends above its level polishes its best controller
         // (`dk_iteration`, "Controller polish"): on flat μ curves the D,G–K stalls a few
         // percent above a level that the controller and its frequency-wise scalings,
-        // optimised together, still certify (the ride config: α 1.037 stalled at 1.0896,
-        // polished to 0.9956). An analysis probe is one μ sweep and stays one.
+        // optimised together, still certify (the ride config: α 1.037 stalled at 1.0895,
+        // polished to 0.9909), unless it ends more than `TRIAL_POLISH_REACH` above it. An
+        // analysis probe is one μ sweep and stays one.
         s.controller_polish = !analysis;
+        s.controller_polish_reach = TRIAL_POLISH_REACH;
         s.stop_out_of_reach = true;
         if analysis {
             s.max_iterations = 1;

@@ -134,9 +134,15 @@ pub struct DkSettings {
     /// Restart a D,G–K run that ends above the target from the complex D–K
     /// ([`dk_iteration`], "Restart"; default `true`).
     pub complex_restart: bool,
-    /// Polish the best controller of a run that ends above the target on a structure
-    /// without real blocks ([`dk_iteration`], "Controller polish"; default `true`).
+    /// Polish the best controller of a run that ends above the target
+    /// ([`dk_iteration`], "Controller polish"; default `true`).
     pub controller_polish: bool,
+    /// Largest relative excess `(μ_best − target)/target` of a run whose best controller
+    /// is polished (default `∞`: every run above the target). A polish lowers the
+    /// certified peak by a few percent (1.4–9 % on the ride config's α trials, 8.5 % on
+    /// the distillation column), so a probe of a performance-level bisection further above
+    /// its level would not reach it and is answered without one.
+    pub controller_polish_reach: f64,
     /// Stop a run above the target once the target is out of reach at its best rate so
     /// far: from iteration 2 on, when the relative gap `(μ_best − target)/μ_best`
     /// exceeds the largest relative improvement of the best peak seen in one iteration
@@ -231,6 +237,7 @@ impl DkSettings {
             polish: true,
             complex_restart: true,
             controller_polish: true,
+            controller_polish_reach: f64::INFINITY,
             stop_out_of_reach: false,
         }
     }
@@ -406,7 +413,8 @@ pub fn dk_iteration(
 
 /// The controller polish of [`dk_iteration`]: when a run ends above the target (stalled,
 /// at its limit, or on a rejected or failed iterate; not within the stall tolerance of a
-/// known floor, and with time left for one more iteration), its best controller is
+/// known floor, not more than [`DkSettings::controller_polish_reach`] above the target,
+/// and with time left for one more iteration), its best controller is
 /// polished ([`kpolish`]) and the result is certified by the run's μ sweep on the design
 /// grid. Each round is one more row of the table (its `γ` is the polish's own grid bound,
 /// its note says so) and the best iterate if its certified peak μ is smaller (and,
@@ -427,6 +435,7 @@ fn polish_stage(
         let mu = result.mu_peak();
         let run = settings.controller_polish
             && mu > settings.mu_target
+            && mu <= settings.mu_target * (1.0 + settings.controller_polish_reach)
             && matches!(
                 result.status,
                 DkStatus::Stalled
