@@ -518,7 +518,7 @@ pub fn care_with(
         // data. [`super::eigenvalues`] balances first (a diagonal similarity, same spectrum).
         let closed_loop_abscissa = if opts.check_stability || attempt > 0 {
             let ac = a - &r * &x;
-            super::eigenvalues(&ac)?
+            super::eigenvalues_or_schur(&ac)?
                 .iter()
                 .map(|l| l.re)
                 .fold(f64::NEG_INFINITY, f64::max)
@@ -591,7 +591,7 @@ pub fn care_newton(
         ));
     }
     let abscissa = |x: &DMatrix<f64>| -> Result<f64, LinalgError> {
-        Ok(super::eigenvalues(&(a - &r * x))?
+        Ok(super::eigenvalues_or_schur(&(a - &r * x))?
             .iter()
             .map(|l| l.re)
             .fold(f64::NEG_INFINITY, f64::max))
@@ -852,7 +852,7 @@ pub fn care_kleinman(
     if n == 0 {
         return care_with(a, &r, &q, opts);
     }
-    let open = super::eigenvalues(a)?
+    let open = super::eigenvalues_or_schur(a)?
         .iter()
         .map(|l| l.re)
         .fold(f64::NEG_INFINITY, f64::max);
@@ -903,7 +903,7 @@ pub fn care_kleinman(
             tol: opts.residual_tol,
         });
     }
-    let eigs = super::eigenvalues(&(a - &r * &x))?;
+    let eigs = super::eigenvalues_or_schur(&(a - &r * &x))?;
     let closed_loop_abscissa = eigs.iter().map(|l| l.re).fold(f64::NEG_INFINITY, f64::max);
     if closed_loop_abscissa.is_nan() || closed_loop_abscissa >= 0.0 {
         return Err(LinalgError::NotStabilizing {

@@ -52,6 +52,27 @@ pub fn eigenvalues(m: &DMatrix<f64>) -> Result<Vec<Complex64>, LinalgError> {
     hessenberg_eigenvalues(&h)
 }
 
+/// [`eigenvalues`], and where its iteration does not converge, the eigenvalues of the real
+/// Schur form of the balanced matrix ([`super::schur::eigenvalues`]: nalgebra's Francis QR,
+/// then the LAPACK-style iteration with exceptional shifts and the Ahues–Tisseur deflation
+/// test of `linalg::hqr`).
+///
+/// The iteration of [`eigenvalues`] (EISPACK `hqr`'s deflation test, a hard sweep limit)
+/// gives up on some state matrices of designs with high-order notch weights (the 68×68
+/// closed loops and a 34×34 generalized plant of the ride plant with such weights,
+/// `tests/data/linalg/notched_closed_loop_n34.json`), whose spectra hold nearly defective
+/// clusters. Where it converges, the result is that of [`eigenvalues`], bit for bit.
+///
+/// # Errors
+/// Those of [`eigenvalues`] other than [`LinalgError::SchurNoConvergence`], or those of
+/// [`super::schur::eigenvalues`].
+pub fn eigenvalues_or_schur(m: &DMatrix<f64>) -> Result<Vec<Complex64>, LinalgError> {
+    match eigenvalues(m) {
+        Err(LinalgError::SchurNoConvergence { .. }) => super::schur::eigenvalues(m),
+        r => r,
+    }
+}
+
 /// Leading dimension of the QR iteration's copy of an `n×n` matrix: `n` rounded up to an
 /// odd number.
 fn padded_leading_dim(n: usize) -> usize {
@@ -295,6 +316,24 @@ mod tests {
             assert!((sum.re - m.trace()).abs() <= 1e-10 * n as f64 * m.norm());
             assert!(sum.im.abs() <= 1e-10 * n as f64 * m.norm());
         }
+    }
+
+    #[test]
+    fn schur_fallback_where_the_iteration_stalls() {
+        // A notched-weight generalized plant (tests/data/linalg/README.md): the iteration
+        // of `eigenvalues` gives up, `eigenvalues_or_schur` returns the Schur form's.
+        let m = crate::linalg::hqr::tests::notched_closed_loop_n34();
+        assert!(matches!(
+            eigenvalues(&m),
+            Err(LinalgError::SchurNoConvergence { n: 34 })
+        ));
+        let got = eigenvalues_or_schur(&m).unwrap();
+        assert_eq!(got, crate::linalg::schur::eigenvalues(&m).unwrap());
+        let sum: Complex64 = got.iter().sum();
+        assert!((sum.re - m.trace()).abs() <= 1e-9 * m.norm());
+        // Where `eigenvalues` converges, the result is its own, bit for bit.
+        let r = DMatrix::from_fn(12, 12, |i, j| ((i * 7 + j * 3) % 11) as f64 - 5.0);
+        assert_eq!(eigenvalues_or_schur(&r).unwrap(), eigenvalues(&r).unwrap());
     }
 
     #[test]

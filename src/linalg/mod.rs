@@ -2,6 +2,8 @@
 //!
 //! - [`eig`]: eigenvalues only (Hessenberg + Francis double-shift QR, no Schur vectors);
 //! - [`schur`]: real Schur form with block bookkeeping and reordering by block swaps;
+//! - `hqr`: the Francis double-shift QR with exceptional shifts behind [`schur`]'s
+//!   fallback (LAPACK `dlahqr`'s method);
 //! - [`lyap`]: Sylvester `A X + X B = C` and Lyapunov `A X + X Aᵀ + Q = 0` by
 //!   Bartels–Stewart, the Gramians of `(A, B, C)`;
 //! - [`hammarling`]: Cholesky factors of stable Lyapunov solutions by Hammarling's method,
@@ -13,12 +15,13 @@ pub mod care;
 pub mod ceig;
 pub mod eig;
 pub mod hammarling;
+pub(crate) mod hqr;
 pub mod lyap;
 pub mod schur;
 pub mod svd;
 
 pub use care::{care, care_kleinman, care_newton, care_sign, care_with, CareOptions, CareSolution};
-pub use eig::eigenvalues;
+pub use eig::{eigenvalues, eigenvalues_or_schur};
 pub use hammarling::{gramian_factor, hankel_singular_values, lyapunov_cholesky, GramianFactor};
 pub use lyap::{controllability_gramian, lyapunov, observability_gramian, sylvester};
 pub use schur::{ordered_schur_stable, RealSchur};

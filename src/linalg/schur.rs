@@ -2,7 +2,8 @@
 //!
 //! For a real square `M` the real Schur form is `M = Q T Qᵀ` with `Q` orthogonal and `T`
 //! upper quasi-triangular: 1×1 diagonal blocks carry real eigenvalues, 2×2 blocks carry
-//! complex-conjugate pairs. [`RealSchur::new`] takes nalgebra's Francis QR result, splits
+//! complex-conjugate pairs. [`RealSchur::new`] takes nalgebra's Francis QR result (or,
+//! where that iteration does not converge, that of `linalg::hqr`), splits
 //! any 2×2 block whose eigenvalues are real (so that every 2×2 block holds a complex pair)
 //! and records the block partition. [`RealSchur::reorder`] then moves the blocks whose
 //! eigenvalues satisfy a predicate to the top-left by swapping adjacent blocks, which
@@ -80,30 +81,40 @@ fn rotate(t: &mut DMatrix<f64>, q: &mut DMatrix<f64>, i: usize, c: f64, s: f64) 
     }
 }
 
-/// Random orthogonal similarities tried when the Francis iteration stalls.
-const SCHUR_RESTARTS: usize = 4;
+/// Random orthogonal similarities tried when [`super::hqr`] exhausts its budget too.
+const SCHUR_RESTARTS: usize = 2;
 
-/// Deflation tolerance of the last attempt of [`francis_with_restarts`], in units of ε.
-const SCHUR_FALLBACK_EPS: f64 = 256.0;
-/// Iteration budget of that attempt, in units of the first attempts' budget.
-const SCHUR_FALLBACK_ITER_FACTOR: usize = 4;
-
-/// `M = Q T Qᵀ` by nalgebra's Francis double-shift QR, with a bounded number of sweeps.
+/// `M = Q T Qᵀ`: nalgebra's Francis double-shift QR first, then, if it does not converge,
+/// our LAPACK-style iteration [`super::hqr::real_schur`].
 ///
-/// nalgebra's iteration has no exceptional shifts, so it can cycle on some matrices
-/// (e.g. with a near-symmetric block structure of Hamiltonians). When it does, the
-/// decomposition is retried on similarities `M' = Wᵀ M W` with
-/// `W = H₁ H₂` a product of two Householder reflections from random vectors (fixed seeds,
-/// [`crate::rng::SplitMix64`]): `M' = Q' T Q'ᵀ` gives `M = (W Q') T (W Q')ᵀ`. This plays
-/// the role of LAPACK's exceptional shifts (Golub & Van Loan §7.5.7).
+/// nalgebra's iteration (`Schur::try_new` with deflation at 4ε and a budget of
+/// [`SCHUR_MAX_ITER_PER_DIM`] sweeps per dimension) is kept as the first attempt so that
+/// every matrix on which it converges gets exactly the decomposition it always got (the
+/// project's reference outputs depend on it bit for bit). It has no exceptional shifts,
+/// so it can cycle (the cyclic shifts of order 6 and 8 in the tests never deflate). The
+/// fallback is the small-bulge double-shift QR of LAPACK `dlahqr` (exceptional shifts
+/// after 10, 20, … steps without a deflation, the Ahues–Tisseur deflation test,
+/// `30·max(10, n)` steps per deflation; Golub & Van Loan §7.5).
+///
+/// Earlier versions retried nalgebra on random orthogonal similarities and then with a
+/// deflation tolerance relaxed to 256ε. The relaxed tolerance perturbs the eigenvalues
+/// by more than a backward-stable iteration does, and with exceptional shifts in the
+/// fallback no matrix seen so far needs it, so it is gone. The random similarities are
+/// kept, now for [`super::hqr`], in case it too exhausts its budget (not seen on any
+/// matrix so far): up to [`SCHUR_RESTARTS`] similarities `M' = Wᵀ M W`, `W = H₁ H₂` a
+/// product of two Householder reflections from random vectors (fixed seeds,
+/// [`crate::rng::SplitMix64`]); `M' = Q' T Q'ᵀ` gives `M = (W Q') T (W Q')ᵀ`.
 ///
 /// # Errors
-/// [`LinalgError::SchurNoConvergence`] after [`SCHUR_RESTARTS`] failed restarts.
+/// [`LinalgError::SchurNoConvergence`] if every attempt fails.
 fn francis_with_restarts(m: &DMatrix<f64>) -> Result<(DMatrix<f64>, DMatrix<f64>), LinalgError> {
     let n = m.nrows();
     let max_iter = SCHUR_MAX_ITER_PER_DIM * n.max(10);
     if let Some(s) = nalgebra::linalg::Schur::try_new(m.clone(), 4.0 * f64::EPSILON, max_iter) {
         return Ok(s.unpack());
+    }
+    if let Some(qt) = super::hqr::real_schur(m) {
+        return Ok(qt);
     }
     let mut rng = crate::rng::SplitMix64::new(0x5c4u64);
     for _ in 0..SCHUR_RESTARTS {
@@ -117,22 +128,9 @@ fn francis_with_restarts(m: &DMatrix<f64>) -> Result<(DMatrix<f64>, DMatrix<f64>
             }
         }
         let mp = w.transpose() * m * &w;
-        if let Some(s) = nalgebra::linalg::Schur::try_new(mp, 4.0 * f64::EPSILON, max_iter) {
-            let (q, t) = s.unpack();
+        if let Some((q, t)) = super::hqr::real_schur(&mp) {
             return Ok((w * q, t));
         }
-    }
-    // Clusters of nearly equal complex pairs (seen on closed loops with notched weights:
-    // two pairs 10⁻⁵ apart) can keep the Francis iteration from deflating at 4ε: the
-    // relaxed deflation test below sets to zero a subdiagonal entry that is a few hundred
-    // roundings of its neighbours, which moves the eigenvalues by that much — well within
-    // the κ(λ) ε ‖M‖ that the cluster's conditioning already allows.
-    if let Some(s) = nalgebra::linalg::Schur::try_new(
-        m.clone(),
-        SCHUR_FALLBACK_EPS * f64::EPSILON,
-        SCHUR_FALLBACK_ITER_FACTOR * max_iter,
-    ) {
-        return Ok(s.unpack());
     }
     Err(LinalgError::SchurNoConvergence { n })
 }
@@ -550,7 +548,7 @@ mod tests {
     fn cyclic_permutation_needs_restarts() {
         // Francis double shifts stagnate on the cyclic shift (eigenvalues: the n-th roots
         // of unity; nalgebra's iteration alone does not converge for n = 6, 8); the
-        // restarts on a random similarity must recover the form and the spectrum.
+        // fallback with exceptional shifts (`hqr`) must recover the form and the spectrum.
         for n in [4usize, 6, 8] {
             let m = DMatrix::from_fn(n, n, |i, j| if i == (j + 1) % n { 1.0 } else { 0.0 });
             let s = RealSchur::new(&m).unwrap();
@@ -573,6 +571,41 @@ mod tests {
                 );
             }
         }
+    }
+
+    #[test]
+    fn nalgebra_result_kept_bit_for_bit_where_it_converges() {
+        for seed in 0..4u64 {
+            let n = 6 + 9 * seed as usize;
+            let m = random(seed + 90, n);
+            let budget = SCHUR_MAX_ITER_PER_DIM * n.max(10);
+            let (q0, t0) = nalgebra::linalg::Schur::try_new(m.clone(), 4.0 * f64::EPSILON, budget)
+                .unwrap()
+                .unpack();
+            let (q, t) = francis_with_restarts(&m).unwrap();
+            assert_eq!(q, q0);
+            assert_eq!(t, t0);
+        }
+    }
+
+    #[test]
+    fn reorders_the_fallback_form() {
+        // The cyclic shift of order 8 goes through `hqr` (nalgebra does not converge on
+        // it); its standardized 2×2 blocks must swap like nalgebra's.
+        let n = 8;
+        let m = DMatrix::from_fn(n, n, |i, j| if i == (j + 1) % n { 1.0 } else { 0.0 });
+        let budget = SCHUR_MAX_ITER_PER_DIM * n.max(10);
+        assert!(nalgebra::linalg::Schur::try_new(m.clone(), 4.0 * f64::EPSILON, budget).is_none());
+        let (s, k) = ordered_schur_stable(&m, 1e-9).unwrap();
+        check(&m, &s);
+        // e^{2πik/8} with Re < 0: k = 3, 4, 5.
+        assert_eq!(k, 3);
+        let ev = s.eigenvalues();
+        assert!(ev[..k].iter().all(|l| l.re < -1e-9));
+        assert!(ev[k..].iter().all(|l| l.re >= -1e-9));
+        let q1 = s.q.columns(0, k).into_owned();
+        let t11 = s.t.view((0, 0), (k, k)).into_owned();
+        assert!((&m * &q1 - &q1 * t11).norm() <= 1e-13);
     }
 
     #[test]

@@ -33,7 +33,7 @@
 //! Doyle & Glover, *Robust and Optimal Control*, 1996, §4.7.
 
 use super::{CMatrix, FrequencyEvaluator, LtiError, StateSpace};
-use crate::linalg::{controllability_gramian, eigenvalues, LinalgError};
+use crate::linalg::{controllability_gramian, eigenvalues_or_schur, LinalgError};
 use nalgebra::DMatrix;
 
 /// Default relative accuracy of [`hinf_norm`].
@@ -129,7 +129,7 @@ fn check_stable(sys: &StateSpace) -> Result<Vec<num_complex::Complex64>, NormErr
     if sys.nstates() == 0 {
         return Ok(Vec::new());
     }
-    let poles = eigenvalues(&sys.a)?;
+    let poles = eigenvalues_or_schur(&sys.a)?;
     let abscissa = poles.iter().map(|l| l.re).fold(f64::NEG_INFINITY, f64::max);
     if abscissa.is_nan() || abscissa >= 0.0 {
         return Err(NormError::Unstable { abscissa });

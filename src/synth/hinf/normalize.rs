@@ -137,7 +137,7 @@ pub(crate) fn normalize(
     let poles = if plant.nstates() == 0 {
         Vec::new()
     } else {
-        crate::linalg::eigenvalues(&plant.a)?
+        crate::linalg::eigenvalues_or_schur(&plant.a)?
     };
     check_stabilizable(&plant.a, &b2, false, &poles)?;
     check_stabilizable(&plant.a.transpose(), &c2.transpose(), true, &poles)?;
