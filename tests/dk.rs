@@ -124,6 +124,16 @@ fn statuses() {
         polished.rows[2].note
     );
     assert!(polished.mu_peak() <= r.mu_peak(), "{}", polished.reason);
+    // A run that ends more than `controller_polish_reach` above its target is not
+    // polished; one within it is (the same two iterations, the target 20 % below their
+    // best peak).
+    s.mu_target = r.mu_peak() / 1.2;
+    s.controller_polish_reach = Some(0.1);
+    let beyond = dk_iteration(&p, &s, &mut Silent).unwrap();
+    assert_eq!(beyond.rows.len(), 2, "{}", beyond.reason);
+    s.controller_polish_reach = Some(0.3);
+    let within = dk_iteration(&p, &s, &mut Silent).unwrap();
+    assert_eq!(within.rows.len(), 3, "{}", within.reason);
 
     let mut s = settings();
     s.mu_target = 1.0;

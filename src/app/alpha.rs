@@ -122,7 +122,7 @@ pub fn max_performance(
         // polished to 0.9909), unless it ends more than `TRIAL_POLISH_REACH` above it. An
         // analysis probe is one μ sweep and stays one.
         s.controller_polish = !analysis;
-        s.controller_polish_reach = TRIAL_POLISH_REACH;
+        s.controller_polish_reach = Some(TRIAL_POLISH_REACH);
         s.stop_out_of_reach = true;
         if analysis {
             s.max_iterations = 1;

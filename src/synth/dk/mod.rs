@@ -138,11 +138,11 @@ pub struct DkSettings {
     /// ([`dk_iteration`], "Controller polish"; default `true`).
     pub controller_polish: bool,
     /// Largest relative excess `(μ_best − target)/target` of a run whose best controller
-    /// is polished (default `∞`: every run above the target). A polish lowers the
+    /// is polished (default `None`: every run above the target). A polish lowers the
     /// certified peak by a few percent (1.4–9 % on the ride config's α trials, 8.5 % on
     /// the distillation column), so a probe of a performance-level bisection further above
     /// its level would not reach it and is answered without one.
-    pub controller_polish_reach: f64,
+    pub controller_polish_reach: Option<f64>,
     /// Stop a run above the target once the target is out of reach at its best rate so
     /// far: from iteration 2 on, when the relative gap `(μ_best − target)/μ_best`
     /// exceeds the largest relative improvement of the best peak seen in one iteration
@@ -237,7 +237,7 @@ impl DkSettings {
             polish: true,
             complex_restart: true,
             controller_polish: true,
-            controller_polish_reach: f64::INFINITY,
+            controller_polish_reach: None,
             stop_out_of_reach: false,
         }
     }
@@ -435,7 +435,9 @@ fn polish_stage(
         let mu = result.mu_peak();
         let run = settings.controller_polish
             && mu > settings.mu_target
-            && mu <= settings.mu_target * (1.0 + settings.controller_polish_reach)
+            && settings
+                .controller_polish_reach
+                .is_none_or(|r| mu <= settings.mu_target * (1.0 + r))
             && matches!(
                 result.status,
                 DkStatus::Stalled
