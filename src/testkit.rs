@@ -25,6 +25,19 @@ pub fn normal_matrix(r: &mut SplitMix64, rows: usize, cols: usize) -> DMatrix<f6
     DMatrix::from_fn(rows, cols, |_, _| r.normal())
 }
 
+/// The generalized plant's `A` of a notched-weight μ design on which the EISPACK-style
+/// iteration of [`crate::linalg::eigenvalues`] stalls (`tests/data/linalg/README.md`).
+pub fn notched_closed_loop_n34() -> DMatrix<f64> {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/data/linalg/notched_closed_loop_n34.json"
+    );
+    let rows: Vec<Vec<f64>> =
+        serde_json::from_str(&std::fs::read_to_string(path).expect("test data"))
+            .expect("rows of numbers");
+    DMatrix::from_fn(rows.len(), rows.len(), |i, j| rows[i][j])
+}
+
 /// A `rows × cols` complex matrix with independent standard normal real and imaginary
 /// parts.
 pub fn complex_matrix(r: &mut SplitMix64, rows: usize, cols: usize) -> CMatrix {

@@ -322,7 +322,7 @@ mod tests {
     fn schur_fallback_where_the_iteration_stalls() {
         // A notched-weight generalized plant (tests/data/linalg/README.md): the iteration
         // of `eigenvalues` gives up, `eigenvalues_or_schur` returns the Schur form's.
-        let m = crate::linalg::hqr::tests::notched_closed_loop_n34();
+        let m = crate::testkit::notched_closed_loop_n34();
         assert!(matches!(
             eigenvalues(&m),
             Err(LinalgError::SchurNoConvergence { n: 34 })

@@ -495,7 +495,7 @@ pub(crate) fn hessenberg_qr(h: &mut DMatrix<f64>, z: &mut DMatrix<f64>) -> bool 
 }
 
 #[cfg(test)]
-pub(crate) mod tests {
+mod tests {
     use super::*;
     use crate::rng::SplitMix64;
     use num_complex::Complex64;
@@ -756,21 +756,9 @@ pub(crate) mod tests {
         assert!(real_schur(&DMatrix::zeros(0, 0)).is_some());
     }
 
-    /// The generalized plant's `A` of a notched-weight μ design on which the EISPACK-style
-    /// iteration of [`crate::linalg::eigenvalues`] stalls (`tests/data/linalg/README.md`).
-    pub(crate) fn notched_closed_loop_n34() -> DMatrix<f64> {
-        let path = concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/tests/data/linalg/notched_closed_loop_n34.json"
-        );
-        let rows: Vec<Vec<f64>> =
-            serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
-        DMatrix::from_fn(rows.len(), rows.len(), |i, j| rows[i][j])
-    }
-
     #[test]
     fn notched_closed_loop_from_the_ride_design() {
-        let m = notched_closed_loop_n34();
+        let m = crate::testkit::notched_closed_loop_n34();
         assert_eq!(m.nrows(), 34);
         let mut b = m.clone();
         crate::linalg::balance(&mut b);
