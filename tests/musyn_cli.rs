@@ -177,25 +177,32 @@ fn musyn_reproduces_the_mixed_design_on_its_exported_plant() {
     musyn_reproduces_design("mixed");
 }
 
+/// A `musyn --method complex` run on the stored plant `name`: its folder (kept alive by the
+/// returned tempdir), the plant's path, the summary's complex design and its certified
+/// peak μ with the checked lower bound (`certified` and lower ≤ upper asserted).
+fn complex_design(name: &str) -> (tempfile::TempDir, PathBuf, PathBuf, Value, f64, f64) {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let m = tmp.path().join("c");
+    let plant = data(name);
+    let (code, err) = musyn(&m, &[plant.to_str().expect("path"), "--method", "complex"]);
+    assert_eq!(code, 0, "{err}");
+    let c = json(&m.join("summary.json"))["designs"]["complex"].clone();
+    let mu = c["mu_peak"].as_f64().expect("mu_peak");
+    let lower = c["mu_lower_peak"].as_f64().expect("lower");
+    assert!(c["certified"].as_bool().expect("certified"));
+    assert!(lower <= mu * (1.0 + 1e-9), "lower {lower} <= upper {mu}");
+    (tmp, m, plant, c, mu, lower)
+}
+
 /// Spring-mass-damper (MathWorks' mixed-μ example): the complex design (k1 complex) does
 /// not reach robust performance, and AB13MD confirms its μ from the exported files.
 #[test]
 fn spring_mass_damper_complex_design_fails_robust_performance() {
-    let tmp = tempfile::tempdir().expect("tempdir");
-    let m = tmp.path().join("c");
-    let plant = data("spring_mass_damper.json");
-    let (code, err) = musyn(&m, &[plant.to_str().expect("path"), "--method", "complex"]);
-    assert_eq!(code, 0, "{err}");
-    let s = json(&m.join("summary.json"));
-    let c = &s["designs"]["complex"];
-    let mu = c["mu_peak"].as_f64().expect("mu_peak");
-    let lower = c["mu_lower_peak"].as_f64().expect("lower");
-    assert!(c["certified"].as_bool().expect("certified"));
+    let (_tmp, m, plant, _, mu, lower) = complex_design("spring_mass_damper.json");
     assert!(
         lower > 1.0,
         "complex design: checked lower bound {lower} > 1"
     );
-    assert!(lower <= mu * (1.0 + 1e-9), "lower {lower} <= upper {mu}");
     if oracle::ready() {
         let (stable, ab) = oracle::ab13md_peak(&plant, &m.join("controller.json"), true);
         assert!(stable, "closed loop stable");
@@ -244,18 +251,8 @@ fn distillation_first_iteration_matches_the_book() {
 /// confirms it from the exported files on its own 2002-point grid.
 #[test]
 fn distillation_polished_design_beats_the_published_runs() {
-    let tmp = tempfile::tempdir().expect("tempdir");
-    let m = tmp.path().join("d");
-    let plant = data("distillation.json");
-    let (code, err) = musyn(&m, &[plant.to_str().expect("path"), "--method", "complex"]);
-    assert_eq!(code, 0, "{err}");
-    let s = json(&m.join("summary.json"));
-    let c = &s["designs"]["complex"];
-    let mu = c["mu_peak"].as_f64().expect("mu_peak");
-    let lower = c["mu_lower_peak"].as_f64().expect("lower");
-    assert!(c["certified"].as_bool().expect("certified"));
+    let (_tmp, m, plant, c, mu, _) = complex_design("distillation.json");
     assert!(mu <= 0.98, "certified peak mu {mu} <= 0.98");
-    assert!(lower <= mu * (1.0 + 1e-9), "lower {lower} <= upper {mu}");
     let rows = c["iterations"].as_array().expect("iterations");
     let last = rows.last().expect("rows");
     assert!(
