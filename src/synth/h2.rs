@@ -34,7 +34,7 @@
 //! solutions to standard H2 and H∞ control problems", IEEE TAC 34(8), 1989; K. Zhou,
 //! J. C. Doyle & K. Glover, *Robust and Optimal Control*, 1996, ch. 14.
 
-use super::hinf::{denormalize, h2_riccatis, normalize, HinfError};
+use super::hinf::{denormalize, h2_riccatis, normalize_rechecked, HinfError};
 use crate::linalg::{CareOptions, CareSolution};
 use crate::lti::norm::{h2_norm, NormError};
 use crate::lti::StateSpace;
@@ -120,17 +120,7 @@ pub struct H2Solution {
 /// [`H2Error::NonzeroD11`]; [`H2Error::Verification`] if the closed loop is unstable or
 /// its H2 norm disagrees with the Riccati value.
 pub fn h2syn(plant: &StateSpace, n_meas: usize, n_ctrl: usize) -> Result<H2Solution, H2Error> {
-    // As in `hinfsyn`: a stabilizability or detectability verdict is a rank decision whose
-    // tolerance scales with ‖A‖, and a companion-form weight (denominator constants of
-    // 10¹³ for an eighth-order comfort weight) makes ‖A‖ swamp every stable mode, so the
-    // verdict is rechecked on the balanced realization (same transfer function, so the
-    // same controllers) before it is reported.
-    let np = match normalize(plant, n_meas, n_ctrl) {
-        Err(HinfError::NotStabilizable { .. } | HinfError::NotDetectable { .. }) => {
-            normalize(&plant.balance_states(), n_meas, n_ctrl)?
-        }
-        other => other?,
-    };
+    let (_, np) = normalize_rechecked(plant, n_meas, n_ctrl)?;
     let max_abs = np.d11.iter().fold(0.0f64, |m, x| m.max(x.abs()));
     if max_abs > 0.0 {
         return Err(H2Error::NonzeroD11 { max_abs });
@@ -193,6 +183,7 @@ pub fn h2syn(plant: &StateSpace, n_meas: usize, n_ctrl: usize) -> Result<H2Solut
 mod tests {
     use super::*;
     use crate::rng::SplitMix64;
+    use crate::synth::hinf::normalize;
 
     /// A random plant with `(m1, m2, p1, p2) = (3, 2, 3, 2)` and `D11 = 0`.
     fn random_plant(seed: u64, n: usize, d22: bool) -> StateSpace {
@@ -291,7 +282,7 @@ mod tests {
         ));
     }
 
-    /// A plant whose state is an eighth-order comfort weight in companion form
+    /// A first-order car seen through an eighth-order comfort weight in companion form
     /// (denominator constant 1.95·10¹³, stable poles from −12.8 ± 71.5j to −120): in
     /// these coordinates the stabilizability test's tolerance (relative to ‖A‖) counts every
     /// mode as not asymptotically stable and its rank test finds `[A − λI, B]` deficient;

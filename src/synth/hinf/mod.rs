@@ -81,7 +81,7 @@ mod normalize;
 #[cfg(test)]
 mod tests;
 
-pub(crate) use normalize::{denormalize, h2_riccatis, normalize};
+pub(crate) use normalize::{denormalize, h2_riccatis, normalize, normalize_rechecked};
 
 use crate::linalg::{
     care_kleinman, care_newton, care_sign, care_with, CareOptions, CareSolution, LinalgError,
@@ -501,13 +501,7 @@ pub fn gamma_feasible(partitioned: &Partitioned, gamma: f64) -> Result<bool, Hin
     let (plant, n_meas, n_ctrl) = fixed_gamma_problem(partitioned, gamma)?;
     let hidden = without_hidden_modes(plant)?;
     let plant = hidden.as_ref().map_or(plant, |h| &h.sys);
-    // As in hinfsyn: a stabilizability verdict is rechecked on the balanced realization.
-    let np = match normalize(plant, n_meas, n_ctrl) {
-        Err(HinfError::NotStabilizable { .. } | HinfError::NotDetectable { .. }) => {
-            normalize(&plant.balance_states(), n_meas, n_ctrl)?
-        }
-        other => other?,
-    };
+    let (_, np) = normalize_rechecked(plant, n_meas, n_ctrl)?;
     Ok(np.test(gamma, &gamma_test_care()).is_ok())
 }
 
@@ -776,19 +770,8 @@ fn gamma_search(
     let (n_meas, n_ctrl) = (partitioned.n_meas(), partitioned.n_ctrl());
     let verify_plant = plant;
     let plant = riccati_plant;
-    // A stabilizability or detectability verdict is a rank decision, and in badly scaled
-    // state coordinates (entries of A spanning many decades) the PBH tolerance swamps the
-    // small entries: such a verdict is rechecked on the balanced realization (same
-    // transfer function, so the same controllers) before it is reported.
-    let balanced;
-    let (plant, np) = match normalize(plant, n_meas, n_ctrl) {
-        Err(HinfError::NotStabilizable { .. } | HinfError::NotDetectable { .. }) => {
-            balanced = plant.balance_states();
-            let np = normalize(&balanced, n_meas, n_ctrl)?;
-            (&balanced, np)
-        }
-        other => (plant, other?),
-    };
+    let (balanced, np) = normalize_rechecked(plant, n_meas, n_ctrl)?;
+    let plant = balanced.as_ref().unwrap_or(plant);
     let h2 = h2_pair(&np)?;
     let care_opts = gamma_test_care();
     let mut it = GammaSearch::new(np.parrott, opts.tol);

@@ -178,6 +178,32 @@ pub(crate) fn normalize(
     })
 }
 
+/// [`normalize`], with a stabilizability or detectability verdict rechecked on the
+/// balanced realization ([`StateSpace::balance_states`]: same transfer function, so the
+/// same controllers) before it is reported: the verdict is a rank decision whose
+/// tolerance scales with ‖A‖, and in badly scaled state coordinates (entries of A spanning
+/// many decades, e.g. a companion-form weight with denominator constants of 10¹³) that
+/// tolerance swamps the small entries and every stable mode. Returns the balanced plant
+/// when the recheck was needed (the normalization is of its coordinates).
+///
+/// # Errors
+/// Those of [`normalize`] on the balanced plant after a failed first verdict, otherwise
+/// those of the first call.
+pub(crate) fn normalize_rechecked(
+    plant: &StateSpace,
+    n_meas: usize,
+    n_ctrl: usize,
+) -> Result<(Option<StateSpace>, NormalizedPlant), HinfError> {
+    match normalize(plant, n_meas, n_ctrl) {
+        Err(HinfError::NotStabilizable { .. } | HinfError::NotDetectable { .. }) => {
+            let balanced = plant.balance_states();
+            let np = normalize(&balanced, n_meas, n_ctrl)?;
+            Ok((Some(balanced), np))
+        }
+        other => Ok((None, other?)),
+    }
+}
+
 /// PBH test: every eigenvalue `λ` of `A` with `Re λ ≥ −tol` must have
 /// `[A − λI, B]` of full row rank. With `dual` the error names detectability.
 pub(super) fn check_stabilizable(

@@ -76,37 +76,7 @@ pub(crate) fn bfgs<E>(
     bfgs_with(eval, x0, iters, rtol, deadline, LINE_SEARCH_TRIES, None)
 }
 
-/// [`bfgs`] with at most `tries` trial steps per line search (each halves or doubles the
-/// step, so `tries` bounds the range of step lengths searched to `2^±tries`: badly scaled
-/// objectives, whose steps span many decades, need more than [`LINE_SEARCH_TRIES`]), and
-/// with `memory = Some(m)` the limited-memory inverse Hessian of the last `m` pairs
-/// (L-BFGS, the two-loop recursion of Nocedal & Wright 2006, Algorithm 7.4, scaled by
-/// `sᵀy/yᵀy` of the newest pair, eq. 7.20): `O(n·m)` per step instead of the dense
-/// estimate's `O(n²)`, for objectives with thousands of variables.
-///
-/// # Errors
-/// Whatever `eval` returns.
-pub(crate) fn bfgs_with<E>(
-    eval: impl FnMut(&[f64]) -> Result<Option<Eval>, E>,
-    x0: Vec<f64>,
-    iters: usize,
-    rtol: f64,
-    deadline: Option<std::time::Instant>,
-    tries: usize,
-    memory: Option<usize>,
-) -> Result<(Vec<f64>, f64, usize), E> {
-    quasi_newton(
-        eval,
-        x0,
-        iters,
-        rtol,
-        deadline,
-        tries,
-        memory.map(|m| m.max(1)),
-    )
-}
-
-/// The inverse-Hessian estimate `H` of [`quasi_newton`]: dense, or the last pairs
+/// The inverse-Hessian estimate `H` of [`bfgs_with`]: dense, or the last pairs
 /// `(s, y, 1/(yᵀs))` with the scale `γ` of `H₀ = γ I`.
 enum InverseHessian {
     Dense(DMatrix<f64>),
@@ -202,8 +172,17 @@ impl InverseHessian {
     }
 }
 
-/// The iteration of [`bfgs_with`].
-fn quasi_newton<E>(
+/// [`bfgs`] with at most `tries` trial steps per line search (each halves or doubles the
+/// step, so `tries` bounds the range of step lengths searched to `2^±tries`: badly scaled
+/// objectives, whose steps span many decades, need more than [`LINE_SEARCH_TRIES`]), and
+/// with `memory = Some(m)` the limited-memory inverse Hessian of the last `m` pairs
+/// (L-BFGS, the two-loop recursion of Nocedal & Wright 2006, Algorithm 7.4, scaled by
+/// `sᵀy/yᵀy` of the newest pair, eq. 7.20): `O(n·m)` per step instead of the dense
+/// estimate's `O(n²)`, for objectives with thousands of variables.
+///
+/// # Errors
+/// Whatever `eval` returns.
+pub(crate) fn bfgs_with<E>(
     mut eval: impl FnMut(&[f64]) -> Result<Option<Eval>, E>,
     x0: Vec<f64>,
     iters: usize,
@@ -212,6 +191,7 @@ fn quasi_newton<E>(
     tries: usize,
     memory: Option<usize>,
 ) -> Result<(Vec<f64>, f64, usize), E> {
+    let memory = memory.map(|m| m.max(1));
     let n = x0.len();
     let mut evals = 1;
     let Some(mut cur) = eval(&x0)? else {
