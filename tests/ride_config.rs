@@ -7,11 +7,14 @@
 //!   structure), the reduced controllers of at most 20 states, and no D,G–K run of the α
 //!   search going on after an iteration more than 5 % above its best (the controller
 //!   polish that follows a stopped run is not an iteration of it);
+//! - both designs held to the config's ride budget (`[ride] budget = 1.1` at 15, 20 and
+//!   25 m/s on 33 vehicles), as `summary.json` records;
 //! - at every speed the mixed design improves the nominal flexible car's W_k-weighted heave
-//!   RMS to at most [`MIXED_COMFORT`] × passive (README: 0.880 / 0.821 / 0.828), the
-//!   complex design to at most [`COMPLEX_COMFORT`] × (0.924 / 0.897 / 0.914), and the mixed
-//!   design beats the complex one by at least 3 points (the value of treating the
-//!   parameters as real);
+//!   RMS to at most [`MIXED_COMFORT`] × passive (README: 0.841 / 0.773 / 0.824; the
+//!   ride-designs issue asks for 0.85) and the worst sampled vehicle's to at most
+//!   [`MIXED_WORST_COMFORT`] × the passive car's worst, the complex design to at most
+//!   [`COMPLEX_COMFORT`] × (0.915 / 0.901 / 0.938), and the mixed design beats the complex
+//!   one by at least 3 points (the value of treating the parameters as real);
 //! - each reduced controller keeps its full controller's nominal ride at 20 m/s (the
 //!   `[ride] speed` of the config) within the order search's ride-keeping budget
 //!   (`[reduction] ride_keep`, by default one point of passive) on every comfort and road-holding metric;
@@ -33,9 +36,11 @@ use std::path::Path;
 mod oracle;
 
 /// Bounds on the mixed design's W_k heave ratio at 15, 20 and 25 m/s.
-const MIXED_COMFORT: [f64; 3] = [0.89, 0.84, 0.84];
+const MIXED_COMFORT: [f64; 3] = [0.85, 0.80, 0.85];
+/// Bound on the mixed designs' (full and reduced) worst-sampled W_k heave ratio.
+const MIXED_WORST_COMFORT: f64 = 0.90;
 /// Bounds on the complex design's W_k heave ratio at 15, 20 and 25 m/s.
-const COMPLEX_COMFORT: [f64; 3] = [0.935, 0.91, 0.925];
+const COMPLEX_COMFORT: [f64; 3] = [0.925, 0.91, 0.945];
 /// The speeds of the ride evaluation [m/s].
 const SPEEDS: [&str; 3] = ["15", "20", "25"];
 /// Smallest lead of the mixed design over the complex one in W_k heave ratio.
@@ -101,6 +106,14 @@ fn ride_config_designs_improve_the_ride_with_certified_robust_performance() {
         assert!(d["alpha"]["alpha"].as_f64().unwrap() > 0.0, "{name}: alpha");
         let order = d["reduced"]["order"].as_u64().unwrap();
         assert!(order <= 20, "{name}: reduced order {order}");
+        let budget = &d["ride_budget"];
+        assert_eq!(budget["budget"].as_f64(), Some(1.1), "{name}: {budget}");
+        assert_eq!(
+            budget["speeds_m_s"],
+            serde_json::json!([15.0, 20.0, 25.0]),
+            "{name}"
+        );
+        assert_eq!(budget["count"], 33, "{name}: {budget}");
         let ride_test = &d["reduced"]["admissibility"]["nominal_ride"];
         assert_eq!(ride_test["speed_m_s"], 20.0, "{name}: {ride_test}");
         assert_eq!(
@@ -186,6 +199,13 @@ fn check_ride(dir: &Path, v: usize, keep: bool) {
         heave("mixed"),
         heave("complex")
     );
+    for name in ["mixed", "mixed_reduced"] {
+        let w = ratio(&designs[name], "sampled_worst", "heave_acc_wk_rms");
+        assert!(
+            w <= MIXED_WORST_COMFORT,
+            "{speed} m/s: {name} worst sampled {w}"
+        );
+    }
     if keep {
         for name in ["complex", "mixed"] {
             let (full, reduced) = (&designs[name], &designs[format!("{name}_reduced")]);

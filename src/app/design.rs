@@ -308,6 +308,8 @@ struct MuDesign {
     reduction_skipped: bool,
     /// The order search's nominal-ride test, when it ran.
     nominal_ride: Option<NominalRideCheck>,
+    /// The ride budget every accepted controller kept, if the config sets one.
+    ride_budget: Option<crate::app::budget::RideBudgetRecord>,
 }
 
 fn run_mu_design(
@@ -332,13 +334,33 @@ fn run_mu_design(
         spec,
         if method == DesignMethod::Mixed { 1 } else { 2 },
     );
+    let budget = crate::app::budget::RideBudget::of(spec)
+        .map_err(|e| AppError::Failed(format!("{name}: {e}")))?;
+    if let Some(b) = &budget {
+        let r = &b.record;
+        console.line(&format!(
+            "{name}: ride budget: every accepted controller keeps each comfort, travel and tyre-load RMS within {} x passive at {} m/s on {}",
+            r.budget,
+            r.speeds_m_s.iter().map(|v| v.to_string()).collect::<Vec<_>>().join(", "),
+            r.vehicles
+        ));
+    }
+    // The admissibility test of every controller the design accepts: the ride budget
+    // (if any) on its 33 vehicles, then stability on the sampled flexible vehicles.
+    let check = |k: &StateSpace| -> Result<(), String> {
+        if let Some(b) = &budget {
+            b.test(k)?;
+        }
+        sampled_flexible_check(spec, k, opts.deadline)
+    };
     let (p, p_mixed, mut dk, alpha, fl) = match spec.synthesis.objective {
         Objective::Fixed => {
             let p = match method {
                 DesignMethod::Complex => &models.plant_complex,
                 DesignMethod::Mixed => &models.plant_mixed,
             };
-            let (dk, fl) = fixed_level_dk(spec, p, &settings, method, opts, console, timings)?;
+            let (dk, fl) =
+                fixed_level_dk(spec, p, &settings, method, opts, &check, console, timings)?;
             (p.clone(), models.plant_mixed.clone(), dk, None, Some(fl))
         }
         Objective::MaxPerformance(a) => {
@@ -347,7 +369,6 @@ fn run_mu_design(
                 a.min, a.max
             ));
             let t = Instant::now();
-            let check = |k: &StateSpace| sampled_flexible_check(spec, k, opts.deadline);
             let search =
                 alpha::max_performance(spec, method, &a, &settings, lqg_start, &check, console)?;
             timings.insert(format!("{name}_synthesis"), t.elapsed().as_secs_f64());
@@ -439,7 +460,7 @@ fn run_mu_design(
                 if let Some(keep) = &ride_keep {
                     (keep.test)(k)?;
                 }
-                sampled_flexible_check(spec, k, opts.deadline)
+                check(k)
             },
         ) {
             Ok(r) => {
@@ -493,17 +514,20 @@ fn run_mu_design(
         mixed,
         reduction,
         nominal_ride,
+        ride_budget: budget.map(|b| b.record),
     })
 }
 
 /// The D–K / D,G–K run of the fixed objective (the weights as given), with its floor
 /// printed first.
+#[allow(clippy::too_many_arguments)]
 fn fixed_level_dk(
     spec: &Spec,
     p: &GeneralizedPlant,
     settings: &DkSettings,
     method: DesignMethod,
     opts: &DesignOptions,
+    check: &dyn Fn(&StateSpace) -> Result<(), String>,
     console: &Console,
     timings: &mut BTreeMap<String, f64>,
 ) -> Result<(DkResult, Floor), AppError> {
@@ -534,13 +558,12 @@ fn fixed_level_dk(
         },
         crate::app::console::TABLE_HEADER
     ));
-    let check = |k: &StateSpace| sampled_flexible_check(spec, k, opts.deadline);
     let mut obs = TableObserver {
         console,
         bar: progress_bar(opts, settings.max_iterations as u64),
         name: name.to_string(),
         stages: Vec::new(),
-        check: &check,
+        check,
     };
     let t = Instant::now();
     let dk = dk_iteration(&p.plant, &settings, &mut obs).map_err(|source| AppError::Dk {
@@ -854,6 +877,7 @@ pub fn run_design(
                 }),
                 alpha: d.alpha.clone(),
                 worst_case_gain: None,
+                ride_budget: d.ride_budget.clone(),
             },
         );
         if d.alpha.is_some() {
@@ -934,6 +958,7 @@ pub fn run_design(
                     reduced: None,
                     alpha: None,
                     worst_case_gain: None,
+                    ride_budget: None,
                 },
             );
             io::write_json(dir, "controller_lqg.json", &controller_json(&k))?;

@@ -3,6 +3,7 @@
 //! and end with an [`AppError`] carrying the exit code.
 
 pub mod alpha;
+pub mod budget;
 pub mod console;
 pub mod design;
 pub mod error;

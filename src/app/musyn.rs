@@ -639,6 +639,7 @@ fn record(out: &MusynOutcome, req: &MusynRequest) -> DesignSummary {
             Ok(b) => WorstCaseGainRecord::Bounds(b.clone()),
             Err(e) => WorstCaseGainRecord::NotAvailable { reason: e.clone() },
         }),
+        ride_budget: None,
     }
 }
 

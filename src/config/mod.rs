@@ -12,7 +12,7 @@ pub mod schema;
 
 use crate::lti::{LtiError, TransferFunction};
 use crate::vehicle::{FlexibleBody, HalfCar, Uncertainty, VehicleError};
-pub use ride::{RideSpec, RoadLevel};
+pub use ride::{RideBudgetSpec, RideSpec, RoadLevel};
 pub use schema::{RawConfig, WeightSpec};
 use std::path::Path;
 

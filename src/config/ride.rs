@@ -17,6 +17,15 @@
 //! | `travel_limit` | 0.1 m | suspension travel at which the bump stops engage |
 //! | `bump_stop_stiffness` | 2.5·10⁵ N/m | linear bump-stop spring |
 //!
+//!
+//! Two optional keys make the ride a design constraint (`design`, not `simulate`):
+//! `budget` (a ratio, e.g. 1.10) and `budget_speeds` (m/s, default `[speed]`). With them
+//! every controller the μ design accepts (an iterate that reaches the target, an α trial,
+//! a reduced controller) must keep each comfort and road-holding RMS metric within
+//! `budget` × the passive car's, on the nominal flexible vehicle and on the worst of the
+//! 32 vertices of the uncertainty box, at each budget speed on this road
+//! (`crate::app::budget`). They need `class` or `gd_n0`.
+//!
 //! `f_max = 3000 N` is of the order of the front static wheel load of the paper's car
 //! (3.6 kN), a typical hydraulic actuator's capacity; `travel_limit = 0.1 m` a typical
 //! passenger-car rebound/jounce travel. Both only matter for the time run (the spectral
@@ -54,6 +63,10 @@ pub struct RawRide {
     pub f_max: f64,
     pub travel_limit: f64,
     pub bump_stop_stiffness: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub budget: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub budget_speeds: Option<Vec<f64>>,
 }
 
 impl Default for RawRide {
@@ -70,6 +83,8 @@ impl Default for RawRide {
             f_max: DEFAULT_F_MAX,
             travel_limit: DEFAULT_TRAVEL_LIMIT,
             bump_stop_stiffness: DEFAULT_BUMP_STOP_STIFFNESS,
+            budget: None,
+            budget_speeds: None,
         }
     }
 }
@@ -109,6 +124,18 @@ pub struct RideSpec {
     pub speed: f64,
     /// Settings of the time run (saturation and bump stops always on).
     pub time: TimeSettings,
+    /// The ride budget of the μ designs (`budget`, `budget_speeds`), if any.
+    pub budget: Option<RideBudgetSpec>,
+}
+
+/// `[ride] budget` and `budget_speeds`: every accepted controller keeps each comfort and
+/// road-holding RMS metric within `ratio` × the passive car's at each of `speeds`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RideBudgetSpec {
+    /// Largest ratio to the passive car's metric (finite, ≥ 1).
+    pub ratio: f64,
+    /// Speeds [m/s] (non-empty, each finite and > 0).
+    pub speeds: Vec<f64>,
 }
 
 impl RideSpec {
@@ -118,11 +145,19 @@ impl RideSpec {
     /// [`ConfigError::Invalid`] naming `ride.speed` / `ride.waviness` (not expected for a
     /// validated section).
     pub fn road(&self, level: RoadLevel) -> Result<RoadSpec, ConfigError> {
+        self.road_at(level, self.speed)
+    }
+
+    /// The road of `level` with this section's waviness, met at `speed` [m/s].
+    ///
+    /// # Errors
+    /// [`ConfigError::Invalid`] naming `ride` for a non-positive speed or waviness.
+    pub fn road_at(&self, level: RoadLevel, speed: f64) -> Result<RoadSpec, ConfigError> {
         let (class, gd_n0) = match level {
             RoadLevel::Class(c) => (Some(c), c.gd_n0()),
             RoadLevel::GdN0(g) => (None, g),
         };
-        let road = RoadSpec::new(gd_n0, self.waviness, self.speed)
+        let road = RoadSpec::new(gd_n0, self.waviness, speed)
             .map_err(|e| invalid("ride", e.to_string()))?;
         Ok(RoadSpec { class, ..road })
     }
@@ -150,6 +185,40 @@ pub(super) fn ride_spec(r: &RawRide) -> Result<RideSpec, ConfigError> {
             format!("must be a finite number >= 0, found {settle}"),
         ));
     }
+    let budget = match (r.budget, &r.budget_speeds) {
+        (None, None) => None,
+        (None, Some(_)) => {
+            return Err(invalid(
+                "ride.budget_speeds",
+                "needs ride.budget (the largest ratio to the passive car)",
+            ))
+        }
+        (Some(ratio), speeds) => {
+            if !(ratio.is_finite() && ratio >= 1.0) {
+                return Err(invalid(
+                    "ride.budget",
+                    format!("must be a finite ratio >= 1 to the passive car, found {ratio}"),
+                ));
+            }
+            if level.is_none() {
+                return Err(invalid(
+                    "ride.budget",
+                    "needs a road: give ride.class or ride.gd_n0",
+                ));
+            }
+            let speeds = speeds.clone().unwrap_or_else(|| vec![r.speed]);
+            if speeds.is_empty() {
+                return Err(invalid(
+                    "ride.budget_speeds",
+                    "must name at least one speed",
+                ));
+            }
+            for &v in &speeds {
+                positive("ride.budget_speeds", v)?;
+            }
+            Some(RideBudgetSpec { ratio, speeds })
+        }
+    };
     let spec = RideSpec {
         level,
         waviness: positive("ride.waviness", r.waviness)?,
@@ -163,6 +232,7 @@ pub(super) fn ride_spec(r: &RawRide) -> Result<RideSpec, ConfigError> {
             travel_limit: Some(positive("ride.travel_limit", r.travel_limit)?),
             bump_stop_stiffness: positive("ride.bump_stop_stiffness", r.bump_stop_stiffness)?,
         },
+        budget,
     };
     let steps = (spec.time.settle + spec.time.duration) / spec.time.dt;
     if steps > crate::ride::road::MAX_REALIZATION_LEN as f64 {

@@ -7,6 +7,23 @@ use crate::synth::dk::DkRow;
 use serde::Serialize;
 use std::collections::BTreeMap;
 
+/// The ride budget of a design (`[ride] budget`; `crate::app::budget`) in `summary.json`.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct RideBudgetRecord {
+    /// Largest ratio to the passive car.
+    pub budget: f64,
+    /// Speeds [m/s].
+    pub speeds_m_s: Vec<f64>,
+    /// Road roughness `G_d(n₀)` [m³].
+    pub gd_n0_m3: f64,
+    /// The vehicles: the nominal flexible one and the vertices of the uncertainty box.
+    pub vehicles: String,
+    /// Their number.
+    pub count: usize,
+    /// The budgeted metrics.
+    pub metrics: Vec<String>,
+}
+
 /// One design's entry of `summary.json`.
 #[derive(Debug, Clone, Serialize)]
 pub struct DesignSummary {
@@ -56,6 +73,9 @@ pub struct DesignSummary {
     /// [`crate::analysis::wcgain`]).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub worst_case_gain: Option<WorstCaseGainRecord>,
+    /// The ride budget every accepted controller kept (`[ride] budget`), if any.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub ride_budget: Option<RideBudgetRecord>,
 }
 
 /// The `worst_case_gain` entry: the bounds, or why there are none (e.g. robust stability
