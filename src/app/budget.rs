@@ -26,7 +26,8 @@
 use crate::config::Spec;
 pub use crate::io::summary::RideBudgetRecord;
 use crate::lti::StateSpace;
-use crate::ride::{ride_model, spectral_metrics, RideError, RideModel, RoadSpec, SpectralSettings};
+use crate::ride::spectral::spectral_metrics_roads;
+use crate::ride::{ride_model, RideError, RideModel, RoadSpec, SpectralSettings};
 use crate::sim::sampled::sample_deltas;
 use rayon::prelude::*;
 
@@ -127,25 +128,27 @@ impl RideBudget {
             rtol: BUDGET_RTOL,
             ..SpectralSettings::default()
         };
-        let cases: Vec<(usize, usize)> = (0..self.roads.len())
-            .flat_map(|r| (0..self.models.len()).map(move |m| (r, m)))
-            .collect();
-        let rows: Vec<Option<[f64; 6]>> = cases
+        // Per vehicle, one closed loop for every road.
+        let per_vehicle: Vec<Option<Vec<[f64; 6]>>> = self
+            .models
             .par_iter()
             .map(
-                |&(r, m)| match spectral_metrics(&self.models[m], k, &self.roads[r], &settings) {
-                    Ok(s) => Ok(Some(budgeted(&s.metrics))),
+                |m| match spectral_metrics_roads(m, k, &self.roads, &settings) {
+                    Ok(r) => Ok(Some(r.iter().map(|s| budgeted(&s.metrics)).collect())),
                     Err(RideError::Unstable { .. }) => Ok(None),
                     Err(e) => Err(e),
                 },
             )
             .collect::<Result<_, _>>()?;
-        let Some(rows) = rows.into_iter().collect::<Option<Vec<_>>>() else {
+        let Some(per_vehicle) = per_vehicle.into_iter().collect::<Option<Vec<_>>>() else {
             return Ok(None);
         };
         Ok(Some(
-            rows.chunks(self.models.len())
-                .map(|c| (c[0], max_over(&c[1..])))
+            (0..self.roads.len())
+                .map(|r| {
+                    let rows: Vec<[f64; 6]> = per_vehicle.iter().map(|v| v[r]).collect();
+                    (rows[0], max_over(&rows[1..]))
+                })
                 .collect(),
         ))
     }
@@ -185,6 +188,7 @@ impl RideBudget {
 mod tests {
     use super::*;
     use crate::config::load;
+    use crate::ride::spectral_metrics;
     use nalgebra::DMatrix;
 
     fn spec(budget: &str) -> Spec {

@@ -193,7 +193,7 @@ impl Evaluator {
 
 /// The integrand's pieces: closed-loop evaluator, delay, input spectrum, weighting.
 struct Integrand<'a> {
-    ev: Evaluator,
+    ev: &'a Evaluator,
     delay: f64,
     psd: &'a dyn Fn(f64) -> f64,
     weighted: bool,
@@ -362,8 +362,9 @@ fn mean_squares(
 ) -> Result<([f64; N_OUT], [f64; N_OUT], usize, bool), RideError> {
     positive("rtol", settings.rtol)?;
     let poles = cl.try_poles()?;
+    let ev = Evaluator::new(cl, &poles, band, settings.rtol)?;
     let g = Integrand {
-        ev: Evaluator::new(cl, &poles, band, settings.rtol)?,
+        ev: &ev,
         delay,
         psd,
         weighted,
@@ -427,6 +428,59 @@ pub fn spectral_metrics_between(
     })
 }
 
+/// [`spectral_metrics`] of one closed loop on several roads (e.g. one road met at several
+/// speeds): the closed loop, its poles and its evaluator are built once, the evaluator
+/// checked on the union of the roads' bands (see [`Evaluator`]), and each road integrated
+/// over its own band. The metrics agree with [`spectral_metrics`] per road to the
+/// quadrature tolerance (the evaluator may differ: modal or Hessenberg form).
+///
+/// # Errors
+/// As [`spectral_metrics`].
+pub fn spectral_metrics_roads(
+    model: &RideModel,
+    k: Option<&StateSpace>,
+    roads: &[RoadSpec],
+    settings: &SpectralSettings,
+) -> Result<Vec<SpectralResult>, RideError> {
+    positive("rtol", settings.rtol)?;
+    let cl = stable_loop(model, k)?;
+    let poles = cl.try_poles()?;
+    let union = roads
+        .iter()
+        .map(RoadSpec::band_hz)
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), (a, b)| {
+            (lo.min(a), hi.max(b))
+        });
+    if roads.is_empty() {
+        return Ok(Vec::new());
+    }
+    let ev = Evaluator::new(&cl, &poles, union, settings.rtol)?;
+    roads
+        .iter()
+        .map(|road| {
+            let psd = |f: f64| road.psd(f);
+            let g = Integrand {
+                ev: &ev,
+                delay: road.wheelbase_delay(model.wheelbase),
+                psd: &psd,
+                weighted: true,
+            };
+            let band = road.band_hz();
+            let (panels, converged) = integrate(&g, &poles, band.0, band.1, settings)?;
+            let (mean_square, error_estimate) = sums(&panels);
+            Ok(SpectralResult {
+                metrics: RideMetrics::from_mean_squares(&mean_square, model.static_load),
+                mean_square,
+                error_estimate,
+                band_hz: band,
+                panels: panels.len(),
+                evaluations: panels.len() * 15,
+                converged,
+            })
+        })
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -477,6 +531,34 @@ mod tests {
         }
     }
 
+    /// One closed loop on the road at three speeds, evaluator shared: each road's metrics
+    /// as [`spectral_metrics`] gives them, to the quadrature tolerance.
+    #[test]
+    fn several_roads_agree_with_one_road_at_a_time() {
+        let model = flexible_model();
+        let roads: Vec<RoadSpec> = [15.0, 20.0, 25.0]
+            .iter()
+            .map(|&v| RoadSpec::from_class(RoadClass::C, v).unwrap())
+            .collect();
+        let k = skyhook();
+        let s = SpectralSettings::default();
+        for k in [None, Some(&k)] {
+            let all = spectral_metrics_roads(&model, k, &roads, &s).unwrap();
+            assert_eq!(all.len(), roads.len());
+            for (road, a) in roads.iter().zip(&all) {
+                let one = spectral_metrics(&model, k, road, &s).unwrap();
+                assert!(a.converged && one.converged);
+                assert_eq!(a.band_hz, one.band_hz);
+                for (x, y) in a.metrics.as_array().iter().zip(one.metrics.as_array()) {
+                    assert!((x - y).abs() <= 1e-6 * y.abs(), "{x} vs {y}");
+                }
+            }
+        }
+        assert!(spectral_metrics_roads(&model, None, &[], &s)
+            .unwrap()
+            .is_empty());
+    }
+
     /// Against a dense trapezoid rule in ln f (2·10⁵ points, resolving every resonance and
     /// the e^{−jωτ} oscillation by brute force).
     #[test]
@@ -495,7 +577,7 @@ mod tests {
             Evaluator::Modal(_)
         ));
         let g = Integrand {
-            ev: Evaluator::Hessenberg(FrequencyEvaluator::new(&cl)),
+            ev: &Evaluator::Hessenberg(FrequencyEvaluator::new(&cl)),
             delay: road.wheelbase_delay(model.wheelbase),
             psd: &psd,
             weighted: true,
