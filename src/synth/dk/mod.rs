@@ -523,17 +523,18 @@ fn polish_round(
         polished.start_bound, polished.bound, polished.evaluations
     );
     let reached = mu_p <= settings.mu_target;
-    let admissible = if reached {
+    let rejected = if reached {
         match observer.admissible(&polished.controller) {
-            Ok(()) => true,
+            Ok(()) => None,
             Err(why) => {
                 note = format!("{note}; target reached but not admissible: {why}");
-                false
+                Some(why)
             }
         }
     } else {
-        true
+        None
     };
+    let admissible = rejected.is_none();
     let row = DkRow {
         iteration: it,
         controller_order: polished.controller.nstates(),
@@ -558,6 +559,11 @@ fn polish_round(
             "{}; the controller polish (iteration {it}) lowered peak mu from {mu:.4} to {mu_p:.4}{}",
             result.reason,
             if reached { ", the target" } else { "" }
+        );
+    } else if let Some(why) = rejected {
+        result.reason = format!(
+            "{}; the controller polish (iteration {it}) reached {mu_p:.4}, the target, but is not admissible ({why})",
+            result.reason
         );
     } else {
         result.reason = format!(
