@@ -8,7 +8,8 @@
 //!   search going on after an iteration more than 5 % above its best (the controller
 //!   polish that follows a stopped run is not an iteration of it);
 //! - both designs held to the config's ride budget (`[ride] budget = 1.1` at 15, 20 and
-//!   25 m/s on 33 vehicles), as `summary.json` records;
+//!   25 m/s on 33 vehicles), as `summary.json` records, and `ride_summary.json`'s budget
+//!   verdict (every sampled vehicle) consistent with its ratios;
 //! - at every speed the mixed design improves the nominal flexible car's W_k-weighted heave
 //!   RMS to at most [`MIXED_COMFORT`] × passive (README: 0.841 / 0.773 / 0.824; the
 //!   ride-designs issue asks for 0.85) and the worst sampled vehicle's to at most
@@ -221,12 +222,25 @@ fn check_ride(dir: &Path, v: usize, keep: bool) {
     }
     for name in ["complex", "complex_reduced", "mixed", "mixed_reduced"] {
         let d = &designs[name];
+        let mut largest = f64::NEG_INFINITY;
         for case in ["nominal_flexible", "sampled_worst"] {
             for key in ["pitch_acc_rms", "sd_f_rms", "sd_r_rms", "dlc_f", "dlc_r"] {
                 let v = ratio(d, case, key);
                 assert!(v <= OTHER, "{speed} m/s: {name}.{case}.{key}: {v}");
+                largest = largest.max(v);
             }
+            largest = largest.max(ratio(d, case, "heave_acc_wk_rms"));
         }
+        // The budget verdict of ride_summary.json: its largest ratio is the largest of
+        // the six comfort and road-holding ratios, within the config's budget.
+        let b = &d["budget"];
+        assert_eq!(b["budget"].as_f64(), Some(1.1), "{name}: {b}");
+        assert_eq!(
+            b["largest"].as_f64(),
+            Some(largest),
+            "{speed} m/s: {name}: {b}"
+        );
+        assert_eq!(b["within"], true, "{speed} m/s: {name}: {b}");
         assert_eq!(d["sampled"]["stable"], d["sampled"]["count"], "{name}");
         assert_eq!(d["time"]["bump_stop_hits"], 0, "{speed} m/s: {name}");
         assert_eq!(

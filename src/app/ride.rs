@@ -35,9 +35,9 @@ use crate::app::{AppError, Console};
 use crate::config::{RoadLevel, Spec};
 use crate::io::contract::PASSIVE;
 use crate::io::ride::{
-    display_order, ride_ratios, write_ride, DesignRideJson, LqgReferenceJson, LqgSampledJson,
-    PsdBandJson, RatiosJson, RideSummary, RoadJson, SampledJson, SamplesJson, SelfCheckJson,
-    TimeRunJson, IDLE_TOLERANCE,
+    display_order, ride_ratios, write_ride, BudgetJson, DesignRideJson, LqgReferenceJson,
+    LqgSampledJson, PsdBandJson, RatiosJson, RideSummary, RoadJson, SampledJson, SamplesJson,
+    SelfCheckJson, TimeRunJson, IDLE_TOLERANCE,
 };
 use crate::io::system_json::parse_system;
 use crate::lti::StateSpace;
@@ -459,6 +459,12 @@ pub fn ride_run(
                 nominal_rigid: rig,
                 sampled: summaries[j],
                 time: t,
+                budget: spec
+                    .ride
+                    .budget
+                    .as_ref()
+                    .filter(|_| j > 0)
+                    .map(|b| BudgetJson::of(b.ratio, &ratio)),
                 ratio_to_passive: ratio,
             },
         );
@@ -587,6 +593,20 @@ pub fn console_lines(s: &RideSummary) -> Vec<String> {
                 percent(worse(q.dlc_f, q.dlc_r)),
                 m.force_f_rms.max(m.force_r_rms)
             ));
+            if let Some(b) = &d.budget {
+                lines.push(format!(
+                    "{name}: {} the ride budget {} x passive (largest ratio {:.3}: {} on the {})",
+                    if b.within { "within" } else { "BREAKS" },
+                    b.budget,
+                    b.largest,
+                    b.metric,
+                    if b.case == "nominal_flexible" {
+                        "nominal flexible car"
+                    } else {
+                        "worst sampled vehicle"
+                    }
+                ));
+            }
             if d.idle {
                 idle.push(name);
                 lines.push(format!(

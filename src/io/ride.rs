@@ -210,6 +210,53 @@ pub struct DesignRideJson {
     pub time: TimeResult,
     /// Ratios to passive.
     pub ratio_to_passive: RatiosJson,
+    /// The config's ride budget (`[ride] budget`) judged at this road and speed, if set.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub budget: Option<BudgetJson>,
+}
+
+/// `budget` of a design in `ride_summary.json`: the comfort and road-holding ratios to
+/// passive ([`RIDE_KEYS`] but the forces) of the nominal flexible car and of the worst
+/// sampled vehicle against `[ride] budget` (the design checked it on the nominal car and
+/// the 32 vertices at its budget speeds; here on every sampled vehicle at this speed).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct BudgetJson {
+    /// The budget (ratio to passive).
+    pub budget: f64,
+    /// Every ratio within it.
+    pub within: bool,
+    /// The largest ratio.
+    pub largest: f64,
+    /// Its key ([`RIDE_KEYS`]).
+    pub metric: String,
+    /// Where: `nominal_flexible` or `sampled_worst`.
+    pub case: String,
+}
+
+impl BudgetJson {
+    /// The verdict of `ratios` against `budget`.
+    pub fn of(budget: f64, ratios: &RatiosJson) -> Self {
+        let mut largest = (f64::NEG_INFINITY, 0, "nominal_flexible");
+        for (case, r) in [
+            ("nominal_flexible", &ratios.nominal_flexible),
+            ("sampled_worst", &ratios.sampled_worst),
+        ] {
+            for (i, v) in r.as_array()[..6].iter().enumerate() {
+                if let Some(v) = *v {
+                    if v > largest.0 || v.is_nan() {
+                        largest = (v, i, case);
+                    }
+                }
+            }
+        }
+        Self {
+            budget,
+            within: largest.0 <= budget,
+            largest: largest.0,
+            metric: RIDE_KEYS[largest.1].to_string(),
+            case: largest.2.to_string(),
+        }
+    }
 }
 
 /// A design is idle when every comfort, travel and tyre-load ratio lies within this of 1.
