@@ -58,6 +58,9 @@ pub struct LevelDesign {
     /// The level whose synthesis designed the controller (the level itself unless the
     /// design is an analysis probe).
     pub designed_at: f64,
+    /// The controller-independent floor at the level, when the trial computed it (its
+    /// synthesis trials do, before the synthesis; analysis probes do not).
+    pub floor: Option<crate::synth::floor::Floor>,
 }
 
 fn status_words(dk: &DkResult) -> String {
@@ -145,6 +148,7 @@ pub fn max_performance(
         };
         // The floor bounds the peak μ of every controller from below: above the target
         // it proves the level infeasible, and the synthesis is not run.
+        let mut floor = None;
         if !analysis {
             if let Ok(fl) = design_floor(spec, &plant) {
                 if fl.value > settings.mu_target * (1.0 + FLOOR_PROOF_MARGIN) {
@@ -165,6 +169,7 @@ pub fn max_performance(
                         }),
                     });
                 }
+                floor = Some(fl);
             }
         }
         let reached = |d: &DkResult| d.status == DkStatus::TargetReached;
@@ -219,6 +224,7 @@ pub fn max_performance(
                 plant,
                 dk,
                 designed_at,
+                floor,
             },
             mu_peak,
             certified,

@@ -384,7 +384,15 @@ fn run_mu_design(
             } else {
                 alpha::plant_at(spec, level, Structure::Mixed)?
             };
-            (design.plant, p_mixed, design.dk, Some(summary), None)
+            // The synthesis trial at the level computed its floor (the same plant, grid
+            // and ranges); an analysis probe did not.
+            (
+                design.plant,
+                p_mixed,
+                design.dk,
+                Some(summary),
+                design.floor,
+            )
         }
     };
     let fl = match fl {
@@ -393,13 +401,15 @@ fn run_mu_design(
             let t = Instant::now();
             let fl = design_floor(spec_at(spec, alpha.as_ref()).as_ref(), &p)?;
             timings.insert(format!("{name}_floor"), t.elapsed().as_secs_f64());
-            console.line(&format!(
-                "{name}: controller-independent floor at that level mu >= {:.4} at {:.1} rad/s",
-                fl.value, fl.omega
-            ));
             fl
         }
     };
+    if alpha.is_some() {
+        console.line(&format!(
+            "{name}: controller-independent floor at that level mu >= {:.4} at {:.1} rad/s",
+            fl.value, fl.omega
+        ));
+    }
     let p = &p;
     let t = Instant::now();
     // The floor's frequency joins the analysis: there the certified bound is at least the
