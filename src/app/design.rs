@@ -346,12 +346,28 @@ fn run_mu_design(
         ));
     }
     // The admissibility test of every controller the design accepts: the ride budget
-    // (if any) on its 33 vehicles, then stability on the sampled flexible vehicles.
+    // (if any) on its 33 vehicles, then stability on the sampled flexible vehicles. Both
+    // depend on the controller alone, and the α search's analysis probes ask again about
+    // controllers designed at other levels: a verdict once given is remembered.
+    let verdicts: std::sync::Mutex<Vec<(StateSpace, Result<(), String>)>> =
+        std::sync::Mutex::new(Vec::new());
     let check = |k: &StateSpace| -> Result<(), String> {
-        if let Some(b) = &budget {
-            b.test(k)?;
+        let known = verdicts.lock().ok().and_then(|v| {
+            v.iter()
+                .find(|(c, _)| c == k)
+                .map(|(_, verdict)| verdict.clone())
+        });
+        if let Some(verdict) = known {
+            return verdict;
         }
-        sampled_flexible_check(spec, k, opts.deadline)
+        let verdict = budget
+            .as_ref()
+            .map_or(Ok(()), |b| b.test(k))
+            .and_then(|()| sampled_flexible_check(spec, k, opts.deadline));
+        if let Ok(mut v) = verdicts.lock() {
+            v.push((k.clone(), verdict.clone()));
+        }
+        verdict
     };
     let (p, p_mixed, mut dk, alpha, fl) = match spec.synthesis.objective {
         Objective::Fixed => {
