@@ -153,6 +153,18 @@ fn ride_config_designs_improve_the_ride_with_certified_robust_performance() {
         }
     }
 
+    // The report states the budget the designs were held to.
+    Command::cargo_bin("suspmu")
+        .unwrap()
+        .args(["--quiet", "report"])
+        .arg(&dir)
+        .assert()
+        .success();
+    let html = std::fs::read_to_string(dir.join("report.html")).unwrap();
+    assert!(
+        html.contains("within 1.1 × the passive car's at 15, 20, 25 m/s"),
+        "report.html does not state the ride budget"
+    );
     for (v, speed) in SPEEDS.iter().enumerate() {
         // Each speed's evaluation replaces the previous one's `ride_summary.json`.
         run(&dir, &["simulate", "--road", "C", "--speed", speed]);

@@ -262,6 +262,28 @@ fn alpha_section(s: &mut String, summary: &serde_json::Value) {
     }
     s.push_str("<h2 id=\"alpha\">Performance level α</h2>\n");
     s.push_str("<p class=\"note\">The comfort weights w_p1, w_p2 are scaled by α, and each design is the one of the largest level with a certified peak μ at the target whose controller keeps every sampled flexible vehicle stable. A synthesis trial runs D–K / D,G–K at its level; an analysis trial certifies an earlier synthesis's controller at a higher level without a new synthesis; a floor proof shows that the controller-independent floor at its level exceeds the target, so that no controller certifies it, and runs no synthesis. α_high is the smallest level where a synthesis failed or a floor proof holds.</p>\n");
+    // The ride budget (`[ride] budget`): one config, the same record for every design.
+    if let Some(b) = designs.values().find_map(|d| d.get("ride_budget")) {
+        let speeds: Vec<String> = b
+            .get("speeds_m_s")
+            .and_then(|v| v.as_array())
+            .map(|v| {
+                v.iter()
+                    .filter_map(|x| x.as_f64())
+                    .map(|x| x.to_string())
+                    .collect()
+            })
+            .unwrap_or_default();
+        let _ = writeln!(
+            s,
+            "<p class=\"note\">Ride budget: every controller a design accepts (an iterate that reaches the target, an α trial's controller, a reduced controller) keeps each comfort, travel and tyre-load RMS within {} × the passive car's at {} m/s on {}; a trial whose controllers break it fails.</p>",
+            b.get("budget")
+                .and_then(|x| x.as_f64())
+                .map_or_else(|| "—".to_string(), |x| x.to_string()),
+            speeds.join(", "),
+            escape(b.get("vehicles").and_then(|v| v.as_str()).unwrap_or("the budget's vehicles"))
+        );
+    }
     for (name, a) in with_alpha {
         let _ = writeln!(
             s,
