@@ -117,40 +117,59 @@ impl RideBudget {
         this.passive = this
             .metrics(None)
             .map_err(|e| what("passive car", &e))?
-            .ok_or_else(|| what("passive car", &"not stable on every budget vehicle"))?;
+            .map_err(|why| what("passive car", &why))?;
         Ok(Some(this))
     }
 
     /// Per road, the metrics of `k` on the nominal vehicle and the largest over the
-    /// vertices; `None` if a closed loop is unstable.
-    fn metrics(&self, k: Option<&StateSpace>) -> Result<Option<Vec<PerRoad>>, RideError> {
+    /// vertices; the inner `Err` says why there are none: a closed loop is unstable, or a
+    /// quadrature did not reach its tolerance (a verdict on an unconverged integral would
+    /// be a guess).
+    fn metrics(&self, k: Option<&StateSpace>) -> Result<Result<Vec<PerRoad>, String>, RideError> {
         let settings = SpectralSettings {
             rtol: BUDGET_RTOL,
             ..SpectralSettings::default()
         };
+        let name = |i: usize| {
+            if i == 0 {
+                "the nominal flexible vehicle".to_string()
+            } else {
+                format!("vertex {i} of the uncertainty box")
+            }
+        };
         // Per vehicle, one closed loop for every road.
-        let per_vehicle: Vec<Option<Vec<[f64; 6]>>> = self
+        let per_vehicle: Vec<Result<Vec<[f64; 6]>, String>> = self
             .models
             .par_iter()
+            .enumerate()
             .map(
-                |m| match spectral_metrics_roads(m, k, &self.roads, &settings) {
-                    Ok(r) => Ok(Some(r.iter().map(|s| budgeted(&s.metrics)).collect())),
-                    Err(RideError::Unstable { .. }) => Ok(None),
+                |(i, m)| match spectral_metrics_roads(m, k, &self.roads, &settings) {
+                    Ok(r) => match r.iter().position(|s| !s.converged) {
+                        Some(j) => Ok(Err(format!(
+                            "the spectral integral on {} at {} m/s did not converge",
+                            name(i),
+                            self.roads[j].speed
+                        ))),
+                        None => Ok(Ok(r.iter().map(|s| budgeted(&s.metrics)).collect())),
+                    },
+                    Err(RideError::Unstable { abscissa }) => Ok(Err(format!(
+                        "{} is not stable (closed-loop abscissa {abscissa:.3e} 1/s)",
+                        name(i)
+                    ))),
                     Err(e) => Err(e),
                 },
             )
             .collect::<Result<_, _>>()?;
-        let Some(per_vehicle) = per_vehicle.into_iter().collect::<Option<Vec<_>>>() else {
-            return Ok(None);
+        let per_vehicle = match per_vehicle.into_iter().collect::<Result<Vec<_>, _>>() {
+            Ok(v) => v,
+            Err(why) => return Ok(Err(why)),
         };
-        Ok(Some(
-            (0..self.roads.len())
-                .map(|r| {
-                    let rows: Vec<[f64; 6]> = per_vehicle.iter().map(|v| v[r]).collect();
-                    (rows[0], max_over(&rows[1..]))
-                })
-                .collect(),
-        ))
+        Ok(Ok((0..self.roads.len())
+            .map(|r| {
+                let rows: Vec<[f64; 6]> = per_vehicle.iter().map(|v| v[r]).collect();
+                (rows[0], max_over(&rows[1..]))
+            })
+            .collect()))
     }
 
     /// `Ok` if `k` keeps the budget (module docs), else the first metric that breaks it.
@@ -162,9 +181,7 @@ impl RideBudget {
         let m = self
             .metrics(Some(k))
             .map_err(|e| format!("ride budget: {e}"))?
-            .ok_or_else(|| {
-                "ride budget: a budget vehicle (nominal or a vertex) is not stable".to_string()
-            })?;
+            .map_err(|why| format!("ride budget: {why}"))?;
         for ((road, (nom, ver)), (p_nom, p_ver)) in self.roads.iter().zip(&m).zip(&self.passive) {
             for (i, name) in BUDGETED.iter().enumerate() {
                 for (case, r) in [
@@ -284,6 +301,20 @@ mod tests {
             .test(&k)
             .unwrap_err();
         assert!(e.contains(BUDGETED[i]), "{e} (expected {})", BUDGETED[i]);
+    }
+
+    /// A static acceleration feedback `u = 60·y` destabilises the flexible car: the
+    /// budget says so and names the vehicle.
+    #[test]
+    fn a_destabilising_controller_is_rejected_with_the_vehicle_named() {
+        let b = RideBudget::of(&spec("1.1")).unwrap().unwrap();
+        let k = StateSpace::gain(DMatrix::from_diagonal_element(2, 2, 60.0));
+        let e = b.test(&k).unwrap_err();
+        assert!(e.contains("is not stable"), "{e}");
+        assert!(
+            e.contains("the nominal flexible vehicle") || e.contains("vertex"),
+            "{e}"
+        );
     }
 
     #[test]
