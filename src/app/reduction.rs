@@ -42,16 +42,10 @@ pub(crate) fn sampled_flexible_check(
     }
 }
 
-/// The comfort and road-holding metrics the ride-keeping test compares (the actuator
-/// forces are not: a reduced controller may use a little more or less force).
-const RIDE_KEPT: [&str; 6] = [
-    "W_k heave",
-    "pitch",
-    "travel f",
-    "travel r",
-    "DLC f",
-    "DLC r",
-];
+/// The comfort and road-holding metrics the ride-keeping test compares, those the ride
+/// budget holds (the actuator forces are not: a reduced controller may use a little more
+/// or less force).
+const RIDE_KEPT: [&str; 6] = crate::app::budget::BUDGETED;
 
 /// The order search's nominal-ride test ([`ride_keep_check`]): its record for
 /// `summary.json` and the test of a candidate `K_r`.
