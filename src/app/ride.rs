@@ -600,11 +600,7 @@ pub fn console_lines(s: &RideSummary) -> Vec<String> {
                     b.budget,
                     b.largest,
                     b.metric,
-                    if b.case == "nominal_flexible" {
-                        "nominal flexible car"
-                    } else {
-                        "worst sampled vehicle"
-                    }
+                    b.case.words()
                 ));
             }
             if d.idle {

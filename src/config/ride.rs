@@ -17,8 +17,8 @@
 //! | `travel_limit` | 0.1 m | suspension travel at which the bump stops engage |
 //! | `bump_stop_stiffness` | 2.5·10⁵ N/m | linear bump-stop spring |
 //!
-//!
-//! Two optional keys make the ride a design constraint (`design`, not `simulate`):
+//! Two optional keys make the ride a design constraint (`simulate` reports each design's
+//! verdict at its road and speed):
 //! `budget` (a ratio, e.g. 1.10) and `budget_speeds` (m/s, default `[speed]`). With them
 //! every controller the μ design accepts (an iterate that reaches the target, an α trial,
 //! a reduced controller) must keep each comfort and road-holding RMS metric within

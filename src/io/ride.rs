@@ -230,16 +230,36 @@ pub struct BudgetJson {
     /// Its key ([`RIDE_KEYS`]).
     pub metric: String,
     /// Where: `nominal_flexible` or `sampled_worst`.
-    pub case: String,
+    pub case: BudgetCase,
+}
+
+/// Where a budget verdict's largest ratio lies (the `ratio_to_passive` key).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BudgetCase {
+    /// The nominal flexible car.
+    NominalFlexible,
+    /// The worst sampled vehicle.
+    SampledWorst,
+}
+
+impl BudgetCase {
+    /// In words, for the console.
+    pub fn words(self) -> &'static str {
+        match self {
+            Self::NominalFlexible => "nominal flexible car",
+            Self::SampledWorst => "worst sampled vehicle",
+        }
+    }
 }
 
 impl BudgetJson {
     /// The verdict of `ratios` against `budget`.
     pub fn of(budget: f64, ratios: &RatiosJson) -> Self {
-        let mut largest = (f64::NEG_INFINITY, 0, "nominal_flexible");
+        let mut largest = (f64::NEG_INFINITY, 0, BudgetCase::NominalFlexible);
         for (case, r) in [
-            ("nominal_flexible", &ratios.nominal_flexible),
-            ("sampled_worst", &ratios.sampled_worst),
+            (BudgetCase::NominalFlexible, &ratios.nominal_flexible),
+            (BudgetCase::SampledWorst, &ratios.sampled_worst),
         ] {
             for (i, v) in r.as_array()[..6].iter().enumerate() {
                 if let Some(v) = *v {
@@ -254,7 +274,7 @@ impl BudgetJson {
             within: largest.0 <= budget,
             largest: largest.0,
             metric: RIDE_KEYS[largest.1].to_string(),
-            case: largest.2.to_string(),
+            case: largest.2,
         }
     }
 }

@@ -349,6 +349,10 @@ fn stable_loop(model: &RideModel, k: Option<&StateSpace>) -> Result<StateSpace, 
     Ok(cl)
 }
 
+/// An integral's mean squares, their summed error estimates, the panels used and whether
+/// every estimate met the tolerance.
+type Integral = ([f64; N_OUT], [f64; N_OUT], usize, bool);
+
 /// Mean squares of the ride outputs of `cl` (inputs `[w_f, w_r]`, outputs
 /// [`RIDE_OUTPUTS`]) under the input spectrum `psd` with rear delay `delay`, over
 /// `[f_lo, f_hi]` Hz, W_k on the heave acceleration if `weighted`.
@@ -359,19 +363,52 @@ fn mean_squares(
     band: (f64, f64),
     weighted: bool,
     settings: &SpectralSettings,
-) -> Result<([f64; N_OUT], [f64; N_OUT], usize, bool), RideError> {
+) -> Result<Integral, RideError> {
     positive("rtol", settings.rtol)?;
     let poles = cl.try_poles()?;
     let ev = Evaluator::new(cl, &poles, band, settings.rtol)?;
+    integrate_with(&ev, &poles, psd, delay, band, weighted, settings)
+}
+
+/// [`mean_squares`] with the closed loop's evaluator and poles given (built once for
+/// several roads by [`spectral_metrics_roads`]).
+fn integrate_with(
+    ev: &Evaluator,
+    poles: &[Complex64],
+    psd: &dyn Fn(f64) -> f64,
+    delay: f64,
+    band: (f64, f64),
+    weighted: bool,
+    settings: &SpectralSettings,
+) -> Result<Integral, RideError> {
     let g = Integrand {
-        ev: &ev,
+        ev,
         delay,
         psd,
         weighted,
     };
-    let (panels, converged) = integrate(&g, &poles, band.0, band.1, settings)?;
+    let (panels, converged) = integrate(&g, poles, band.0, band.1, settings)?;
     let (total, err) = sums(&panels);
     Ok((total, err, panels.len(), converged))
+}
+
+impl SpectralResult {
+    /// The result of [`mean_squares`] / [`integrate_with`] over `band` on `model`.
+    fn of(
+        model: &RideModel,
+        (mean_square, error_estimate, panels, converged): Integral,
+        band: (f64, f64),
+    ) -> Self {
+        Self {
+            metrics: RideMetrics::from_mean_squares(&mean_square, model.static_load),
+            mean_square,
+            error_estimate,
+            band_hz: band,
+            panels,
+            evaluations: panels * 15,
+            converged,
+        }
+    }
 }
 
 /// Every RMS ride metric of `model` closed with `k` (`u = K y`; passive `u = 0` for
@@ -415,17 +452,8 @@ pub fn spectral_metrics_between(
     let cl = stable_loop(model, k)?;
     let psd = |f: f64| road.psd(f);
     let delay = road.wheelbase_delay(model.wheelbase);
-    let (mean_square, error_estimate, panels, converged) =
-        mean_squares(&cl, &psd, delay, band, true, settings)?;
-    Ok(SpectralResult {
-        metrics: RideMetrics::from_mean_squares(&mean_square, model.static_load),
-        mean_square,
-        error_estimate,
-        band_hz: band,
-        panels,
-        evaluations: panels * 15,
-        converged,
-    })
+    let integral = mean_squares(&cl, &psd, delay, band, true, settings)?;
+    Ok(SpectralResult::of(model, integral, band))
 }
 
 /// [`spectral_metrics`] of one closed loop on several roads (e.g. one road met at several
@@ -443,6 +471,9 @@ pub fn spectral_metrics_roads(
     settings: &SpectralSettings,
 ) -> Result<Vec<SpectralResult>, RideError> {
     positive("rtol", settings.rtol)?;
+    if roads.is_empty() {
+        return Ok(Vec::new());
+    }
     let cl = stable_loop(model, k)?;
     let poles = cl.try_poles()?;
     let union = roads
@@ -451,32 +482,15 @@ pub fn spectral_metrics_roads(
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), (a, b)| {
             (lo.min(a), hi.max(b))
         });
-    if roads.is_empty() {
-        return Ok(Vec::new());
-    }
     let ev = Evaluator::new(&cl, &poles, union, settings.rtol)?;
     roads
         .iter()
         .map(|road| {
             let psd = |f: f64| road.psd(f);
-            let g = Integrand {
-                ev: &ev,
-                delay: road.wheelbase_delay(model.wheelbase),
-                psd: &psd,
-                weighted: true,
-            };
+            let delay = road.wheelbase_delay(model.wheelbase);
             let band = road.band_hz();
-            let (panels, converged) = integrate(&g, &poles, band.0, band.1, settings)?;
-            let (mean_square, error_estimate) = sums(&panels);
-            Ok(SpectralResult {
-                metrics: RideMetrics::from_mean_squares(&mean_square, model.static_load),
-                mean_square,
-                error_estimate,
-                band_hz: band,
-                panels: panels.len(),
-                evaluations: panels.len() * 15,
-                converged,
-            })
+            let integral = integrate_with(&ev, &poles, &psd, delay, band, true, settings)?;
+            Ok(SpectralResult::of(model, integral, band))
         })
         .collect()
 }
