@@ -82,17 +82,22 @@ impl RideBudget {
             return Ok(None);
         };
         let what = |stage: &str, e: &dyn std::fmt::Display| format!("ride budget, {stage}: {e}");
+        // The nominal car first, then the vertices ([`sample_deltas`] without random draws).
         let car = spec.vehicle;
-        let nominal = crate::vehicle::flexible(&car, &spec.flexible)
-            .map_err(|e| what("nominal model", &e))?;
-        let mut models =
-            vec![ride_model(&car, &nominal, &spec.actuator).map_err(|e| what("model", &e))?];
-        for delta in sample_deltas(0, 0) {
-            let c = car.perturbed(&spec.uncertainty, &delta);
-            let g = crate::vehicle::flexible(&c, &spec.flexible)
-                .map_err(|e| what(&format!("vertex {delta:?}"), &e))?;
-            models.push(ride_model(&c, &g, &spec.actuator).map_err(|e| what("model", &e))?);
-        }
+        let cars = std::iter::once(car).chain(
+            sample_deltas(0, 0)
+                .into_iter()
+                .map(|delta| car.perturbed(&spec.uncertainty, &delta)),
+        );
+        let models = cars
+            .enumerate()
+            .map(|(i, c)| {
+                let g = crate::vehicle::flexible(&c, &spec.flexible)
+                    .map_err(|e| what(&format!("model of vehicle {i}"), &e))?;
+                ride_model(&c, &g, &spec.actuator)
+                    .map_err(|e| what(&format!("model of vehicle {i}"), &e))
+            })
+            .collect::<Result<Vec<_>, _>>()?;
         let roads = b
             .speeds
             .iter()
