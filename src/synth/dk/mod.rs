@@ -308,6 +308,9 @@ pub struct DkResult {
     pub controller: StateSpace,
     /// The μ sweep of the best closed loop.
     pub sweep: MuSweep,
+    /// Every iterate's controller with its index into `rows` (the controller polish
+    /// chooses its start among them, [`polish_stage`]).
+    pub iterates: Vec<(usize, StateSpace)>,
 }
 
 impl DkResult {
@@ -394,7 +397,8 @@ impl DkObserver for Silent {}
 /// naming both.
 ///
 /// **Controller polish** ([`kpolish`], [`DkSettings::controller_polish`]). A run that
-/// ends above the target has its best controller polished: the controller and one D-scale
+/// ends above the target has its best controller polished (of the iterates within the stall
+/// tolerance of the best, the one of lowest order, `polish_start`): the controller and one D-scale
 /// per block and frequency (and a G-scale per real block) optimised together against the
 /// grid's μ upper bound, certified by the run's μ sweep (`polish_stage`).
 ///
@@ -414,7 +418,7 @@ pub fn dk_iteration(
 /// The controller polish of [`dk_iteration`]: when a run ends above the target (stalled,
 /// at its limit, or on a rejected or failed iterate; not within the stall tolerance of a
 /// known floor, not more than [`DkSettings::controller_polish_reach`] above the target,
-/// and with time left for one more iteration), its best controller is
+/// and with time left for one more iteration), its best controller (`polish_start`) is
 /// polished ([`kpolish`]) and the result is certified by the run's μ sweep on the design
 /// grid. Each round is one more row of the table (its `γ` is the polish's own grid bound,
 /// its note says so) and the best iterate if its certified peak μ is smaller (and,
@@ -460,7 +464,8 @@ fn polish_stage(
             break;
         }
         let beta = if mixed { mu } else { 1.0 };
-        match polish_round(p, settings, observer, &mut result, beta) {
+        let start = polish_start(&result, settings.stall_tolerance);
+        match polish_round(p, settings, observer, &mut result, beta, start) {
             Some(improved) if improved && mixed => {}
             _ => break,
         }
@@ -468,7 +473,38 @@ fn polish_stage(
     result
 }
 
-/// One round of [`polish_stage`] at level `beta`; `Some(true)` if it became the best
+/// The iterate a polish round starts from (its index into `result.iterates`): of the
+/// iterates whose peak μ is within the stall tolerance `tie` of the best one's, the one
+/// of lowest order (then smallest μ, then earliest). Iterates that close are equally good
+/// by the run's own measure, and which of them is the best by a hair is decided by the
+/// last bits of the K-steps and fits; the polish, a local optimisation from its start,
+/// would inherit that chance (measured on the ride config's α trial at 0.66: iteration 2,
+/// 86 states, was better than iteration 1, 69 states, by 0.005 % and polished to 1.36,
+/// iteration 1 to 0.92, after a change of the Lyapunov solver's rounding). Fewer states
+/// are also fewer parameters for the polish. The best controller itself when no iterate
+/// is recorded.
+fn polish_start(result: &DkResult, tie: f64) -> Option<usize> {
+    let candidates: Vec<(f64, usize)> = result
+        .iterates
+        .iter()
+        .map(|(row, k)| (result.rows[*row].mu_peak, k.nstates()))
+        .collect();
+    tied_lowest_order(&candidates, result.mu_peak(), tie)
+}
+
+/// Index of the candidate `(peak μ, order)` of lowest order (then smallest μ, then
+/// first) among those with `μ ≤ best (1 + tie)`; `None` when none is.
+fn tied_lowest_order(candidates: &[(f64, usize)], best: f64, tie: f64) -> Option<usize> {
+    candidates
+        .iter()
+        .enumerate()
+        .filter(|(_, (mu, _))| *mu <= best * (1.0 + tie))
+        .min_by(|(ia, (ma, na)), (ib, (mb, nb))| na.cmp(nb).then(ma.total_cmp(mb)).then(ia.cmp(ib)))
+        .map(|(i, _)| i)
+}
+
+/// One round of [`polish_stage`] at level `beta` from iterate `start` (an index into
+/// `result.iterates`; the best controller when `None`); `Some(true)` if it became the best
 /// iterate, `None` if no row was made (the reason says why).
 fn polish_round(
     p: &StructuredPlant,
@@ -476,19 +512,18 @@ fn polish_round(
     observer: &mut dyn DkObserver,
     result: &mut DkResult,
     beta: f64,
+    start: Option<usize>,
 ) -> Option<bool> {
     let mu = result.mu_peak();
     let it = result.rows.len() + 1;
-    let from = result.rows[result.best].iteration;
+    let (from, start_k) = match start.map(|i| &result.iterates[i]) {
+        Some((row, k)) => (result.rows[*row].iteration, k),
+        None => (result.rows[result.best].iteration, &result.controller),
+    };
     observer.iteration_started(it);
     let t_stage = Instant::now();
-    let polished = kpolish::polish_controller(
-        p,
-        &result.controller,
-        &settings.omegas,
-        beta,
-        settings.deadline,
-    );
+    let polished =
+        kpolish::polish_controller(p, start_k, &settings.omegas, beta, settings.deadline);
     observer.stage(it, DkStage::KStep, t_stage.elapsed().as_secs_f64());
     let polished = match polished {
         Ok(k) => k,
@@ -547,6 +582,9 @@ fn polish_round(
     };
     observer.row(&row);
     result.rows.push(row);
+    result
+        .iterates
+        .push((result.rows.len() - 1, polished.controller.clone()));
     let improved = mu_p < mu && admissible;
     if improved {
         result.best = result.rows.len() - 1;
@@ -650,6 +688,8 @@ fn dk_restarted(
     let better = second.status == DkStatus::TargetReached || mu2 < mu;
     let mut rows = first.rows;
     rows.extend(second.rows);
+    let mut iterates = first.iterates;
+    iterates.extend(second.iterates.into_iter().map(|(i, k)| (offset + i, k)));
     Ok(if better {
         DkResult {
             status: second.status,
@@ -661,6 +701,7 @@ fn dk_restarted(
             best: offset + second.best,
             controller: second.controller,
             sweep: second.sweep,
+            iterates,
         }
     } else {
         DkResult {
@@ -673,6 +714,7 @@ fn dk_restarted(
             best: first.best,
             controller: first.controller,
             sweep: first.sweep,
+            iterates,
         }
     })
 }
@@ -739,6 +781,7 @@ fn dk_run(
     let mut best: Option<(usize, StateSpace, MuSweep)> = None;
     // Whether the best iterate reached the target and passed `observer.admissible`.
     let mut best_accepted = false;
+    let mut iterates: Vec<(usize, StateSpace)> = Vec::new();
     // The last iterate that reached the target but was not admissible, and why.
     let mut rejected: Option<(usize, String)> = None;
     let mut scalings: Option<Scalings> = None;
@@ -920,6 +963,7 @@ fn dk_run(
         };
         observer.row(&row);
         rows.push(row);
+        iterates.push((rows.len() - 1, controller.clone()));
         let prev_best = best.as_ref().map(|(i, _, _)| rows[*i].mu_peak);
         // An iterate replaces the best if it is the first accepted one, or of the same
         // kind with a smaller peak μ.
@@ -1065,6 +1109,7 @@ fn dk_run(
         best,
         controller,
         sweep,
+        iterates,
     })
 }
 
@@ -1154,6 +1199,20 @@ mod tests {
                 note: String::new(),
             })
             .collect()
+    }
+
+    /// The polish starts from the lowest-order iterate within the tie of the best (the
+    /// ride trial at α 0.66: 69 states at 1.04093 against 86 at 1.04088), by μ then
+    /// position among equal orders, and never from one outside the tie.
+    #[test]
+    fn polish_start_is_the_lowest_order_near_tie() {
+        let c = [(1.04093, 69), (1.04088, 86), (1.2, 32)];
+        assert_eq!(tied_lowest_order(&c, 1.04088, 0.005), Some(0));
+        assert_eq!(tied_lowest_order(&c, 1.04088, 0.0), Some(1));
+        assert_eq!(tied_lowest_order(&c, 1.04088, 0.2), Some(2));
+        let equal = [(1.01, 40), (1.00, 40), (1.00, 40)];
+        assert_eq!(tied_lowest_order(&equal, 1.0, 0.05), Some(1));
+        assert_eq!(tied_lowest_order(&c, 0.5, 0.005), None);
     }
 
     /// The ride config's trial at α 1.037: 1.0896 → 1.0829 (0.61 %) leaves 7.7 % to
