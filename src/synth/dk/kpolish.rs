@@ -98,6 +98,8 @@ pub const BD_MAX_COUPLING: f64 = 1e2;
 pub const BLOCK_RTOL: f64 = 1e-7;
 /// Sharpness of the log-sum-exp stages, relative to the start's level.
 const SHARPNESS: [f64; 5] = [100.0, 300.0, 1000.0, 3000.0, 10000.0];
+/// Fallback levels of [`Polished::earlier`].
+const FALLBACK_LEVELS: usize = 5;
 /// Trial steps of a line search (step lengths over `2^±80`: the controller's entries
 /// span many decades, and so do the steps the objective allows along them).
 const LINE_SEARCH_TRIES: usize = 80;
@@ -134,6 +136,11 @@ pub struct Polished {
     pub bound: f64,
     /// Objective evaluations.
     pub evaluations: usize,
+    /// With a `reach` level: the first points of the optimisation path whose grid bound
+    /// fell to `reach (1 − k/50)`, `k = 0, …, 4` (fewer if the path ended first), each
+    /// with its bound, the smallest first. Less far from the start controller than the
+    /// polished one, they are the caller's fallbacks when that is not admissible.
+    pub earlier: Vec<(f64, StateSpace)>,
 }
 
 /// Why no polish was made.
@@ -775,6 +782,7 @@ pub fn polish_controller(
     k: &StateSpace,
     omegas: &[f64],
     beta: f64,
+    reach: Option<f64>,
     deadline: Option<Instant>,
 ) -> Result<Polished, PolishError> {
     let grid = polish_grid(omegas);
@@ -789,6 +797,15 @@ pub fn polish_controller(
     // Each stage minimises its smoothed objective from the previous stage's minimiser;
     // the point with the smallest unsmoothed maximum over all stages is kept.
     let best = std::cell::RefCell::new((start_bound, theta.clone()));
+    let levels: Vec<f64> = reach
+        .filter(|r| r.is_finite() && *r < start_bound)
+        .map(|r| {
+            (0..FALLBACK_LEVELS)
+                .map(|k| r * (1.0 - k as f64 / 50.0))
+                .collect()
+        })
+        .unwrap_or_default();
+    let firsts = std::cell::RefCell::new(vec![None::<(f64, Vec<f64>)>; levels.len()]);
     for sharp in SHARPNESS {
         if crate::analysis::mu::expired(deadline) {
             break;
@@ -800,6 +817,11 @@ pub fn polish_controller(
                 let mut b = best.borrow_mut();
                 if e.value < b.0 {
                     *b = (e.value, z.to_vec());
+                }
+                for (slot, &l) in firsts.borrow_mut().iter_mut().zip(&levels) {
+                    if slot.is_none() && e.value <= l {
+                        *slot = Some((e.value, z.to_vec()));
+                    }
                 }
                 Eval { value: e.f, ..e }
             }))
@@ -817,15 +839,26 @@ pub fn polish_controller(
         theta = x;
     }
     let (bound, theta) = best.into_inner();
-    let controller = problem
-        .controller
-        .realize(&problem.values(&theta[..problem.nk()]), k)
-        .map_err(PolishError::Numerical)?;
+    let realize = |theta: &[f64]| {
+        problem
+            .controller
+            .realize(&problem.values(&theta[..problem.nk()]), k)
+            .map_err(PolishError::Numerical)
+    };
+    let controller = realize(&theta)?;
+    let mut earlier = Vec::new();
+    // One point can be the first below several levels.
+    for (b, th) in firsts.into_inner().into_iter().flatten().rev() {
+        if b > bound && earlier.last().is_none_or(|(l, _)| b > *l) {
+            earlier.push((b, realize(&th)?));
+        }
+    }
     Ok(Polished {
         controller,
         start_bound,
         bound,
         evaluations,
+        earlier,
     })
 }
 
@@ -982,7 +1015,7 @@ mod tests {
     fn polish_lowers_the_grid_bound_and_keeps_stability() {
         let (p, k) = case();
         let omegas = crate::lti::logspace(0.01, 100.0, 41);
-        let r = polish_controller(&p, &k, &omegas, 1.0, None).expect("polish");
+        let r = polish_controller(&p, &k, &omegas, 1.0, None, None).expect("polish");
         assert!(r.bound <= r.start_bound, "{} <= {}", r.bound, r.start_bound);
         assert!(
             r.bound < 0.99 * r.start_bound,
@@ -990,6 +1023,22 @@ mod tests {
         );
         let cl = p.lft_lower(&r.controller).expect("closed loop");
         assert!(cl.spectral_abscissa() < 0.0);
+        // A reach level only records the path's first points below its levels: the same
+        // polished controller, and fallbacks above its bound, below their levels, the
+        // smallest first, each stabilising.
+        assert!(r.earlier.is_empty());
+        let reach = 0.5 * (r.start_bound + r.bound);
+        let f = polish_controller(&p, &k, &omegas, 1.0, Some(reach), None).expect("polish");
+        assert_eq!(f.bound, r.bound);
+        assert_eq!(f.controller.a, r.controller.a);
+        assert!(!f.earlier.is_empty(), "{:?}", f.earlier);
+        let mut last = f.bound;
+        for (b, kb) in &f.earlier {
+            assert!(*b > last && *b <= reach, "{b} after {last}, reach {reach}");
+            last = *b;
+            let cl = p.lft_lower(kb).expect("closed loop");
+            assert!(cl.spectral_abscissa() < 0.0);
+        }
         // On the mixed structure at the complex design's level the G-scales and the
         // controller together bring the bound below one.
         let real = StructuredPlant::new(
@@ -997,7 +1046,7 @@ mod tests {
             BlockStructure::new(vec![Block::real(1), Block::full(2, 2)]).expect("blocks"),
         )
         .expect("structured");
-        let m = polish_controller(&real, &k, &omegas, r.start_bound, None).expect("mixed");
+        let m = polish_controller(&real, &k, &omegas, r.start_bound, None, None).expect("mixed");
         assert!(m.bound < m.start_bound && m.bound < 1.0, "{m:?}");
         assert!(
             p.lft_lower(&m.controller)

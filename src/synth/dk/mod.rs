@@ -425,7 +425,14 @@ pub fn dk_iteration(
 /// reaching the target, if it is admissible). Without real blocks one round polishes the
 /// complex bound; with real blocks the mixed bound at the level `β` of the current peak,
 /// a bound below one there proving μ < β, so up to [`MIXED_POLISH_ROUNDS`] rounds follow
-/// the certified peak down while each improves it.
+/// the certified peak down while each improves it. A polished controller that reaches the
+/// target but is not admissible gives way to the first admissible point of its path that
+/// does (`polish_round`); and when the rounds leave the run above the target, they are
+/// repeated from the lowest-order other iterate within [`REGRESSION_TOLERANCE`] of the
+/// run's best. Measured on the ride config under five rounding-level perturbations of its
+/// input: the mixed α 0.710–0.712 and the complex α 0.593 in every run, where without the
+/// two the mixed α was 0.624 in one of them and the complex α 0.551 in all (README,
+/// "Ride-shaped designs").
 fn polish_stage(
     p: &StructuredPlant,
     settings: &DkSettings,
@@ -434,8 +441,54 @@ fn polish_stage(
     started: Instant,
 ) -> DkResult {
     let mixed = p.blocks().has_real() && settings.use_g;
+    let run_iterates = result.iterates.len();
+    let mu_run = result.mu_peak();
+    let first = polish_start(&result, settings.stall_tolerance);
+    let ran = polish_rounds(p, settings, observer, &mut result, started, mixed, first);
+    // A second start when the first one's rounds leave the run above the target: the
+    // lowest-order other iterate of the run that it does not count as a regression
+    // ([`REGRESSION_TOLERANCE`]).
+    if ran && result.status != DkStatus::TargetReached {
+        let candidates: Vec<(f64, usize)> = result.iterates[..run_iterates]
+            .iter()
+            .enumerate()
+            .map(|(i, (row, k))| {
+                let mu = result.rows[*row].mu_peak;
+                (
+                    if Some(i) == first { f64::INFINITY } else { mu },
+                    k.nstates(),
+                )
+            })
+            .collect();
+        if let Some(second) = tied_lowest_order(&candidates, mu_run, REGRESSION_TOLERANCE) {
+            polish_rounds(
+                p,
+                settings,
+                observer,
+                &mut result,
+                started,
+                mixed,
+                Some(second),
+            );
+        }
+    }
+    result
+}
+
+/// The rounds of [`polish_stage`] from iterate `start` (then, while each round improves
+/// the best, from the polish start of the improved result); whether a round ran.
+fn polish_rounds(
+    p: &StructuredPlant,
+    settings: &DkSettings,
+    observer: &mut dyn DkObserver,
+    result: &mut DkResult,
+    started: Instant,
+    mixed: bool,
+    start: Option<usize>,
+) -> bool {
     let rounds = if mixed { MIXED_POLISH_ROUNDS } else { 1 };
-    for _ in 0..rounds {
+    let mut ran = false;
+    for round in 0..rounds {
         let mu = result.mu_peak();
         let run = settings.controller_polish
             && mu > settings.mu_target
@@ -464,13 +517,18 @@ fn polish_stage(
             break;
         }
         let beta = if mixed { mu } else { 1.0 };
-        let start = polish_start(&result, settings.stall_tolerance);
-        match polish_round(p, settings, observer, &mut result, beta, start) {
+        let from = if round == 0 {
+            start
+        } else {
+            polish_start(result, settings.stall_tolerance)
+        };
+        ran = true;
+        match polish_round(p, settings, observer, result, beta, from) {
             Some(improved) if improved && mixed => {}
             _ => break,
         }
     }
-    result
+    ran
 }
 
 /// The iterate a polish round starts from (its index into `result.iterates`): of the
@@ -522,8 +580,14 @@ fn polish_round(
     };
     observer.iteration_started(it);
     let t_stage = Instant::now();
-    let polished =
-        kpolish::polish_controller(p, start_k, &settings.omegas, beta, settings.deadline);
+    let polished = kpolish::polish_controller(
+        p,
+        start_k,
+        &settings.omegas,
+        beta,
+        Some(settings.mu_target / beta),
+        settings.deadline,
+    );
     observer.stage(it, DkStage::KStep, t_stage.elapsed().as_secs_f64());
     let polished = match polished {
         Ok(k) => k,
@@ -557,9 +621,11 @@ fn polish_round(
         "controller polish of iteration {from}'s controller: its block-diagonal realization and {what} {:.4} -> {:.4} (the gamma column; {} evaluations)",
         polished.start_bound, polished.bound, polished.evaluations
     );
+    let (mut controller, mut sweep, mut mu_p, mut omega, mut bound) =
+        (polished.controller, sweep, mu_p, omega, polished.bound);
     let reached = mu_p <= settings.mu_target;
-    let rejected = if reached {
-        match observer.admissible(&polished.controller) {
+    let mut rejected = if reached {
+        match observer.admissible(&controller) {
             Ok(()) => None,
             Err(why) => {
                 note = format!("{note}; target reached but not admissible: {why}");
@@ -569,13 +635,42 @@ fn polish_round(
     } else {
         None
     };
+    // A polished controller that reaches the target but breaks an admissibility test (a
+    // ride budget) leaves the polish path's first points below the reach levels, nearer
+    // the start (`Polished::earlier`): the first of them that reaches the target and is
+    // admissible replaces it.
+    if rejected.is_some() {
+        for (b, k) in polished.earlier {
+            let Ok((_, sw)) = analyse_step(p, &k, &late) else {
+                continue;
+            };
+            let (w, m) = sw.peak_upper();
+            if m > settings.mu_target {
+                note = format!("{note}; the path point of grid bound {b:.4}: mu {m:.4}");
+                continue;
+            }
+            match observer.admissible(&k) {
+                Ok(()) => {
+                    note = format!(
+                        "{note}; the path point of grid bound {b:.4} reaches mu {m:.4} and is admissible"
+                    );
+                    (controller, sweep, mu_p, omega, bound) = (k, sw, m, w, b);
+                    rejected = None;
+                    break;
+                }
+                Err(why) => {
+                    note = format!("{note}; the path point of grid bound {b:.4}: mu {m:.4}, not admissible: {why}");
+                }
+            }
+        }
+    }
     let admissible = rejected.is_none();
     let row = DkRow {
         iteration: it,
-        controller_order: polished.controller.nstates(),
+        controller_order: controller.nstates(),
         d_scale_order: 0,
         g_scale_order: 0,
-        gamma: polished.bound,
+        gamma: bound,
         mu_peak: mu_p,
         mu_peak_omega: omega,
         note,
@@ -584,11 +679,11 @@ fn polish_round(
     result.rows.push(row);
     result
         .iterates
-        .push((result.rows.len() - 1, polished.controller.clone()));
+        .push((result.rows.len() - 1, controller.clone()));
     let improved = mu_p < mu && admissible;
     if improved {
         result.best = result.rows.len() - 1;
-        result.controller = polished.controller;
+        result.controller = controller;
         result.sweep = sweep;
         if reached {
             result.status = DkStatus::TargetReached;
