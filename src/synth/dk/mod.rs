@@ -449,18 +449,9 @@ fn polish_stage(
     // lowest-order other iterate of the run that it does not count as a regression
     // ([`REGRESSION_TOLERANCE`]).
     if ran && result.status != DkStatus::TargetReached {
-        let candidates: Vec<(f64, usize)> = result.iterates[..run_iterates]
-            .iter()
-            .enumerate()
-            .map(|(i, (row, k))| {
-                let mu = result.rows[*row].mu_peak;
-                (
-                    if Some(i) == first { f64::INFINITY } else { mu },
-                    k.nstates(),
-                )
-            })
-            .collect();
-        if let Some(second) = tied_lowest_order(&candidates, mu_run, REGRESSION_TOLERANCE) {
+        let second =
+            lowest_order_iterate(&result, run_iterates, first, mu_run, REGRESSION_TOLERANCE);
+        if let Some(second) = second {
             polish_rounds(
                 p,
                 settings,
@@ -542,12 +533,34 @@ fn polish_rounds(
 /// are also fewer parameters for the polish. The best controller itself when no iterate
 /// is recorded.
 fn polish_start(result: &DkResult, tie: f64) -> Option<usize> {
-    let candidates: Vec<(f64, usize)> = result
-        .iterates
+    lowest_order_iterate(result, result.iterates.len(), None, result.mu_peak(), tie)
+}
+
+/// [`tied_lowest_order`] over the first `upto` of `result.iterates` but `exclude`: the
+/// index of the lowest-order one with peak μ at most `best (1 + tie)`.
+fn lowest_order_iterate(
+    result: &DkResult,
+    upto: usize,
+    exclude: Option<usize>,
+    best: f64,
+    tie: f64,
+) -> Option<usize> {
+    let candidates: Vec<(f64, usize)> = result.iterates[..upto]
         .iter()
-        .map(|(row, k)| (result.rows[*row].mu_peak, k.nstates()))
+        .enumerate()
+        .map(|(i, (row, k))| {
+            let mu = result.rows[*row].mu_peak;
+            (
+                if Some(i) == exclude {
+                    f64::INFINITY
+                } else {
+                    mu
+                },
+                k.nstates(),
+            )
+        })
         .collect();
-    tied_lowest_order(&candidates, result.mu_peak(), tie)
+    tied_lowest_order(&candidates, best, tie)
 }
 
 /// Index of the candidate `(peak μ, order)` of lowest order (then smallest μ, then
