@@ -772,7 +772,10 @@ impl<'a> Problem<'a> {
 }
 
 /// Polishes `k` on `p` over the design grid `omegas` at the level `beta` of the mixed
-/// bound (`1` for structures without real blocks; see the module documentation).
+/// bound (`1` for structures without real blocks; see the module documentation). With
+/// `reach` (a grid bound, for the D–K caller `μ_target / β`), the path's first points below
+/// it and four levels under it are returned too ([`Polished::earlier`]); they do not change
+/// the path.
 ///
 /// # Errors
 /// [`PolishError`] when `beta` is not positive, the controller has no faithful
