@@ -5,7 +5,9 @@
 //! measures a stable closed loop with norm ≤ γ(1 + 10⁻⁵)) at `gamma / (1 + 10⁻³)` means
 //! `gamma` is more than 0.1 % above the optimum, one at `gamma_low (1 − 10⁻⁴)` contradicts
 //! the proven lower bound, and so does a closed-loop norm below `gamma_low`; the
-//! closed-loop norm must keep the back-off contract. Any of these fails the test with the
+//! closed-loop norm must keep the back-off contract and agree with AB13DD on the exported
+//! controller, and a proven upper bound on it must not lie below AB13DD's. Any of these
+//! fails the test with the
 //! plant's seed printed for replay.
 //!
 //! Without python3, NumPy or slycot the test says `skipped` and passes, unless

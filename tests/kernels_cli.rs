@@ -127,6 +127,21 @@ fn hinfsyn_reference_plants() {
             norm <= gamma_k * (1.0 + 1e-6) + allowance,
             "{name}: {norm} > {gamma_k} + {allowance}"
         );
+        // A proven upper bound on the closed-loop norm: above the value and SLICOT's
+        // optimum, within the verification level.
+        if let Some(upper) = r["closed_loop_hinf_norm_upper"].as_f64() {
+            assert!(norm <= upper, "{name}: {norm} > proven {upper}");
+            assert!(
+                upper_only || upper >= gamma_opt * (1.0 - 1e-6),
+                "{name}: proven {upper} < optimum"
+            );
+            assert!(
+                upper <= gamma_k * (1.0 + 1e-6) + allowance,
+                "{name}: {upper}"
+            );
+        } else {
+            assert!(r["closed_loop_hinf_norm_upper"].is_null(), "{name}");
+        }
         let above = (1.0 + backoff) * (1.0 + suspmu::synth::hinf::HINF_GAMMA_TOL);
         assert!(
             norm <= above * gamma_opt * (1.0 + 1e-6),
@@ -673,7 +688,8 @@ fn wild_inputs_never_print_non_finite_numbers() {
 /// `true` if `v` holds a `null` (serde_json's rendering of NaN and ±∞) outside the fields
 /// documented as optional.
 fn has_null(v: &Value) -> bool {
-    const OPTIONAL: [&str; 3] = [
+    const OPTIONAL: [&str; 4] = [
+        "closed_loop_hinf_norm_upper",
         "closed_loop_peak_omega_rad_s",
         "hinf_error_peak_omega_rad_s",
         "rho_xy",

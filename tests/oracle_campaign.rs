@@ -13,8 +13,10 @@
 //!   `suspmu hinfsyn` against a certified SLICOT bisection
 //!   (SB10AD JOB=4 per γ, accepted only if AB13DD measures a stable closed loop with norm
 //!   ≤ γ(1 + 10⁻⁵)); a γ more than 0.1 % above the certified optimum, a closed-loop norm
-//!   or a certified SLICOT γ below the reported `gamma_low`, or a closed-loop norm beyond
-//!   the back-off contract is a failure. Its 40-plant quick mode runs in every test run
+//!   or a certified SLICOT γ below the reported `gamma_low`, a closed-loop norm beyond
+//!   the back-off contract, or one that AB13DD does not confirm on the exported controller
+//!   (nor a proven `closed_loop_hinf_norm_upper` that AB13DD exceeds) is a failure. Its
+//!   40-plant quick mode runs in every test run
 //!   (`tests/hinf_oracle_ci.rs`).
 //! * `tests/oracles/mu_campaign.py`: seeded random matrices and block structures (real,
 //!   repeated real, complex, repeated complex, full, non-square, badly scaled),

@@ -22,6 +22,16 @@
 //! consecutive `ω_i` (and at the `ω_i` themselves); the largest becomes the new `γ_lb`.
 //! When `H(γ)` has no imaginary eigenvalue, `‖G‖∞ < γ`, so the returned value (attained at
 //! `peak_omega`) is within a relative `2·tol` of the norm. Convergence is quadratic.
+//!
+//! **Certificate.** The candidates are the eigenvalues within `AXIS_TOL (‖H‖_F + |λ|)` of
+//! the axis, a generous band. When their frequencies no longer raise the lower bound, `H(γ)`
+//! is certified axis-free (`certified`, `upper = γ`) if no eigenvalue lies within
+//! `AXIS_TOL (‖D⁻¹ H D‖_F + |λ|)` of the axis, with `D` the power-of-2 balancing the
+//! eigenvalues were computed under: a backward-stable QR iteration on the balanced matrix
+//! errs by about `ε ‖D⁻¹ H D‖ κ(λ)`, so the test holds for eigenvalue condition numbers up
+//! to `AXIS_TOL / ε ≈ 4·10⁸`. `‖H‖_F` itself is no measure of that error: the closed
+//! loops of near-optimal H∞ controllers have input and output matrices orders of magnitude
+//! apart, and their Hamiltonians balance to norms 10²–10⁴ times smaller.
 //! Frequency responses use the Hessenberg evaluator (`O(n²)` per frequency); eigenvalues
 //! come from [`crate::linalg::eigenvalues`] (no Schur vectors; the real Schur form only if
 //! that iteration does not converge).
@@ -48,7 +58,9 @@ const MAX_POLE_CANDIDATES: usize = 40;
 /// Maximum Bruinsma–Steinbuch iterations.
 const HINF_NORM_MAX_ITER: usize = 50;
 /// `|Re λ| ≤ AXIS_TOL · (‖H‖_F + |λ|)` counts as an imaginary-axis eigenvalue. Generous on
-/// purpose: a false candidate only costs a frequency evaluation.
+/// purpose: a false candidate only costs a frequency evaluation. The certificate that
+/// `H(γ)` has none measures against the balanced `‖D⁻¹ H D‖_F` instead (see
+/// [`hinf_norm_tol`]).
 const AXIS_TOL: f64 = 1e-7;
 
 /// Errors of the norm computations.
@@ -202,9 +214,6 @@ pub fn hinf_norm_tol(sys: &StateSpace, tol: f64) -> Result<HinfNorm, NormError> 
         // σ̄ vanishes at every candidate including ω = ∞; test the Hamiltonian at a tiny γ.
         lb = f64::MIN_POSITIVE.sqrt();
     }
-    let eye_m = DMatrix::<f64>::identity(m, m);
-    let eye_p = DMatrix::<f64>::identity(p, p);
-    let dt = sys.d.transpose();
     let mut iterations = 0;
     let mut upper;
     let mut certified = false;
@@ -212,23 +221,9 @@ pub fn hinf_norm_tol(sys: &StateSpace, tol: f64) -> Result<HinfNorm, NormError> 
         iterations += 1;
         let gamma = (1.0 + 2.0 * tol) * lb;
         upper = gamma;
-        let r = &eye_m * (gamma * gamma) - &dt * &sys.d;
-        let rinv = match r.clone().cholesky() {
-            Some(ch) => ch.inverse(),
-            None => r.try_inverse().ok_or(NormError::EigenNoConvergence { n })?,
-        };
-        let a11 = &sys.a + &sys.b * &rinv * &dt * &sys.c;
-        let h12 = &sys.b * &rinv * sys.b.transpose();
-        let h21 = -(sys.c.transpose() * (&eye_p + &sys.d * &rinv * &dt) * &sys.c);
-        let mut h = DMatrix::<f64>::zeros(2 * n, 2 * n);
-        h.view_mut((0, 0), (n, n)).copy_from(&a11);
-        h.view_mut((0, n), (n, n)).copy_from(&h12);
-        h.view_mut((n, 0), (n, n)).copy_from(&h21);
-        h.view_mut((n, n), (n, n)).copy_from(&(-a11.transpose()));
+        let h = hamiltonian(sys, gamma)?;
         let hn = h.norm();
-        let eigs = crate::linalg::eigenvalues(&h)
-            .or_else(|_| crate::linalg::schur::eigenvalues(&h))
-            .map_err(|_| NormError::EigenNoConvergence { n: 2 * n })?;
+        let eigs = hamiltonian_eigenvalues(&h)?;
         let mut omegas: Vec<f64> = eigs
             .iter()
             .filter(|l| l.im >= 0.0 && l.re.abs() <= AXIS_TOL * (hn + l.norm()))
@@ -255,7 +250,12 @@ pub fn hinf_norm_tol(sys: &StateSpace, tol: f64) -> Result<HinfNorm, NormError> 
         }
         if lb <= before * (1.0 + tol) {
             // No progress: the candidates were spurious or the peak is already resolved.
-            upper = upper.max(lb);
+            // `H(γ)` is still certified axis-free if none of them is near the axis on the
+            // scale of the balanced Hamiltonian, the matrix whose eigenvalues were computed.
+            certified = axis_free(h, &eigs);
+            if !certified {
+                upper = upper.max(lb);
+            }
             break;
         }
     }
@@ -267,6 +267,69 @@ pub fn hinf_norm_tol(sys: &StateSpace, tol: f64) -> Result<HinfNorm, NormError> 
         iterations,
         abscissa,
     })
+}
+
+/// The Hamiltonian `H(γ)` of the module documentation (`γ > σ̄(D)`).
+fn hamiltonian(sys: &StateSpace, gamma: f64) -> Result<DMatrix<f64>, NormError> {
+    let n = sys.nstates();
+    let (p, m) = (sys.noutputs(), sys.ninputs());
+    let eye_m = DMatrix::<f64>::identity(m, m);
+    let eye_p = DMatrix::<f64>::identity(p, p);
+    let dt = sys.d.transpose();
+    let r = &eye_m * (gamma * gamma) - &dt * &sys.d;
+    let rinv = match r.clone().cholesky() {
+        Some(ch) => ch.inverse(),
+        None => r.try_inverse().ok_or(NormError::EigenNoConvergence { n })?,
+    };
+    let a11 = &sys.a + &sys.b * &rinv * &dt * &sys.c;
+    let h12 = &sys.b * &rinv * sys.b.transpose();
+    let h21 = -(sys.c.transpose() * (&eye_p + &sys.d * &rinv * &dt) * &sys.c);
+    let mut h = DMatrix::<f64>::zeros(2 * n, 2 * n);
+    h.view_mut((0, 0), (n, n)).copy_from(&a11);
+    h.view_mut((0, n), (n, n)).copy_from(&h12);
+    h.view_mut((n, 0), (n, n)).copy_from(&h21);
+    h.view_mut((n, n), (n, n)).copy_from(&(-a11.transpose()));
+    Ok(h)
+}
+
+/// Eigenvalues of a Hamiltonian (the Schur form's where the eigenvalue-only iteration
+/// does not converge).
+fn hamiltonian_eigenvalues(h: &DMatrix<f64>) -> Result<Vec<num_complex::Complex64>, NormError> {
+    crate::linalg::eigenvalues(h)
+        .or_else(|_| crate::linalg::schur::eigenvalues(h))
+        .map_err(|_| NormError::EigenNoConvergence { n: h.nrows() })
+}
+
+/// Whether the eigenvalues `eigs` of `h` certify that it has none on the imaginary axis:
+/// none within `AXIS_TOL (‖D⁻¹ h D‖_F + |λ|)` of it, `D` the balancing under which they
+/// were computed (module documentation, "Certificate").
+fn axis_free(mut h: DMatrix<f64>, eigs: &[num_complex::Complex64]) -> bool {
+    crate::linalg::balance(&mut h);
+    let scale = h.norm();
+    !eigs
+        .iter()
+        .any(|l| l.re.abs() <= AXIS_TOL * (scale + l.norm()))
+}
+
+/// Whether `‖G‖∞ < level` is certified by one Hamiltonian test: `G` stable, `level > σ̄(D)`
+/// and `H(level)` free of imaginary-axis eigenvalues in the sense of the module
+/// documentation's certificate (Boyd, Balakrishnan & Kabamba 1989, Thm. 1). `false`
+/// proves nothing: near-axis eigenvalues may be rounding.
+///
+/// # Errors
+/// As [`hinf_norm`].
+pub fn hinf_norm_certified_below(sys: &StateSpace, level: f64) -> Result<bool, NormError> {
+    check_stable(sys)?;
+    let d_c = sys.d.map(|x| num_complex::Complex64::new(x, 0.0));
+    if !(level.is_finite() && level > sigma_max(&d_c)?) {
+        return Ok(false);
+    }
+    if sys.nstates() == 0 || sys.noutputs() == 0 || sys.ninputs() == 0 {
+        return Ok(true);
+    }
+    let h = hamiltonian(sys, level)?;
+    let eigs = hamiltonian_eigenvalues(&h)?;
+    Ok(axis_free(h, &eigs))
 }
 
 /// H2 norm `sqrt(trace(C Wc Cᵀ))` of a stable, strictly proper system.
@@ -369,6 +432,49 @@ mod tests {
                     sigma_max(&FrequencyEvaluator::new(&sys).eval(hn.peak_omega).unwrap()).unwrap();
                 assert_eq!(at, hn.value);
             }
+        }
+    }
+
+    #[test]
+    fn certified_below_brackets_the_norm() {
+        for seed in 0..8u64 {
+            let sys = random_stable(100 + seed, 3 + 4 * seed as usize, 2, 3, seed % 2 == 1);
+            let v = hinf_norm(&sys).unwrap().value;
+            assert!(
+                hinf_norm_certified_below(&sys, v * (1.0 + 1e-6)).unwrap(),
+                "seed {seed}"
+            );
+            // Below the norm H(level) has genuine axis eigenvalues: never certified.
+            assert!(
+                !hinf_norm_certified_below(&sys, v * (1.0 - 1e-6)).unwrap(),
+                "seed {seed}"
+            );
+        }
+        let sys = random_stable(7, 5, 1, 1, true);
+        let sd = sys.d[(0, 0)].abs();
+        assert!(!hinf_norm_certified_below(&sys, sd).unwrap());
+        assert!(!hinf_norm_certified_below(&sys, f64::NAN).unwrap());
+    }
+
+    #[test]
+    fn badly_scaled_states_keep_the_certificate() {
+        // T⁻¹ A T, T⁻¹ B, C T with T = diag(10^k), k over −4…4: the same transfer
+        // function, a Hamiltonian whose Frobenius norm is ~10⁸ times its balanced one.
+        for seed in 0..6u64 {
+            let n = 9;
+            let sys = random_stable(200 + seed, n, 2, 2, seed % 2 == 0);
+            let t: Vec<f64> = (0..n).map(|i| 10f64.powf(-4.0 + i as f64)).collect();
+            let a = DMatrix::from_fn(n, n, |i, j| sys.a[(i, j)] * t[j] / t[i]);
+            let b = DMatrix::from_fn(n, 2, |i, j| sys.b[(i, j)] / t[i]);
+            let c = DMatrix::from_fn(2, n, |i, j| sys.c[(i, j)] * t[j]);
+            let scaled = StateSpace::new(a, b, c, sys.d.clone()).unwrap();
+            let (h0, h1) = (hinf_norm(&sys).unwrap(), hinf_norm(&scaled).unwrap());
+            assert!(
+                (h1.value - h0.value).abs() <= 1e-8 * h0.value,
+                "seed {seed}"
+            );
+            assert!(h1.certified, "seed {seed}: {h1:?}");
+            assert!(h1.value <= h1.upper && h1.upper <= h1.value * (1.0 + 3e-9));
         }
     }
 

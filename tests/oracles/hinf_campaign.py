@@ -9,7 +9,12 @@ Checks on every plant (a failure prints the seed and the plant's variant to repl
     SLICOT controller below gamma_low (the proof would be wrong);
   * accuracy: a certified SLICOT controller at gamma / (1 + 1e-3), i.e. suspmu's gamma more
     than 0.1 % above an achievable level;
-  * contract: the closed-loop norm at most (1 + backoff) gamma.
+  * contract: the closed-loop norm at most (1 + backoff) gamma;
+  * measurement: AB13DD on the closed loop with the exported controller agrees with the
+    printed closed-loop norm, and never exceeds a printed closed_loop_hinf_norm_upper (both
+    to 1e-6 relative plus ten times AB13DD's spread on closed loops whose plant and
+    controller entries are perturbed by 4 ulps: near-optimal closed loops can be that
+    sensitive to their realization).
 
 --mode full (default) finds the certified optimum by bisection (relative 1e-5) and reports
 it; --mode quick (CI) tests only the two decisive levels, gamma_low (1 - 1e-4) and
@@ -29,6 +34,8 @@ RTOL = 1e-5           # bisection tolerance of the reference optimum (full mode)
 BRACKET = 2e-3        # full mode: first bracket gamma / (1 + BRACKET), gamma (1 + BRACKET)
 LOW_PROBE = 1e-4      # quick mode: SLICOT is asked for a controller at gamma_low (1 - LOW_PROBE)
 CONTRACT_SLACK = 1e-6 # relative slack of the closed-loop norm against (1 + backoff) gamma_low
+NORM_AGREE = 1e-6     # relative agreement of the printed closed-loop norm with AB13DD's
+SPREAD_FACTOR = 10.0  # ... plus this many times AB13DD's own spread under ulp perturbations
 TRAPS = ("near_singular_d12", "light_damping", "near_jw_zero", "hidden_slow_mode")
 
 
@@ -119,6 +126,19 @@ def closed_norm(a, b, c, d, ny, nu, k):
     return g
 
 
+def rounding_spread(a, b, c, d, ny, nu, k, ab, seed):
+    """Largest change of AB13DD's closed-loop norm when every entry of plant and controller
+    is multiplied by 1 + 4 eps u, u uniform in [-1, 1] (two draws)."""
+    rng = np.random.default_rng(seed ^ 0x5eed)
+    eps = np.finfo(float).eps
+    bump = lambda m: m * (1 + 4 * eps * rng.uniform(-1, 1, m.shape))
+    worst = 0.0
+    for _ in range(2):
+        g = closed_norm(bump(a), bump(b), bump(c), bump(d), ny, nu, tuple(bump(x) for x in k))
+        worst = max(worst, abs(g - ab))
+    return worst
+
+
 def slicot_feasible(a, b, c, d, ny, nu, gamma):
     """Whether SB10AD (JOB=4) gives a controller whose measured norm is <= gamma (1 + CERT)."""
     n, m = b.shape; p = c.shape[0]
@@ -175,7 +195,7 @@ def main():
     sizes = [int(s) for s in args.sizes.split(",")]
     tmp = args.keep or tempfile.mkdtemp()
     os.makedirs(tmp, exist_ok=True)
-    fails = 0; worst = 0.0; t_ours = 0.0; t_ref = 0.0
+    fails = 0; worst = 0.0; t_ours = 0.0; t_ref = 0.0; proven = 0
     for i in range(args.start, args.count):
         seed = args.seed * 100000 + i
         n = sizes[i % len(sizes)]
@@ -215,6 +235,24 @@ def main():
             tag += f" backoff enlarged to {backoff:g}"
         if cln > bound * (1 + CONTRACT_SLACK):
             bad.append(f"contract: closed-loop norm {cln:.7g} above {bound:.7g}")
+        # The returned controller's closed loop measured by AB13DD: the printed norm must
+        # agree, and a proven upper bound must not lie below it.
+        kj = rep["controller"]; nk = kj["order"]
+        k = tuple(np.array(kj[x], dtype=float).reshape(r, q) for x, r, q in
+                  (("a", nk, nk), ("b", nk, ny), ("c", nu, nk), ("d", nu, ny)))
+        ab = closed_norm(a, b, c, d, ny, nu, k)
+        # Near-optimal controllers can make the closed loop's response sensitive to the
+        # last bits of its realization (two closed-loop formulas then differ by far more
+        # than AB13DD's accuracy): the rounding spread is measured by AB13DD on closed
+        # loops of plant and controller perturbed by a few ulps.
+        spread = rounding_spread(a, b, c, d, ny, nu, k, ab, seed)
+        if not abs(ab - cln) <= NORM_AGREE * ab + SPREAD_FACTOR * spread:
+            bad.append(f"closed-loop norm {cln:.9g} vs AB13DD {ab:.9g} (rounding spread {spread:.2g})")
+        upper = rep.get("closed_loop_hinf_norm_upper")
+        if upper is not None:
+            proven += 1
+            if ab > upper * (1 + 1e-9) + SPREAD_FACTOR * spread:
+                bad.append(f"proven upper bound {upper:.9g} below AB13DD's {ab:.9g} (rounding spread {spread:.2g})")
         t1 = time.perf_counter()
         if args.mode == "full":
             ref = slicot_optimum(a, b, c, d, ny, nu, g)
@@ -235,9 +273,9 @@ def main():
         status = "FAIL " + "; ".join(bad) if bad else "ok"
         if bad:
             fails += 1
-        print(f"{tag}: gamma {g:.7g} [{glow:.7g}] ref {refs} K-norm {cln:.7g} ({ts:.2f} s) {status}", flush=True)
+        print(f"{tag}: gamma {g:.7g} [{glow:.7g}] ref {refs} K-norm {cln:.7g} (AB13DD {ab:.7g}, spread {spread / ab:.1e}) ({ts:.2f} s) {status}", flush=True)
     print(f"{args.count - args.start - fails} passed, {fails} failed (mode {args.mode}, seed {args.seed}, sizes {args.sizes}, traps {args.traps});"
-          f" worst gamma above the certified optimum {100*worst:.4f} %; suspmu {t_ours:.1f} s, oracle {t_ref:.1f} s")
+          f" worst gamma above the certified optimum {100*worst:.4f} %; closed-loop norm proven on {proven}; suspmu {t_ours:.1f} s, oracle {t_ref:.1f} s")
     sys.exit(1 if fails else 0)
 
 

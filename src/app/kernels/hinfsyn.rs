@@ -37,6 +37,14 @@ pub struct HinfsynReport {
     /// `gamma_low ≤ γ_opt ≤ closed_loop_hinf_norm ≤ gamma_controller`, so
     /// `closed_loop_hinf_norm ≤ (1 + backoff)(1 + tol) γ_opt`.
     pub closed_loop_hinf_norm: f64,
+    /// An upper bound on `closed_loop_hinf_norm` proven by an imaginary-axis-free
+    /// Hamiltonian: the norm computation's own last level (`2·10⁻⁹` above the value), or
+    /// else the verification level `gamma_controller (1 + verify_slack) +
+    /// hidden_response_error` if one Hamiltonian test there proves it; `null` when
+    /// neither does (eigenvalues near the axis that raise no singular value — clusters
+    /// of nearly hidden plant modes in the closed loops of near-optimal controllers). The
+    /// value itself is then the Bruinsma–Steinbuch estimate, a lower bound.
+    pub closed_loop_hinf_norm_upper: Option<f64>,
     /// Frequency of the closed-loop peak (rad/s); `null` when attained as `ω → ∞`.
     pub closed_loop_peak_omega_rad_s: Option<f64>,
     /// Largest real part of the closed-loop poles (negative).
@@ -80,6 +88,15 @@ pub fn hinfsyn_report(
 ) -> Result<HinfsynReport, KernelError> {
     let plant = Partitioned::new(plant.clone(), n_meas, n_ctrl)?;
     let sol = hinfsyn(&plant, opts)?;
+    let upper = match sol.closed_loop_norm_upper {
+        Some(u) => Some(u),
+        None => {
+            let level =
+                sol.gamma_controller * (1.0 + opts.verify_slack) + sol.hidden_response_error;
+            let cl = plant.lft_lower(&sol.controller)?;
+            crate::lti::norm::hinf_norm_certified_below(&cl, level)?.then_some(level)
+        }
+    };
     let gamma_tests = sol
         .history
         .iter()
@@ -101,6 +118,9 @@ pub fn hinfsyn_report(
         gamma_controller: fin("gamma_controller", sol.gamma_controller)?,
         backoff: fin("backoff", sol.backoff)?,
         closed_loop_hinf_norm: fin("closed_loop_hinf_norm", sol.closed_loop_norm)?,
+        closed_loop_hinf_norm_upper: upper
+            .map(|u| fin("closed_loop_hinf_norm_upper", u))
+            .transpose()?,
         closed_loop_peak_omega_rad_s: Some(sol.closed_loop_peak_omega).filter(|w| w.is_finite()),
         closed_loop_spectral_abscissa: fin(
             "closed_loop_spectral_abscissa",
@@ -162,8 +182,12 @@ pub fn hinfsyn_command(
     let report = hinfsyn_report(&file.sys, n_meas, n_ctrl, &opts);
     bar.finish_and_clear();
     let report = report?;
+    let proof = match report.closed_loop_hinf_norm_upper {
+        Some(u) => format!("proven below {u:.6e}"),
+        None => "no axis-free Hamiltonian proves an upper bound".to_string(),
+    };
     let summary = format!(
-        "hinfsyn: gamma = {:.6e} (bracket [{:.6e}, {:.6e}], {} tests), controller order {}, closed-loop norm {:.6e}",
+        "hinfsyn: gamma = {:.6e} (bracket [{:.6e}, {:.6e}], {} tests), controller order {}, closed-loop norm {:.6e} ({proof})",
         report.gamma,
         report.gamma_low,
         report.gamma,

@@ -77,7 +77,8 @@ pub const DEFAULT_SWEEP_POINTS: usize = 200;
 const BOUND_SLACK: f64 = 1e-6;
 
 /// Fields whose value may legitimately be `null` in a report.
-const NULLABLE: [&str; 3] = [
+const NULLABLE: [&str; 4] = [
+    "closed_loop_hinf_norm_upper",
     "closed_loop_peak_omega_rad_s",
     "hinf_error_peak_omega_rad_s",
     "rho_xy",

@@ -293,6 +293,16 @@ pub struct HinfSolution {
     /// `‖F_l(P, K)‖∞` computed independently: `γ_opt ≤ closed_loop_norm ≤ gamma_controller`
     /// (to the verification slack).
     pub closed_loop_norm: f64,
+    /// An upper bound on `‖F_l(P, K)‖∞` proven by the norm computation itself: its last
+    /// Hamiltonian level, with no eigenvalue near the axis on the scale of the balanced
+    /// Hamiltonian ([`crate::lti::norm::HinfNorm::certified`]). `None` when eigenvalues
+    /// near the axis, whose frequencies raise no singular value, remain — usual for
+    /// near-optimal controllers of larger plants, whose closed loops are flat to ~10⁻⁷ of
+    /// `γ` and carry clusters of nearly hidden plant modes; then `closed_loop_norm` is the
+    /// Bruinsma–Steinbuch value (a lower bound, accurate to its `2·10⁻⁹` when no peak is
+    /// missed) and [`crate::lti::norm::hinf_norm_certified_below`] may still prove the
+    /// verification level.
+    pub closed_loop_norm_upper: Option<f64>,
     /// Frequency of the closed-loop peak (rad/s).
     pub closed_loop_peak_omega: f64,
     /// Spectral abscissa of the closed loop (negative).
@@ -444,7 +454,7 @@ pub fn hinf_controller_at(
             gamma,
             reason: rejection_text(&r),
         })?;
-    let (controller, norm, peak, abscissa) = build_and_verify(
+    let v = build_and_verify(
         plant,
         &np,
         gamma,
@@ -453,14 +463,15 @@ pub fn hinf_controller_at(
         hidden.as_ref().map_or(0.0, |h| h.response_error),
     )?;
     Ok(HinfSolution {
-        controller,
+        controller: v.controller,
         gamma,
         gamma_low: np.parrott,
         gamma_controller: gamma,
         backoff: 0.0,
-        closed_loop_norm: norm,
-        closed_loop_peak_omega: peak,
-        closed_loop_abscissa: abscissa,
+        closed_loop_norm: v.norm,
+        closed_loop_norm_upper: v.upper,
+        closed_loop_peak_omega: v.peak,
+        closed_loop_abscissa: v.abscissa,
         x_residual: feas.x.residual,
         y_residual: feas.y.residual,
         coupling: feas.rho / (gamma * gamma),
@@ -825,21 +836,22 @@ fn gamma_search(
                 opts.verify_slack,
                 hidden_error,
             ) {
-                Ok((controller, norm, peak, abscissa)) => {
+                Ok(v) => {
                     // The controller's measured norm bounds the optimum from above; one
                     // below a "proven" bound means a rounding-level proof failed.
-                    if norm < proven {
+                    if v.norm < proven {
                         status = HinfStatus::Inconclusive;
                     }
                     return Ok(HinfSolution {
-                        controller,
+                        controller: v.controller,
                         gamma: hi,
-                        gamma_low: proven.min(norm),
+                        gamma_low: proven.min(v.norm),
                         gamma_controller: gc,
                         backoff,
-                        closed_loop_norm: norm,
-                        closed_loop_peak_omega: peak,
-                        closed_loop_abscissa: abscissa,
+                        closed_loop_norm: v.norm,
+                        closed_loop_norm_upper: v.upper,
+                        closed_loop_peak_omega: v.peak,
+                        closed_loop_abscissa: v.abscissa,
                         x_residual: feas.x.residual,
                         y_residual: feas.y.residual,
                         coupling: feas.rho / (gc * gc),

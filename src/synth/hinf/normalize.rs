@@ -662,10 +662,26 @@ impl NormalizedPlant {
     }
 }
 
+/// A controller built by [`build_and_verify`] with its closed-loop diagnostics.
+pub(super) struct Verified {
+    /// The controller `K`.
+    pub controller: StateSpace,
+    /// `‖F_l(P, K)‖∞` (the Bruinsma–Steinbuch value, attained at `peak`).
+    pub norm: f64,
+    /// Frequency of the closed-loop peak (rad/s).
+    pub peak: f64,
+    /// Spectral abscissa of the closed loop.
+    pub abscissa: f64,
+    /// An upper bound on `‖F_l(P, K)‖∞` proven by an axis-free Hamiltonian
+    /// ([`crate::lti::norm::HinfNorm::certified`]); `None` when near-axis eigenvalues
+    /// that raise no singular value leave the iteration's level unproven.
+    pub upper: Option<f64>,
+}
+
 /// Builds and verifies the controller at `gamma`: the closed loop with `plant` stable and
 /// its norm at most `γ (1 + slack) + allowance` (`allowance`: the response change of a
 /// removal of hidden modes, zero otherwise); returns the controller and the closed-loop
-/// diagnostics `(norm, peak, abscissa)`.
+/// diagnostics.
 pub(super) fn build_and_verify(
     plant: &StateSpace,
     np: &NormalizedPlant,
@@ -673,7 +689,7 @@ pub(super) fn build_and_verify(
     feas: &Feasible,
     slack: f64,
     allowance: f64,
-) -> Result<(StateSpace, f64, f64, f64), HinfError> {
+) -> Result<Verified, HinfError> {
     let (ak, bk, ck, dk) = np.central_controller(gamma, feas)?;
     let k = denormalize(np, ak, bk, ck, dk)?;
     let k = k.named(
@@ -699,7 +715,13 @@ pub(super) fn build_and_verify(
             detail: format!("norm {:.6e} exceeds gamma", hn.value),
         });
     }
-    Ok((k, hn.value, hn.peak_omega, abscissa))
+    Ok(Verified {
+        controller: k,
+        norm: hn.value,
+        peak: hn.peak_omega,
+        abscissa,
+        upper: hn.certified.then_some(hn.upper),
+    })
 }
 
 pub(super) fn rejection_text(r: &GammaRejection) -> String {
