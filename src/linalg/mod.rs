@@ -235,8 +235,13 @@ pub fn balance_scaling(m: &mut nalgebra::DMatrix<f64>) -> Vec<f64> {
     for _ in 0..BALANCE_MAX_SWEEPS {
         let mut changed = false;
         for i in 0..n {
-            let c: f64 = (0..n).filter(|&k| k != i).map(|k| m[(k, i)].abs()).sum();
-            let r: f64 = (0..n).filter(|&k| k != i).map(|k| m[(i, k)].abs()).sum();
+            // Off-diagonal 1-norms of column and row `i`, summed in index order.
+            let data = m.as_slice();
+            let (mut c, mut r) = (0.0, 0.0);
+            for k in (0..n).filter(|&k| k != i) {
+                c += data[i * n + k].abs();
+                r += data[k * n + i].abs();
+            }
             if c == 0.0 || r == 0.0 || !(c.is_finite() && r.is_finite()) {
                 continue;
             }

@@ -23,6 +23,14 @@ use crate::linalg::schur::RealSchur;
 use nalgebra::DMatrix;
 use num_complex::Complex64;
 
+thread_local! {
+    /// The `n × n` work array of [`FrequencyEvaluator::eval_at`], kept per thread: the
+    /// closed loops of the D–K designs have 60–110 states, and a fresh array of that size
+    /// per frequency is an allocation above the allocator's mapping threshold.
+    static ELIMINATION_WORK: std::cell::RefCell<Vec<Complex64>> =
+        const { std::cell::RefCell::new(Vec::new()) };
+}
+
 /// Precomputed Hessenberg form of a system for repeated frequency evaluations.
 #[derive(Debug, Clone)]
 pub struct FrequencyEvaluator {
@@ -79,14 +87,24 @@ impl FrequencyEvaluator {
     /// # Errors
     /// [`LtiError::SingularFrequency`] (with `ω = Im s`) if `sI − A` is singular.
     pub fn eval_at(&self, s: Complex64) -> Result<CMatrix, LtiError> {
-        let (n, m) = (self.n, self.m);
+        let n = self.n;
         if n == 0 {
             return Ok(self.d.clone());
         }
-        let zero = Complex64::new(0.0, 0.0);
+        ELIMINATION_WORK.with(|work| {
+            let mut t = work.borrow_mut();
+            if t.len() < n * n {
+                t.resize(n * n, Complex64::new(0.0, 0.0));
+            }
+            self.solve_with(s, &mut t[..n * n])
+        })
+    }
+
+    /// [`Self::eval_at`] with `t` (`n²` entries, any contents) as the elimination's work.
+    fn solve_with(&self, s: Complex64, t: &mut [Complex64]) -> Result<CMatrix, LtiError> {
+        let (n, m) = (self.n, self.m);
         // Working copies, row-major: T = sI − H (upper Hessenberg; entries left of the
-        // subdiagonal are never read), X = Qᵀ B.
-        let mut t = vec![zero; n * n];
+        // subdiagonal are never read, so never written), X = Qᵀ B.
         for i in 0..n {
             for j in i.saturating_sub(1)..n {
                 let v = Complex64::new(-self.h[i * n + j], 0.0);
@@ -103,7 +121,7 @@ impl FrequencyEvaluator {
             if k + 1 < n {
                 let row_k1 = &mut lower[k..n];
                 let x_k1 = &mut xl[..m];
-                if row_k1[0].norm() > row_k[0].norm() {
+                if row_k1[0].norm_sqr() > row_k[0].norm_sqr() {
                     row_k.swap_with_slice(row_k1);
                     x_k.swap_with_slice(x_k1);
                 }
@@ -112,7 +130,7 @@ impl FrequencyEvaluator {
                     return Err(LtiError::SingularFrequency(s.im));
                 }
                 let l = row_k1[0] / piv;
-                if l.norm() != 0.0 {
+                if l.re != 0.0 || l.im != 0.0 {
                     for (a, b) in row_k1.iter_mut().zip(row_k.iter()) {
                         *a -= l * b;
                     }
