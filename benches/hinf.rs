@@ -5,12 +5,13 @@
 //! against SB10AD JOB=1 timed *in the same run* through python3 + slycot with
 //! OMP/OPENBLAS/MKL threads = 1 (`tests/oracles/sb10ad_time.py`; same relative tolerance
 //! 10⁻⁴, started at 10 γ), with the median ratio per size and where hinfsyn's time goes
-//! (the γ tests, and the final controller with its certifying closed-loop norm).
+//! (the γ tests, and the final controller with its certifying closed-loop norm), and
+//! whether that norm's upper bound is proven by an axis-free Hamiltonian.
 //! Run with `cargo bench --bench hinf`; the speed table is skipped when slycot is missing.
 
 use nalgebra::DMatrix;
 use std::time::Instant;
-use suspmu::lti::norm::hinf_norm;
+use suspmu::lti::norm::{hinf_norm, hinf_norm_certified_below};
 use suspmu::lti::{Partitioned, StateSpace};
 use suspmu::rng::SplitMix64;
 use suspmu::synth::hinf::{hinf_controller_at, hinfsyn, HinfOptions, HINF_GAMMA_TOL};
@@ -207,7 +208,7 @@ fn speed_table() {
         rayon::current_num_threads()
     );
     println!(
-        "{:>4} {:>6} {:>9} {:>12} {:>12} {:>5} {:>10} {:>10} {:>8} {:>8}",
+        "{:>4} {:>6} {:>9} {:>12} {:>12} {:>5} {:>10} {:>10} {:>8} {:>8} {:>7}",
         "n",
         "seed",
         "ours_s",
@@ -217,7 +218,8 @@ fn speed_table() {
         "tests_s",
         "final_s",
         "norm_s",
-        "ratio"
+        "ratio",
+        "proven"
     );
     let dir = tempfile::tempdir().expect("temporary folder");
     let opts = HinfOptions::default();
@@ -257,7 +259,13 @@ fn speed_table() {
             });
             std::fs::write(&path, json.to_string()).expect("plant file");
             args.push(format!("{}:{}", path.display(), 10.0 * sol.gamma));
-            lines.push((seed, ours, sol.gamma, sol.iterations, fin, norm));
+            // Whether an axis-free Hamiltonian proves the closed-loop norm's upper bound,
+            // as `suspmu hinfsyn` reports it (`closed_loop_hinf_norm_upper`).
+            let level =
+                sol.gamma_controller * (1.0 + opts.verify_slack) + sol.hidden_response_error;
+            let proven = sol.closed_loop_norm_upper.is_some()
+                || hinf_norm_certified_below(&cl, level).unwrap_or(false);
+            lines.push((seed, ours, sol.gamma, sol.iterations, fin, norm, proven));
         }
         let out = std::process::Command::new("python3")
             .arg(&script)
@@ -271,7 +279,8 @@ fn speed_table() {
             .expect("python3");
         let text = String::from_utf8_lossy(&out.stdout);
         let mut ratios = Vec::new();
-        for ((seed, ours, gamma, tests, fin, norm), line) in lines.iter().zip(text.lines()) {
+        for ((seed, ours, gamma, tests, fin, norm, proven), line) in lines.iter().zip(text.lines())
+        {
             let mut f = line
                 .split_whitespace()
                 .map(|x| x.parse::<f64>().unwrap_or(f64::NAN));
@@ -281,8 +290,9 @@ fn speed_table() {
                 ratios.push(ratio);
             }
             println!(
-                "{n:>4} {seed:>6} {ours:>9.4} {gamma:>12.6} {gref:>12.6} {tests:>5} {:>10.4} {fin:>10.4} {norm:>8.4} {ratio:>8.1}",
-                ours - fin
+                "{n:>4} {seed:>6} {ours:>9.4} {gamma:>12.6} {gref:>12.6} {tests:>5} {:>10.4} {fin:>10.4} {norm:>8.4} {ratio:>8.1} {:>7}",
+                ours - fin,
+                if *proven { "yes" } else { "no" }
             );
         }
         summary.push((n, ratios.len(), median(ratios)));
