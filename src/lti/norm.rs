@@ -32,6 +32,7 @@
 //! to `AXIS_TOL / ε ≈ 4·10⁸`. `‖H‖_F` itself is no measure of that error: the closed
 //! loops of near-optimal H∞ controllers have input and output matrices orders of magnitude
 //! apart, and their Hamiltonians balance to norms 10²–10⁴ times smaller.
+//!
 //! Frequency responses use the Hessenberg evaluator (`O(n²)` per frequency); eigenvalues
 //! come from [`crate::linalg::eigenvalues`] (no Schur vectors; the real Schur form only if
 //! that iteration does not converge).
@@ -59,8 +60,8 @@ const MAX_POLE_CANDIDATES: usize = 40;
 const HINF_NORM_MAX_ITER: usize = 50;
 /// `|Re λ| ≤ AXIS_TOL · (‖H‖_F + |λ|)` counts as an imaginary-axis eigenvalue. Generous on
 /// purpose: a false candidate only costs a frequency evaluation. The certificate that
-/// `H(γ)` has none measures against the balanced `‖D⁻¹ H D‖_F` instead (see
-/// [`hinf_norm_tol`]).
+/// `H(γ)` has none measures against the balanced `‖D⁻¹ H D‖_F` instead (module
+/// documentation, "Certificate").
 const AXIS_TOL: f64 = 1e-7;
 
 /// Errors of the norm computations.
