@@ -11,7 +11,7 @@
 
 use nalgebra::DMatrix;
 use std::time::Instant;
-use suspmu::lti::norm::{hinf_norm, hinf_norm_certified_below};
+use suspmu::lti::norm::hinf_norm;
 use suspmu::lti::{Partitioned, StateSpace};
 use suspmu::rng::SplitMix64;
 use suspmu::synth::hinf::{hinf_controller_at, hinfsyn, HinfOptions, HINF_GAMMA_TOL};
@@ -261,10 +261,9 @@ fn speed_table() {
             args.push(format!("{}:{}", path.display(), 10.0 * sol.gamma));
             // Whether an axis-free Hamiltonian proves the closed-loop norm's upper bound,
             // as `suspmu hinfsyn` reports it (`closed_loop_hinf_norm_upper`).
-            let level =
-                sol.gamma_controller * (1.0 + opts.verify_slack) + sol.hidden_response_error;
-            let proven = sol.closed_loop_norm_upper.is_some()
-                || hinf_norm_certified_below(&cl, level).unwrap_or(false);
+            let proven = sol
+                .proven_closed_loop_upper(&plant, opts.verify_slack)
+                .is_ok_and(|u| u.is_some());
             lines.push((seed, ours, sol.gamma, sol.iterations, fin, norm, proven));
         }
         let out = std::process::Command::new("python3")

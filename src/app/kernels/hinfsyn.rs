@@ -38,7 +38,8 @@ pub struct HinfsynReport {
     /// `closed_loop_hinf_norm ≤ (1 + backoff)(1 + tol) γ_opt`.
     pub closed_loop_hinf_norm: f64,
     /// An upper bound on `closed_loop_hinf_norm` proven by an imaginary-axis-free
-    /// Hamiltonian: the norm computation's own last level (`2·10⁻⁹` above the value), or
+    /// Hamiltonian: the norm computation's own last level (at most `2·10⁻⁹` above the
+    /// value), or
     /// else the verification level `gamma_controller (1 + verify_slack) +
     /// hidden_response_error` if one Hamiltonian test there proves it; `null` when
     /// neither does (eigenvalues near the axis that raise no singular value — clusters
@@ -88,15 +89,7 @@ pub fn hinfsyn_report(
 ) -> Result<HinfsynReport, KernelError> {
     let plant = Partitioned::new(plant.clone(), n_meas, n_ctrl)?;
     let sol = hinfsyn(&plant, opts)?;
-    let upper = match sol.closed_loop_norm_upper {
-        Some(u) => Some(u),
-        None => {
-            let level =
-                sol.gamma_controller * (1.0 + opts.verify_slack) + sol.hidden_response_error;
-            let cl = plant.lft_lower(&sol.controller)?;
-            crate::lti::norm::hinf_norm_certified_below(&cl, level)?.then_some(level)
-        }
-    };
+    let upper = sol.proven_closed_loop_upper(&plant, opts.verify_slack)?;
     let gamma_tests = sol
         .history
         .iter()

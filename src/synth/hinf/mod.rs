@@ -294,14 +294,14 @@ pub struct HinfSolution {
     /// (to the verification slack).
     pub closed_loop_norm: f64,
     /// An upper bound on `‖F_l(P, K)‖∞` proven by the norm computation itself: its last
-    /// Hamiltonian level, with no eigenvalue near the axis on the scale of the balanced
+    /// Hamiltonian level (at most `2·10⁻⁹` above the value), with no eigenvalue near the axis on the scale of the balanced
     /// Hamiltonian ([`crate::lti::norm::HinfNorm::certified`]). `None` when eigenvalues
     /// near the axis, whose frequencies raise no singular value, remain — usual for
     /// near-optimal controllers of larger plants, whose closed loops are flat to ~10⁻⁷ of
     /// `γ` and carry clusters of nearly hidden plant modes; then `closed_loop_norm` is the
     /// Bruinsma–Steinbuch value (a lower bound, accurate to its `2·10⁻⁹` when no peak is
-    /// missed) and [`crate::lti::norm::hinf_norm_certified_below`] may still prove the
-    /// verification level.
+    /// missed) and [`Self::proven_closed_loop_upper`] may still prove the verification
+    /// level.
     pub closed_loop_norm_upper: Option<f64>,
     /// Frequency of the closed-loop peak (rad/s).
     pub closed_loop_peak_omega: f64,
@@ -430,6 +430,29 @@ fn fixed_gamma_problem(
         ));
     }
     Ok((plant, partitioned.n_meas(), partitioned.n_ctrl()))
+}
+
+impl HinfSolution {
+    /// A proven upper bound on `‖F_l(P, K)‖∞` for this solution's controller on
+    /// `partitioned` (the plant it was synthesized for): [`Self::closed_loop_norm_upper`],
+    /// else the verification level `gamma_controller (1 + verify_slack) +
+    /// hidden_response_error` when one Hamiltonian test there proves it
+    /// ([`crate::lti::norm::hinf_norm_certified_below`]); `None` when neither does.
+    ///
+    /// # Errors
+    /// A closed loop that cannot be formed, or a failed norm computation.
+    pub fn proven_closed_loop_upper(
+        &self,
+        partitioned: &Partitioned,
+        verify_slack: f64,
+    ) -> Result<Option<f64>, HinfError> {
+        if self.closed_loop_norm_upper.is_some() {
+            return Ok(self.closed_loop_norm_upper);
+        }
+        let level = self.gamma_controller * (1.0 + verify_slack) + self.hidden_response_error;
+        let cl = partitioned.lft_lower(&self.controller)?;
+        Ok(crate::lti::norm::hinf_norm_certified_below(&cl, level)?.then_some(level))
+    }
 }
 
 /// The controller at one fixed γ (e.g. inside a D–K iteration with a known bracket),
