@@ -785,45 +785,47 @@ pub fn run_design(
         .as_ref()
         .and_then(|(r, _)| r.as_ref().ok())
         .map(|l| &l.0);
-    let ((first, rest), late_lqg) = rayon::join(
-        || {
-            rayon::join(
-                || {
-                    methods.first().map(|&method| {
-                        let mut t = BTreeMap::new();
-                        let r =
-                            run_mu_design(spec, &models, method, opts, console, &mut t, lqg_start);
-                        (method, r, t, None)
-                    })
-                },
-                || {
-                    methods
-                        .get(1..)
-                        .unwrap_or(&[])
-                        .par_iter()
-                        .map(|&method| {
-                            let (buffered, lines) = Console::capture();
-                            let quiet_opts = DesignOptions {
-                                progress: false,
-                                ..opts.clone()
-                            };
-                            let mut t = BTreeMap::new();
-                            let r = run_mu_design(
-                                spec,
-                                &models,
-                                method,
-                                &quiet_opts,
-                                &buffered,
-                                &mut t,
-                                lqg_start,
-                            );
-                            (method, r, t, Some(lines))
-                        })
-                        .collect::<Vec<_>>()
-                },
-            )
-        },
-        || early_lqg.is_none().then(run_lqg),
+    let run_first = || {
+        methods.first().map(|&method| {
+            let mut t = BTreeMap::new();
+            let r = run_mu_design(spec, &models, method, opts, console, &mut t, lqg_start);
+            (method, r, t, None)
+        })
+    };
+    let run_rest = || {
+        methods
+            .get(1..)
+            .unwrap_or(&[])
+            .par_iter()
+            .map(|&method| {
+                let (buffered, lines) = Console::capture();
+                let quiet_opts = DesignOptions {
+                    progress: false,
+                    ..opts.clone()
+                };
+                let mut t = BTreeMap::new();
+                let r = run_mu_design(
+                    spec,
+                    &models,
+                    method,
+                    &quiet_opts,
+                    &buffered,
+                    &mut t,
+                    lqg_start,
+                );
+                (method, r, t, Some(lines))
+            })
+            .collect::<Vec<_>>()
+    };
+    // Scheduling: `rayon::join(a, b)` runs `a` here and queues `b`, and an idle thread
+    // steals the oldest queued job. The other μ designs (on the paper's example the mixed
+    // D,G–K, the longest chain) are therefore queued first, so the second core starts on
+    // them at once; the LQG design, the shortest, runs after the first design on this
+    // thread unless a core is free earlier. (Queued the other way round, the mixed design
+    // waited for the LQG design: 1.4 s of a 6.2 s run.)
+    let ((first, late_lqg), rest) = rayon::join(
+        || rayon::join(run_first, || early_lqg.is_none().then(run_lqg)),
+        run_rest,
     );
     for (method, result, t, lines) in first.into_iter().chain(rest) {
         if let Some(lines) = lines {
