@@ -14,7 +14,9 @@ Checks on every plant (a failure prints the seed and the plant's variant to repl
     printed closed-loop norm, and never exceeds a printed closed_loop_hinf_norm_upper (both
     to 1e-6 relative plus ten times AB13DD's spread on closed loops whose plant and
     controller entries are perturbed by 4 ulps: near-optimal closed loops can be that
-    sensitive to their realization).
+    sensitive to their realization). A closed loop that AB13DD finds unstable, or that
+    such a perturbation makes unstable (marginally stable, the spread infinite), fails:
+    there is nothing to agree with.
 
 --mode full (default) finds the certified optimum by bisection (relative 1e-5) and reports
 it; --mode quick (CI) tests only the two decisive levels, gamma_low (1 - 1e-4) and
@@ -246,12 +248,18 @@ def main():
         # than AB13DD's accuracy): the rounding spread is measured by AB13DD on closed
         # loops of plant and controller perturbed by a few ulps.
         spread = rounding_spread(a, b, c, d, ny, nu, k, ab, seed)
-        if not abs(ab - cln) <= NORM_AGREE * ab + SPREAD_FACTOR * spread:
+        if not np.isfinite(ab):
+            bad.append("AB13DD: the exported controller does not stabilise the plant")
+        elif not np.isfinite(spread):
+            # A closed loop that a few ulps make unstable is marginally stable: no
+            # agreement to check, and not a pass.
+            bad.append(f"closed loop marginally stable: a 4-ulp perturbation of plant and controller makes it unstable (AB13DD {ab:.9g})")
+        elif not abs(ab - cln) <= NORM_AGREE * ab + SPREAD_FACTOR * spread:
             bad.append(f"closed-loop norm {cln:.9g} vs AB13DD {ab:.9g} (rounding spread {spread:.2g})")
         upper = rep.get("closed_loop_hinf_norm_upper")
         if upper is not None:
             proven += 1
-            if ab > upper * (1 + 1e-9) + SPREAD_FACTOR * spread:
+            if np.isfinite(spread) and ab > upper * (1 + 1e-9) + SPREAD_FACTOR * spread:
                 bad.append(f"proven upper bound {upper:.9g} below AB13DD's {ab:.9g} (rounding spread {spread:.2g})")
         t1 = time.perf_counter()
         if args.mode == "full":
