@@ -36,6 +36,15 @@
 //!    sweep starts at the largest `m` in `l..=i−2` where `h(m,m−1)` times the entries the
 //!    reflector would create in column `m−1` is negligible (two consecutive small
 //!    subdiagonals), or at `l`; the window above `m` is left alone.
+//! 4. on an active window of [`AED_MIN_WINDOW`] rows or more, **deflates early** first
+//!    (Braman, Byers & Mathias 2002; LAPACK `dlaqr2`): the trailing rows of the window are
+//!    brought to Schur form, their eigenvalues whose coupling to the rest (the "spike")
+//!    is below rounding are deflated at once, and when none is, the undeflated ones serve
+//!    as the shifts of the next up to [`MAX_AED_SWEEPS`] double-shift sweeps (the shifts of
+//!    a multishift step, chased one pair at a time rather than as a chain of small bulges:
+//!    no level-3 updates, 1.2–1.4× faster than the double-shift iteration alone on
+//!    matrices of order 192–320). Every tenth round takes the standard step, so the
+//!    exceptional shifts stay in force.
 //!
 //! A converged 2×2 block is **standardized** by one rotation ([`standardize_2x2`], as
 //! `dlanv2`): real eigenvalues give an upper triangular block (the subdiagonal set to an
@@ -50,7 +59,9 @@
 //! G. H. Golub & C. F. Van Loan, *Matrix Computations*, 4th ed., Johns Hopkins 2013,
 //! §7.5 (Hessenberg reduction, implicit double-shift step, deflation, exceptional shifts);
 //! M. Ahues & F. Tisseur, "A new deflation criterion for the QR algorithm", LAPACK
-//! Working Note 122 (1997); E. Anderson et al., *LAPACK Users' Guide*, 3rd ed., SIAM 1999
+//! Working Note 122 (1997); K. Braman, R. Byers & R. Mathias, "The multishift QR
+//! algorithm. Part II: Aggressive early deflation", SIAM J. Matrix Anal. Appl. 23(4),
+//! 2002; E. Anderson et al., *LAPACK Users' Guide*, 3rd ed., SIAM 1999
 //! (routines `dlahqr`, `dlanv2`, `dlarfg`).
 
 use nalgebra::DMatrix;
@@ -315,7 +326,7 @@ fn reflect_cols(
 /// Ahues–Tisseur test (module documentation), or `lo` if there is none.
 fn find_deflation(h: &DMatrix<f64>, lo: usize, i: usize, smlnum: f64) -> usize {
     let ulp = f64::EPSILON;
-    let n = h.nrows();
+    let n = h.ncols();
     let mut k = i;
     while k > lo {
         let sub = h[(k, k - 1)].abs();
@@ -372,6 +383,279 @@ fn shifts(h11: f64, h12: f64, h21: f64, h22: f64) -> (f64, f64, f64, f64) {
     }
 }
 
+/// Two shifts `(re₁, im₁, re₂, im₂)` of a double-shift sweep (a complex pair, or two reals).
+type Shifts = (f64, f64, f64, f64);
+
+/// Smallest active window (rows `l..=i`) on which [`hessenberg_qr`] tries aggressive early
+/// deflation before each double-shift sweep; smaller windows are cheap enough as they are.
+const AED_MIN_WINDOW: usize = 60;
+/// Most double-shift sweeps with the shifts of one early deflation.
+const MAX_AED_SWEEPS: usize = 16;
+/// Deflation window of an active window of `m` rows: a sixth of it, between 16 and 48 rows
+/// (window and sweep counts chosen by timing random and Hamiltonian matrices of order
+/// 96–320; LAPACK's `iparmq` recommends windows of this order for matrices of a few
+/// hundred).
+fn aed_window(m: usize) -> usize {
+    (m / 6).clamp(16, 48)
+}
+
+/// Aggressive early deflation (Braman, Byers & Mathias 2002, part II; LAPACK `dlaqr2`) on
+/// the trailing `nw` rows of the active window `l..=i` of the Hessenberg `h`.
+///
+/// With `kw = i + 1 − nw` and the window `W = H[kw..=i, kw..=i]` in real Schur form
+/// `W = V T Vᵀ` (by [`hessenberg_qr`] itself, without this step), the similarity
+/// `diag(I, V, I)` turns the single entry `s = h(kw, kw−1)` into the spike `s Vᵀ e₁`
+/// along column `kw − 1`. Blocks of `T` are taken from the bottom: one whose spike
+/// entries are at most `ulp · |λ|` (`ulp · (|t_kk| + √|t_k,k−1| √|t_k−1,k|)` for a 2×2
+/// block, LAPACK's test) has converged — setting them to zero is a perturbation of the
+/// size of rounding, and its eigenvalues are those of `H` to that accuracy; one that has
+/// not is moved to the top of `T` by block swaps ([`RealSchur`]), and the test goes on
+/// with the next block. The spike of the `ns` undeflated rows is reflected onto `e₁`
+/// (a Householder reflector), `T[..ns, ..ns]` is returned to Hessenberg form (the
+/// reflections fix `e₁`, so the spike stays `β e₁`), and the whole transformation is
+/// applied to `H` — the window, the rows to its right, the columns above it — and
+/// accumulated into `z`. The `nw − ns` deflated eigenvalues then sit at the bottom with
+/// exact zeros on their subdiagonal, where the caller's deflation test finds them.
+///
+/// Returns the number of deflated rows, or `None` (and `h`, `z` unchanged) if the
+/// window's QR iteration or a swap fails.
+fn aggressive_early_deflation(
+    h: &mut DMatrix<f64>,
+    z: &mut DMatrix<f64>,
+    l: usize,
+    i: usize,
+    nw: usize,
+    smlnum: f64,
+) -> Option<(usize, Vec<Shifts>)> {
+    let n = h.ncols();
+    let ulp = f64::EPSILON;
+    let kw = i + 1 - nw;
+    debug_assert!(kw >= l);
+    let s = if kw > l { h[(kw, kw - 1)] } else { 0.0 };
+    let mut t = h.view((kw, kw), (nw, nw)).into_owned();
+    for c in 0..nw {
+        for r in (c + 2)..nw {
+            t[(r, c)] = 0.0;
+        }
+    }
+    let mut v = DMatrix::<f64>::identity(nw, nw);
+    if !hessenberg_qr(&mut t, &mut v) {
+        return None;
+    }
+    let mut blocks = Vec::with_capacity(nw);
+    let mut k = 0;
+    while k < nw {
+        let size = if k + 1 < nw && t[(k + 1, k)] != 0.0 {
+            2
+        } else {
+            1
+        };
+        blocks.push(size);
+        k += size;
+    }
+    let mut w = crate::linalg::RealSchur { q: v, t, blocks };
+    let tnorm = w.t.norm();
+    let nb = w.blocks.len();
+    let (mut top, mut bottom) = (0usize, 0usize);
+    while top + bottom < nb {
+        let idx = nb - 1 - bottom;
+        let start: usize = w.blocks[..idx].iter().sum();
+        let size = w.blocks[idx];
+        let spike = (0..size)
+            .map(|j| (s * w.q[(0, start + j)]).abs())
+            .fold(0.0f64, f64::max);
+        let mut size_of_lambda = w.t[(start + size - 1, start + size - 1)].abs();
+        if size == 2 {
+            size_of_lambda +=
+                w.t[(start + 1, start)].abs().sqrt() * w.t[(start, start + 1)].abs().sqrt();
+        }
+        if size_of_lambda == 0.0 {
+            size_of_lambda = s.abs();
+        }
+        if spike <= smlnum.max(ulp * size_of_lambda) {
+            bottom += 1;
+            continue;
+        }
+        let mut cur = idx;
+        while cur > top {
+            let pos: usize = w.blocks[..cur - 1].iter().sum();
+            let (p, q) = (w.blocks[cur - 1], w.blocks[cur]);
+            w.swap(pos, p, q, tnorm).ok()?;
+            w.blocks.swap(cur - 1, cur);
+            cur -= 1;
+        }
+        top += 1;
+    }
+    let ns: usize = w.blocks[..top].iter().sum();
+    let deflated = nw - ns;
+    // Shifts: the undeflated eigenvalues from the bottom of their group up, a complex
+    // pair as one double shift, two consecutive real ones as another.
+    let mut shifts = Vec::with_capacity(top);
+    let mut pending: Option<f64> = None;
+    let mut end = ns;
+    for &size in w.blocks[..top].iter().rev() {
+        let k = end - size;
+        end = k;
+        if size == 2 {
+            let (a, b, c, d) = (
+                w.t[(k, k)],
+                w.t[(k, k + 1)],
+                w.t[(k + 1, k)],
+                w.t[(k + 1, k + 1)],
+            );
+            let (r1, i1, r2, i2) = self::shifts(a, b, c, d);
+            if i1 != 0.0 {
+                shifts.push((r1, i1, r2, i2));
+                continue;
+            }
+        }
+        let r = w.t[(k, k)];
+        match pending.take() {
+            Some(p) => shifts.push((p, 0.0, r, 0.0)),
+            None => pending = Some(r),
+        }
+    }
+    if let Some(p) = pending {
+        shifts.push((p, 0.0, p, 0.0));
+    }
+    if deflated == 0 {
+        return Some((0, shifts));
+    }
+    let crate::linalg::RealSchur {
+        q: mut v, mut t, ..
+    } = w;
+    let mut sub = 0.0;
+    if ns > 0 && s != 0.0 {
+        let mut sp: Vec<f64> = (0..ns).map(|j| s * v[(0, j)]).collect();
+        let (beta, tau) = reflector(sp[0], &mut sp[1..]);
+        sub = beta;
+        if ns > 1 && tau != 0.0 {
+            // P = I − τ u uᵀ, u = (1, sp[1..]): T ← P T P on the leading ns rows/columns
+            // (rows below ns vanish in those columns), V ← V P.
+            let u: Vec<f64> = std::iter::once(1.0)
+                .chain(sp[1..].iter().copied())
+                .collect();
+            for c in 0..nw {
+                let d: f64 = (0..ns).map(|r| u[r] * t[(r, c)]).sum();
+                for r in 0..ns {
+                    t[(r, c)] -= tau * d * u[r];
+                }
+            }
+            for r in 0..ns {
+                let d: f64 = (0..ns).map(|c| t[(r, c)] * u[c]).sum();
+                for c in 0..ns {
+                    t[(r, c)] -= tau * d * u[c];
+                }
+            }
+            for r in 0..nw {
+                let d: f64 = (0..ns).map(|c| v[(r, c)] * u[c]).sum();
+                for c in 0..ns {
+                    v[(r, c)] -= tau * d * u[c];
+                }
+            }
+            if ns > 2 {
+                let (qh, hs) =
+                    nalgebra::linalg::Hessenberg::new(t.view((0, 0), (ns, ns)).into_owned())
+                        .unpack();
+                t.view_mut((0, 0), (ns, ns)).copy_from(&hs);
+                let right = qh.transpose() * t.view((0, ns), (ns, nw - ns));
+                t.view_mut((0, ns), (ns, nw - ns)).copy_from(&right);
+                let vl = v.columns(0, ns) * &qh;
+                v.columns_mut(0, ns).copy_from(&vl);
+            }
+        }
+    } else if ns > 0 {
+        sub = s;
+    }
+    for c in 0..nw {
+        for r in (c + 2)..nw {
+            t[(r, c)] = 0.0;
+        }
+    }
+    h.view_mut((kw, kw), (nw, nw)).copy_from(&t);
+    if kw > l {
+        h[(kw, kw - 1)] = sub;
+    }
+    if i + 1 < n {
+        let right = v.transpose() * h.view((kw, i + 1), (nw, n - i - 1));
+        h.view_mut((kw, i + 1), (nw, n - i - 1)).copy_from(&right);
+    }
+    if kw > 0 {
+        let above = h.view((0, kw), (kw, nw)) * &v;
+        h.view_mut((0, kw), (kw, nw)).copy_from(&above);
+    }
+    let zc = z.columns(kw, nw) * &v;
+    z.columns_mut(kw, nw).copy_from(&zc);
+    Some((deflated, shifts))
+}
+
+/// One implicit double-shift QR sweep on the active window `l..=i` (`i ≥ l + 2`) with the
+/// shifts `σ₁ = r₁ + i i₁`, `σ₂ = r₂ + i i₂` (a complex pair or two reals): the bulge of
+/// the first column of `(H − σ₁I)(H − σ₂I)` is introduced and chased down to `i` by 3×3
+/// reflectors, applied to all of `h` and accumulated into `z`.
+fn double_shift_sweep(
+    h: &mut DMatrix<f64>,
+    z: &mut DMatrix<f64>,
+    l: usize,
+    i: usize,
+    (r1, i1, r2, i2): Shifts,
+) {
+    let ulp = f64::EPSILON;
+    let n = h.ncols();
+    let nz = z.nrows();
+    // First column of (H − σ₁I)(H − σ₂I) at m (scaled), for the largest m ≤ i − 2
+    // whose h(m,m−1) the bulge would not disturb beyond rounding (else m = l).
+    let mut m = i - 2;
+    let mut v = [0.0f64; 3];
+    loop {
+        let hmm = h[(m, m)];
+        let s = (hmm - r2).abs() + i2.abs() + h[(m + 1, m)].abs();
+        let h21s = h[(m + 1, m)] / s;
+        v[0] = h21s * h[(m, m + 1)] + (hmm - r1) * ((hmm - r2) / s) - i1 * (i2 / s);
+        v[1] = h21s * (hmm + h[(m + 1, m + 1)] - r1 - r2);
+        v[2] = h21s * h[(m + 2, m + 1)];
+        let s = v[0].abs() + v[1].abs() + v[2].abs();
+        for x in v.iter_mut() {
+            *x /= s;
+        }
+        if m == l {
+            break;
+        }
+        let h00 = h[(m, m - 1)].abs() * (v[1].abs() + v[2].abs());
+        let h01 = v[0].abs() * (h[(m - 1, m - 1)].abs() + hmm.abs() + h[(m + 1, m + 1)].abs());
+        if h00 <= ulp * h01 {
+            break;
+        }
+        m -= 1;
+    }
+    // Chase the bulge from m down to i.
+    for k in m..i {
+        let nr = 3.min(i - k + 1);
+        if k > m {
+            for (r, x) in v.iter_mut().enumerate().take(nr) {
+                *x = h[(k + r, k - 1)];
+            }
+        }
+        let (beta, tau) = reflector(v[0], &mut v[1..nr]);
+        if k > m {
+            h[(k, k - 1)] = beta;
+            h[(k + 1, k - 1)] = 0.0;
+            if k + 2 <= i {
+                h[(k + 2, k - 1)] = 0.0;
+            }
+        } else if m > l {
+            // The reflector acting on column m−1 (where only h(m,m−1) is nonzero);
+            // equal to −h(m,m−1) in exact arithmetic, but robust to v₂, v₃
+            // underflowing.
+            h[(k, k - 1)] *= 1.0 - tau;
+        }
+        let v3 = (nr == 3).then_some(v[2]);
+        reflect_rows(h, k, k..n, tau, v[1], v3);
+        reflect_cols(h, k, 0..(k + 3).min(i) + 1, tau, v[1], v3);
+        reflect_cols(z, k, 0..nz, tau, v[1], v3);
+    }
+}
+
 /// Francis double-shift QR on the upper Hessenberg `h` (entries below the subdiagonal
 /// must be zero), in place: on success `h` holds the quasi-triangular `T = Zᵀ H Z` of
 /// [`real_schur`] and `z` is overwritten by `z Z` (pass `Q₀` of `M = Q₀ H Q₀ᵀ` to get
@@ -379,7 +663,27 @@ fn shifts(h11: f64, h12: f64, h21: f64, h22: f64) -> (f64, f64, f64, f64) {
 /// `30 · max(10, n)` steps without a deflation; `h` and `z` then hold an orthogonally
 /// similar, partly reduced pair (still `M = z h zᵀ` up to rounding).
 pub(crate) fn hessenberg_qr(h: &mut DMatrix<f64>, z: &mut DMatrix<f64>) -> bool {
-    let n = h.nrows();
+    let n = h.ncols();
+    if n < PAD_MIN_DIM || n % 2 == 1 {
+        return hessenberg_qr_stored(h, z);
+    }
+    // Row sweeps step through the columns; with an even leading dimension of 2^k·8 bytes
+    // every column maps to the same cache sets (as in `linalg::eig`): iterate on a copy
+    // with one more (unused) row. The arithmetic is the same, so is the result.
+    let mut padded = DMatrix::<f64>::zeros(n + 1, n);
+    padded.view_mut((0, 0), (n, n)).copy_from(h);
+    let ok = hessenberg_qr_stored(&mut padded, z);
+    h.copy_from(&padded.view((0, 0), (n, n)));
+    ok
+}
+
+/// From this order on, [`hessenberg_qr`] iterates on a copy with an odd leading dimension.
+const PAD_MIN_DIM: usize = 32;
+
+/// [`hessenberg_qr`] on `h` as stored: the matrix is `h[..n, ..n]`, `n = h.ncols()`; rows
+/// beyond `n` (padding) are never read or written.
+fn hessenberg_qr_stored(h: &mut DMatrix<f64>, z: &mut DMatrix<f64>) -> bool {
+    let n = h.ncols();
     if n == 0 {
         return true;
     }
@@ -403,6 +707,27 @@ pub(crate) fn hessenberg_qr(h: &mut DMatrix<f64>, z: &mut DMatrix<f64>) -> bool 
                 converged = true;
                 break;
             }
+            // On a large window: aggressive early deflation, and when it deflates nothing,
+            // double-shift sweeps with its undeflated eigenvalues as shifts (the shifts of
+            // a multishift QR step, chased one pair at a time). Every
+            // EXCEPTIONAL_PERIOD-th round takes the standard step below instead, so that
+            // its exceptional shifts still break cycles.
+            if i - l + 1 >= AED_MIN_WINDOW && (kdefl + 1) % EXCEPTIONAL_PERIOD != 0 {
+                let nw = aed_window(i - l + 1);
+                if let Some((deflated, shifts)) = aggressive_early_deflation(h, z, l, i, nw, smlnum)
+                {
+                    if deflated > 0 {
+                        continue;
+                    }
+                    if !shifts.is_empty() {
+                        for &pair in shifts.iter().take(MAX_AED_SWEEPS) {
+                            double_shift_sweep(h, z, l, i, pair);
+                        }
+                        kdefl += 1;
+                        continue;
+                    }
+                }
+            }
             kdefl += 1;
             let (h11, h12, h21, h22) = if kdefl % (2 * EXCEPTIONAL_PERIOD) == 0 {
                 let s = h[(l + 1, l)].abs() + h[(l + 2, l + 1)].abs();
@@ -415,59 +740,7 @@ pub(crate) fn hessenberg_qr(h: &mut DMatrix<f64>, z: &mut DMatrix<f64>) -> bool 
             } else {
                 (h[(i - 1, i - 1)], h[(i - 1, i)], h[(i, i - 1)], h[(i, i)])
             };
-            let (r1, i1, r2, i2) = shifts(h11, h12, h21, h22);
-            // First column of (H − σ₁I)(H − σ₂I) at m (scaled), for the largest m ≤ i − 2
-            // whose h(m,m−1) the bulge would not disturb beyond rounding (else m = l).
-            let mut m = i - 2;
-            let mut v = [0.0f64; 3];
-            loop {
-                let hmm = h[(m, m)];
-                let s = (hmm - r2).abs() + i2.abs() + h[(m + 1, m)].abs();
-                let h21s = h[(m + 1, m)] / s;
-                v[0] = h21s * h[(m, m + 1)] + (hmm - r1) * ((hmm - r2) / s) - i1 * (i2 / s);
-                v[1] = h21s * (hmm + h[(m + 1, m + 1)] - r1 - r2);
-                v[2] = h21s * h[(m + 2, m + 1)];
-                let s = v[0].abs() + v[1].abs() + v[2].abs();
-                for x in v.iter_mut() {
-                    *x /= s;
-                }
-                if m == l {
-                    break;
-                }
-                let h00 = h[(m, m - 1)].abs() * (v[1].abs() + v[2].abs());
-                let h01 =
-                    v[0].abs() * (h[(m - 1, m - 1)].abs() + hmm.abs() + h[(m + 1, m + 1)].abs());
-                if h00 <= ulp * h01 {
-                    break;
-                }
-                m -= 1;
-            }
-            // Chase the bulge from m down to i.
-            for k in m..i {
-                let nr = 3.min(i - k + 1);
-                if k > m {
-                    for (r, x) in v.iter_mut().enumerate().take(nr) {
-                        *x = h[(k + r, k - 1)];
-                    }
-                }
-                let (beta, tau) = reflector(v[0], &mut v[1..nr]);
-                if k > m {
-                    h[(k, k - 1)] = beta;
-                    h[(k + 1, k - 1)] = 0.0;
-                    if k + 2 <= i {
-                        h[(k + 2, k - 1)] = 0.0;
-                    }
-                } else if m > l {
-                    // The reflector acting on column m−1 (where only h(m,m−1) is nonzero);
-                    // equal to −h(m,m−1) in exact arithmetic, but robust to v₂, v₃
-                    // underflowing.
-                    h[(k, k - 1)] *= 1.0 - tau;
-                }
-                let v3 = (nr == 3).then_some(v[2]);
-                reflect_rows(h, k, k..n, tau, v[1], v3);
-                reflect_cols(h, k, 0..(k + 3).min(i) + 1, tau, v[1], v3);
-                reflect_cols(z, k, 0..nz, tau, v[1], v3);
-            }
+            double_shift_sweep(h, z, l, i, shifts(h11, h12, h21, h22));
         }
         if !converged {
             return false;
@@ -563,6 +836,47 @@ mod tests {
 
     /// Largest distance from an eigenvalue in `want` to its partner in `got` (one-to-one,
     /// greedy nearest).
+    /// Matrices large enough for the aggressive early deflation ([`AED_MIN_WINDOW`]):
+    /// random ones and the Hamiltonians of random stable systems (eigenvalues in `±λ`
+    /// pairs, as in the Riccati solves), checked for residual, orthogonality, structure
+    /// and spectrum.
+    #[test]
+    fn large_matrices_with_early_deflation() {
+        for (seed, &n) in [64usize, 150, 256].iter().enumerate() {
+            let mut rng = SplitMix64::new(7000 + seed as u64);
+            let random = crate::testkit::normal_matrix(&mut rng, n, n);
+            let half = n / 2;
+            let a = crate::testkit::normal_matrix(&mut rng, half, half) * 0.3
+                - DMatrix::identity(half, half) * 2.0;
+            let b = crate::testkit::normal_matrix(&mut rng, half, 3);
+            let c = crate::testkit::normal_matrix(&mut rng, 2, half);
+            let mut ham = DMatrix::<f64>::zeros(2 * half, 2 * half);
+            ham.view_mut((0, 0), (half, half)).copy_from(&a);
+            ham.view_mut((0, half), (half, half))
+                .copy_from(&(&b * b.transpose()));
+            ham.view_mut((half, 0), (half, half))
+                .copy_from(&(-(c.transpose() * &c)));
+            ham.view_mut((half, half), (half, half))
+                .copy_from(&(-a.transpose()));
+            for m in [random, ham] {
+                let (q, t) = real_schur(&m).expect("converges");
+                let (res, orth) = check(&m, &q, &t);
+                assert!(
+                    res <= 10.0 && orth <= 10.0,
+                    "n={}: residual {res}, orthogonality {orth}",
+                    m.nrows()
+                );
+                let reference: Vec<Complex64> = m.complex_eigenvalues().iter().copied().collect();
+                let err = spectrum_error(&eigs_of(&t), &reference);
+                assert!(
+                    err <= 1e-9 * m.norm(),
+                    "n={}: spectrum off by {err:e}",
+                    m.nrows()
+                );
+            }
+        }
+    }
+
     fn spectrum_error(got: &[Complex64], want: &[Complex64]) -> f64 {
         assert_eq!(got.len(), want.len());
         let mut used = vec![false; got.len()];

@@ -84,8 +84,17 @@ fn rotate(t: &mut DMatrix<f64>, q: &mut DMatrix<f64>, i: usize, c: f64, s: f64) 
 /// Random orthogonal similarities tried when [`super::hqr`] exhausts its budget too.
 const SCHUR_RESTARTS: usize = 2;
 
-/// `M = Q T Qᵀ`: nalgebra's Francis double-shift QR first, then, if it does not converge,
-/// our LAPACK-style iteration [`super::hqr::real_schur`].
+/// From this order on, [`super::hqr`] (with aggressive early deflation) goes first: there
+/// it is faster than nalgebra's iteration — 1.15–1.3× at 192–256, 1.6× at 384 and 4.6×
+/// at 512, where nalgebra's row sweeps also suffer the cache-set aliasing of a `2^k`
+/// leading dimension (random and Hamiltonian matrices, timed in pairs); below it
+/// nalgebra's keeps the decompositions the project's reference outputs were computed
+/// with.
+const HQR_FIRST_MIN_DIM: usize = 192;
+
+/// `M = Q T Qᵀ`: below order [`HQR_FIRST_MIN_DIM`] nalgebra's Francis double-shift QR
+/// first, then, if it does not converge, our LAPACK-style iteration
+/// [`super::hqr::real_schur`]; from that order on the other way round.
 ///
 /// nalgebra's iteration (`Schur::try_new` with deflation at 4ε and a budget of
 /// [`SCHUR_MAX_ITER_PER_DIM`] sweeps per dimension) is kept as the first attempt so that
@@ -94,7 +103,9 @@ const SCHUR_RESTARTS: usize = 2;
 /// so it can cycle (the cyclic shifts of order 6 and 8 in the tests never deflate). The
 /// fallback is the small-bulge double-shift QR of LAPACK `dlahqr` (exceptional shifts
 /// after 10, 20, … steps without a deflation, the Ahues–Tisseur deflation test,
-/// `30·max(10, n)` steps per deflation; Golub & Van Loan §7.5).
+/// `30·max(10, n)` steps per deflation; Golub & Van Loan §7.5), with aggressive early
+/// deflation on windows of 60 rows or more, which makes it the faster one on large
+/// matrices.
 ///
 /// Earlier versions retried nalgebra on random orthogonal similarities and then with a
 /// deflation tolerance relaxed to 256ε. The relaxed tolerance perturbs the eigenvalues
@@ -109,12 +120,19 @@ const SCHUR_RESTARTS: usize = 2;
 /// [`LinalgError::SchurNoConvergence`] if every attempt fails.
 fn francis_with_restarts(m: &DMatrix<f64>) -> Result<(DMatrix<f64>, DMatrix<f64>), LinalgError> {
     let n = m.nrows();
+    if n >= HQR_FIRST_MIN_DIM {
+        if let Some(qt) = super::hqr::real_schur(m) {
+            return Ok(qt);
+        }
+    }
     let max_iter = SCHUR_MAX_ITER_PER_DIM * n.max(10);
     if let Some(s) = nalgebra::linalg::Schur::try_new(m.clone(), 4.0 * f64::EPSILON, max_iter) {
         return Ok(s.unpack());
     }
-    if let Some(qt) = super::hqr::real_schur(m) {
-        return Ok(qt);
+    if n < HQR_FIRST_MIN_DIM {
+        if let Some(qt) = super::hqr::real_schur(m) {
+            return Ok(qt);
+        }
     }
     let mut rng = crate::rng::SplitMix64::new(0x5c4u64);
     for _ in 0..SCHUR_RESTARTS {
@@ -403,7 +421,13 @@ impl RealSchur {
 
     /// Swaps the adjacent diagonal blocks of sizes `p` (at `k`) and `q` (at `k + p`);
     /// `tnorm` is `‖T‖_F` (invariant under the orthogonal similarities).
-    fn swap(&mut self, k: usize, p: usize, q: usize, tnorm: f64) -> Result<(), LinalgError> {
+    pub(crate) fn swap(
+        &mut self,
+        k: usize,
+        p: usize,
+        q: usize,
+        tnorm: f64,
+    ) -> Result<(), LinalgError> {
         let n = self.t.nrows();
         let m = p + q;
         if p == 1 && q == 1 {
@@ -586,6 +610,26 @@ mod tests {
             assert_eq!(q, q0);
             assert_eq!(t, t0);
         }
+    }
+
+    #[test]
+    fn large_matrices_go_to_hqr_first() {
+        // At and above the switch the decomposition is hqr's (with early deflation), just
+        // below it still nalgebra's.
+        let n = HQR_FIRST_MIN_DIM;
+        let m = random(7, n);
+        let (q, t) = francis_with_restarts(&m).unwrap();
+        let (q1, t1) = super::super::hqr::real_schur(&m).unwrap();
+        assert_eq!(q, q1);
+        assert_eq!(t, t1);
+        let m = random(8, n - 1);
+        let budget = SCHUR_MAX_ITER_PER_DIM * (n - 1);
+        let (q0, t0) = nalgebra::linalg::Schur::try_new(m.clone(), 4.0 * f64::EPSILON, budget)
+            .unwrap()
+            .unpack();
+        let (q, t) = francis_with_restarts(&m).unwrap();
+        assert_eq!(q, q0);
+        assert_eq!(t, t0);
     }
 
     #[test]
