@@ -7,7 +7,7 @@
 use nalgebra::DMatrix;
 use suspmu::lti::norm::hinf_norm;
 use suspmu::lti::{Partitioned, StateSpace};
-use suspmu::synth::hinf::{hinfsyn, HinfOptions, HinfStatus, HINF_BACKOFF};
+use suspmu::synth::hinf::{hinfsyn, HinfOptions, HinfStatus, HINF_BACKOFF, HINF_VERIFY_SLACK};
 
 fn matrix(v: &serde_json::Value, rows_hint: usize) -> DMatrix<f64> {
     let rows = v.as_array().expect("matrix rows");
@@ -185,6 +185,42 @@ fn check_against_upper_bound(name: &str) {
 #[test]
 fn campaign_trap_with_a_negligible_riccati_q_is_solved_by_rescaling() {
     check_against_upper_bound("campaign_trap_near_singular_d12_n8");
+}
+
+/// A conditioning trap of the oracle campaign at 96 states (`D12` a single column with
+/// σ = 7·10⁻⁵, D11 ≠ 0): the explicit stability check of `A − R X` found the Riccati
+/// solutions non-stabilizing (abscissa +0.13, rounding of an ill-conditioned spectrum)
+/// at every γ and every back-off, and `hinfsyn` returned no controller. Built without that
+/// check, the controller must stabilise the plant, keep `‖F_l(P, K)‖∞ ≤ gamma_controller`
+/// on its own re-measured closed loop, with γ at most SLICOT's certified level (the back-off
+/// may be enlarged: the conditioning forbids a controller within 10⁻³ of γ).
+#[test]
+fn campaign_trap_rejected_by_a_rounding_stability_check_gets_a_controller() {
+    let name = "campaign_trap_near_singular_d12_n96";
+    let (plant, n_meas, n_ctrl, reference) = load(name);
+    let upper = reference["gamma_certified_upper"]
+        .as_f64()
+        .expect("gamma_certified_upper");
+    let rtol = reference["rtol"].as_f64().expect("rtol");
+    let plant = Partitioned::new(plant, n_meas, n_ctrl).expect("partition");
+    let sol = hinfsyn(&plant, &HinfOptions::default()).expect("synthesis");
+    let cl = plant.lft_lower(&sol.controller).expect("closed loop");
+    assert!(cl.spectral_abscissa() < 0.0, "{name}: closed loop unstable");
+    let norm = hinf_norm(&cl).expect("norm").value;
+    assert!(
+        norm <= sol.gamma_controller * (1.0 + HINF_VERIFY_SLACK),
+        "{name}: {norm} > {}",
+        sol.gamma_controller
+    );
+    assert!(
+        sol.gamma <= upper * (1.0 + rtol),
+        "{name}: gamma {} above SLICOT's certified {upper}",
+        sol.gamma
+    );
+    assert!(
+        sol.gamma_low <= norm && sol.gamma_low <= sol.gamma,
+        "{name}: {sol:?}"
+    );
 }
 
 /// A D,G-scaled K-step plant of the spring–mass–damper benchmark with a stable mode at

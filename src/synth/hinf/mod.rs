@@ -471,12 +471,10 @@ pub fn hinf_controller_at(
     let riccati_plant = hidden.as_ref().map_or(plant, |h| &h.sys);
     let np = normalize(riccati_plant, n_meas, n_ctrl)?;
     h2_pair(&np)?;
-    let feas = np
-        .test(gamma, &controller_care())
-        .map_err(|r| HinfError::GammaInfeasible {
-            gamma,
-            reason: rejection_text(&r),
-        })?;
+    let feas = controller_riccatis(&np, gamma, None).map_err(|r| HinfError::GammaInfeasible {
+        gamma,
+        reason: rejection_text(&r),
+    })?;
     let v = build_and_verify(
         plant,
         &np,
@@ -794,6 +792,35 @@ fn without_hidden_modes(
 /// [`hinfsyn`]'s γ iteration with the Riccati equations of `riccati_plant` (the plant
 /// or its realization without hidden modes, whose response differs by at most
 /// `hidden_error`) and the controller verified in closed loop with `plant`.
+/// The Riccati solutions a controller is built from at `gamma`: the γ test with the
+/// explicit stability check of `A − R X` ([`controller_care`]), and where that check
+/// alone rejects a solution ([`LinalgError::NotStabilizing`]), the γ test's own solutions
+/// without it ([`gamma_test_care`]: stable as the Hamiltonian's stable subspace).
+///
+/// The explicit check computes the eigenvalues of `A − R X`, whose entries can exceed its
+/// eigenvalues by many decades: with a nearly singular `D12` (`σ(D12) = 7·10⁻⁵` in
+/// `tests/data/hinf/campaign_trap_near_singular_d12_n96.json`, `2.3·10⁻⁴` against 2.3 in
+/// a 128-state plant of the same family) `R` holds `(D12ᵀD12)⁻¹`, and the computed
+/// abscissa came out positive (`+0.004` to `+0.13`) at every γ tried up to `10⁹`, so
+/// `hinfsyn` returned no controller at all — rounding of an ill-conditioned spectrum, not a fact:
+/// the controllers built without the check stabilise the plant within the contract.
+/// Whether a controller works is decided where it always is, by the closed loop's own
+/// poles and norm ([`build_and_verify`]).
+fn controller_riccatis(
+    np: &normalize::NormalizedPlant,
+    gamma: f64,
+    warm: Option<&Feasible>,
+) -> Result<Feasible, GammaRejection> {
+    np.test_warm(gamma, &controller_care(), warm)
+        .or_else(|r| match r {
+            GammaRejection::XRiccati(LinalgError::NotStabilizing { .. })
+            | GammaRejection::YRiccati(LinalgError::NotStabilizing { .. }) => {
+                np.test_warm(gamma, &gamma_test_care(), warm)
+            }
+            r => Err(r),
+        })
+}
+
 fn gamma_search(
     riccati_plant: &StateSpace,
     plant: &StateSpace,
@@ -850,7 +877,7 @@ fn gamma_search(
     let mut last_err = None;
     for _ in 0..VERIFY_ATTEMPTS {
         let gc = hi * (1.0 + backoff);
-        match np.test_warm(gc, &controller_care(), warm.as_ref()) {
+        match controller_riccatis(&np, gc, warm.as_ref()) {
             Ok(feas) => match build_and_verify(
                 verify_plant,
                 &np,
