@@ -116,9 +116,15 @@ fn hinfsyn_reference_plants() {
         );
         assert!(gamma_k >= gamma, "{name}");
         // The default back-off contract: built at (1 + F) gamma, so the closed-loop norm is
-        // at most (1 + F)(1 + tol) times SLICOT's certified optimum.
+        // at most (1 + F)(1 + tol) times SLICOT's certified optimum. A conditioning trap
+        // (only an upper bound known) may need a larger F: its controller at the default
+        // fails the closed-loop check, and the enlarged F is reported.
         let backoff = f(&r["backoff"]);
-        assert_eq!(backoff, suspmu::synth::hinf::HINF_BACKOFF, "{name}");
+        if upper_only {
+            assert!(backoff >= suspmu::synth::hinf::HINF_BACKOFF, "{name}");
+        } else {
+            assert_eq!(backoff, suspmu::synth::hinf::HINF_BACKOFF, "{name}");
+        }
         assert_eq!(gamma_k, gamma * (1.0 + backoff), "{name}");
         let norm = f(&r["closed_loop_hinf_norm"]);
         // With hidden modes removed, their residual gain is allowed on top.
