@@ -789,9 +789,6 @@ fn without_hidden_modes(
     Ok(crate::lti::minreal::without_hidden_stable_modes(plant)?)
 }
 
-/// [`hinfsyn`]'s γ iteration with the Riccati equations of `riccati_plant` (the plant
-/// or its realization without hidden modes, whose response differs by at most
-/// `hidden_error`) and the controller verified in closed loop with `plant`.
 /// The Riccati solutions a controller is built from at `gamma`: the γ test with the
 /// explicit stability check of `A − R X` ([`controller_care`]), and where that check
 /// alone rejects a solution ([`LinalgError::NotStabilizing`]), the γ test's own solutions
@@ -802,10 +799,10 @@ fn without_hidden_modes(
 /// `tests/data/hinf/campaign_trap_near_singular_d12_n96.json`, `2.3·10⁻⁴` against 2.3 in
 /// a 128-state plant of the same family) `R` holds `(D12ᵀD12)⁻¹`, and the computed
 /// abscissa came out positive (`+0.004` to `+0.13`) at every γ tried up to `10⁹`, so
-/// `hinfsyn` returned no controller at all — rounding of an ill-conditioned spectrum, not a fact:
-/// the controllers built without the check stabilise the plant within the contract.
-/// Whether a controller works is decided where it always is, by the closed loop's own
-/// poles and norm ([`build_and_verify`]).
+/// `hinfsyn` returned no controller at all — rounding of an ill-conditioned spectrum,
+/// not a fact: the controllers built without the check stabilise the plant within the
+/// contract. Whether a controller works is decided where it always is, by the closed
+/// loop's own poles and norm ([`build_and_verify`]).
 fn controller_riccatis(
     np: &normalize::NormalizedPlant,
     gamma: f64,
@@ -821,6 +818,9 @@ fn controller_riccatis(
         })
 }
 
+/// [`hinfsyn`]'s γ iteration with the Riccati equations of `riccati_plant` (the plant
+/// or its realization without hidden modes, whose response differs by at most
+/// `hidden_error`) and the controller verified in closed loop with `plant`.
 fn gamma_search(
     riccati_plant: &StateSpace,
     plant: &StateSpace,
