@@ -409,8 +409,8 @@ fn aed_window(m: usize) -> usize {
 /// entries are at most `ulp · |λ|` (`ulp · (|t_kk| + √|t_k,k−1| √|t_k−1,k|)` for a 2×2
 /// block, LAPACK's test) has converged — setting them to zero is a perturbation of the
 /// size of rounding, and its eigenvalues are those of `H` to that accuracy; one that has
-/// not is moved to the top of `T` by block swaps ([`crate::linalg::RealSchur`]), and the test goes on
-/// with the next block. The spike of the `ns` undeflated rows is reflected onto `e₁`
+/// not is moved to the top of `T` by block swaps ([`crate::linalg::RealSchur`]), and the
+/// test goes on with the next block. The spike of the `ns` undeflated rows is reflected onto `e₁`
 /// (a Householder reflector), `T[..ns, ..ns]` is returned to Hessenberg form (the
 /// reflections fix `e₁`, so the spike stays `β e₁`), and the whole transformation is
 /// applied to `H` — the window, the rows to its right, the columns above it — and
