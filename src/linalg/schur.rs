@@ -599,8 +599,13 @@ mod tests {
 
     #[test]
     fn nalgebra_result_kept_bit_for_bit_where_it_converges() {
-        for seed in 0..4u64 {
-            let n = 6 + 9 * seed as usize;
+        // Small orders, and the largest below the switch to hqr.
+        for seed in 0..5u64 {
+            let n = if seed < 4 {
+                6 + 9 * seed as usize
+            } else {
+                HQR_FIRST_MIN_DIM - 1
+            };
             let m = random(seed + 90, n);
             let budget = SCHUR_MAX_ITER_PER_DIM * n.max(10);
             let (q0, t0) = nalgebra::linalg::Schur::try_new(m.clone(), 4.0 * f64::EPSILON, budget)
@@ -614,22 +619,12 @@ mod tests {
 
     #[test]
     fn large_matrices_go_to_hqr_first() {
-        // At and above the switch the decomposition is hqr's (with early deflation), just
-        // below it still nalgebra's.
-        let n = HQR_FIRST_MIN_DIM;
-        let m = random(7, n);
+        // From the switch on the decomposition is hqr's (with early deflation).
+        let m = random(7, HQR_FIRST_MIN_DIM);
         let (q, t) = francis_with_restarts(&m).unwrap();
         let (q1, t1) = super::super::hqr::real_schur(&m).unwrap();
         assert_eq!(q, q1);
         assert_eq!(t, t1);
-        let m = random(8, n - 1);
-        let budget = SCHUR_MAX_ITER_PER_DIM * (n - 1);
-        let (q0, t0) = nalgebra::linalg::Schur::try_new(m.clone(), 4.0 * f64::EPSILON, budget)
-            .unwrap()
-            .unpack();
-        let (q, t) = francis_with_restarts(&m).unwrap();
-        assert_eq!(q, q0);
-        assert_eq!(t, t0);
     }
 
     #[test]
