@@ -42,9 +42,9 @@
 //!    is below rounding are deflated at once, and when none is, the undeflated ones serve
 //!    as the shifts of the next up to [`MAX_AED_SWEEPS`] double-shift sweeps (the shifts of
 //!    a multishift step, chased one pair at a time rather than as a chain of small bulges:
-//!    no level-3 updates, 1.2–1.4× faster than the double-shift iteration alone on
-//!    matrices of order 192–320). Every tenth round takes the standard step, so the
-//!    exceptional shifts stay in force.
+//!    no level-3 updates). With it the iteration is 1.15–1.35× faster than nalgebra's on
+//!    matrices of order 192–320, where the double-shift iteration alone was no faster.
+//!    Every tenth round takes the standard step, so the exceptional shifts stay in force.
 //!
 //! A converged 2×2 block is **standardized** by one rotation ([`standardize_2x2`], as
 //! `dlanv2`): real eigenvalues give an upper triangular block (the subdiagonal set to an
@@ -361,7 +361,7 @@ fn find_deflation(h: &DMatrix<f64>, lo: usize, i: usize, smlnum: f64) -> usize {
 /// The two shifts `(σ₁, σ₂)` as `(re₁, im₁, re₂, im₂)`: eigenvalues of the 2×2 matrix
 /// `[h11 h12; h21 h22]`, computed after scaling by its 1-norm; a complex pair is returned
 /// as such, of two real eigenvalues the one closer to `h22` twice.
-fn shifts(h11: f64, h12: f64, h21: f64, h22: f64) -> (f64, f64, f64, f64) {
+fn shifts(h11: f64, h12: f64, h21: f64, h22: f64) -> Shifts {
     let s = h11.abs() + h12.abs() + h21.abs() + h22.abs();
     if s == 0.0 {
         return (0.0, 0.0, 0.0, 0.0);
@@ -410,15 +410,17 @@ fn aed_window(m: usize) -> usize {
 /// block, LAPACK's test) has converged — setting them to zero is a perturbation of the
 /// size of rounding, and its eigenvalues are those of `H` to that accuracy; one that has
 /// not is moved to the top of `T` by block swaps ([`crate::linalg::RealSchur`]), and the
-/// test goes on with the next block. The spike of the `ns` undeflated rows is reflected onto `e₁`
-/// (a Householder reflector), `T[..ns, ..ns]` is returned to Hessenberg form (the
+/// test goes on with the next block. The spike of the `ns` undeflated rows is reflected
+/// onto `e₁` (a Householder reflector), `T[..ns, ..ns]` is returned to Hessenberg form (the
 /// reflections fix `e₁`, so the spike stays `β e₁`), and the whole transformation is
 /// applied to `H` — the window, the rows to its right, the columns above it — and
 /// accumulated into `z`. The `nw − ns` deflated eigenvalues then sit at the bottom with
 /// exact zeros on their subdiagonal, where the caller's deflation test finds them.
 ///
-/// Returns the number of deflated rows, or `None` (and `h`, `z` unchanged) if the
-/// window's QR iteration or a swap fails.
+/// Returns the number of deflated rows with the undeflated eigenvalues as double shifts
+/// (a complex pair as one, two consecutive real ones as another, from the bottom of the
+/// undeflated group up), or `None` (and `h`, `z` unchanged) if the window's QR iteration
+/// or a swap fails. With nothing deflated, `h` and `z` are left as they were.
 fn aggressive_early_deflation(
     h: &mut DMatrix<f64>,
     z: &mut DMatrix<f64>,
@@ -488,9 +490,7 @@ fn aggressive_early_deflation(
     }
     let ns: usize = w.blocks[..top].iter().sum();
     let deflated = nw - ns;
-    // Shifts: the undeflated eigenvalues from the bottom of their group up, a complex
-    // pair as one double shift, two consecutive real ones as another.
-    let mut shifts = Vec::with_capacity(top);
+    let mut window_shifts = Vec::with_capacity(top);
     let mut pending: Option<f64> = None;
     let mut end = ns;
     for &size in w.blocks[..top].iter().rev() {
@@ -503,23 +503,23 @@ fn aggressive_early_deflation(
                 w.t[(k + 1, k)],
                 w.t[(k + 1, k + 1)],
             );
-            let (r1, i1, r2, i2) = self::shifts(a, b, c, d);
-            if i1 != 0.0 {
-                shifts.push((r1, i1, r2, i2));
+            let pair = shifts(a, b, c, d);
+            if pair.1 != 0.0 {
+                window_shifts.push(pair);
                 continue;
             }
         }
         let r = w.t[(k, k)];
         match pending.take() {
-            Some(p) => shifts.push((p, 0.0, r, 0.0)),
+            Some(p) => window_shifts.push((p, 0.0, r, 0.0)),
             None => pending = Some(r),
         }
     }
     if let Some(p) = pending {
-        shifts.push((p, 0.0, p, 0.0));
+        window_shifts.push((p, 0.0, p, 0.0));
     }
     if deflated == 0 {
-        return Some((0, shifts));
+        return Some((0, window_shifts));
     }
     let crate::linalg::RealSchur {
         q: mut v, mut t, ..
@@ -586,7 +586,7 @@ fn aggressive_early_deflation(
     }
     let zc = z.columns(kw, nw) * &v;
     z.columns_mut(kw, nw).copy_from(&zc);
-    Some((deflated, shifts))
+    Some((deflated, window_shifts))
 }
 
 /// One implicit double-shift QR sweep on the active window `l..=i` (`i ≥ l + 2`) with the
@@ -869,7 +869,7 @@ mod tests {
                 let reference: Vec<Complex64> = m.complex_eigenvalues().iter().copied().collect();
                 let err = spectrum_error(&eigs_of(&t), &reference);
                 assert!(
-                    err <= 1e-9 * m.norm(),
+                    err <= 1e-10 * m.norm(),
                     "n={}: spectrum off by {err:e}",
                     m.nrows()
                 );
